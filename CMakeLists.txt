@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.20)
+project(meshgrad VERSION 0.1.0 LANGUAGES CXX)
+
+# A folder is a layer and links only the layers below it: autograd <- layers <- mesh <- models.
+option(MESHGRAD_NATIVE "Tune for this CPU (-march=native)" ON)
+option(MESHGRAD_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(MESHGRAD_BUILD_TESTS "Build the doctest suite" ON)
+option(MESHGRAD_BUILD_BENCH "Build the benchmarks in bench/ (needs libbenchmark-dev)" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(MeshgradDeps)
+include(MeshgradLayer)
+
+add_compile_options(-Wall -Wextra)
+# Checkpoints record the revision they were trained at.
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                OUTPUT_VARIABLE MESHGRAD_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT MESHGRAD_GIT_REVISION)
+  set(MESHGRAD_GIT_REVISION unknown)
+endif()
+add_compile_definitions(MESHGRAD_GIT_REVISION="${MESHGRAD_GIT_REVISION}")
+if(MESHGRAD_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(MESHGRAD_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_subdirectory(autograd)
+add_subdirectory(layers)
+add_subdirectory(mesh)
+add_subdirectory(models)
+
+# The umbrella target other projects link: find_package(meshgrad) + meshgrad::meshgrad.
+add_library(meshgrad INTERFACE)
+target_link_libraries(meshgrad INTERFACE meshgrad_autograd meshgrad_layers meshgrad_mesh meshgrad_models)
+
+if(MESHGRAD_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MESHGRAD_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+include(MeshgradInstall)

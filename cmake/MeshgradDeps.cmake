@@ -1,0 +1,21 @@
+# Finds every dependency and, when one is missing, names the Debian package that provides it.
+function(meshgrad_require pkg debian)
+  find_package(${pkg} ${ARGN} QUIET)
+  if(NOT ${pkg}_FOUND)
+    message(FATAL_ERROR "meshgrad: ${pkg} not found. Install the Debian package '${debian}' "
+                        "(or run scripts/install-deps.sh).")
+  endif()
+endfunction()
+
+meshgrad_require(Eigen3 libeigen3-dev 3.4 NO_MODULE)
+meshgrad_require(OpenMP "g++ (libgomp)")
+meshgrad_require(OpenMesh libopenmesh-dev)
+meshgrad_require(nlohmann_json nlohmann-json3-dev 3.10)
+find_path(MESHGRAD_STB_INCLUDE_DIR stb/stb_image_write.h)
+if(NOT MESHGRAD_STB_INCLUDE_DIR)
+  message(FATAL_ERROR "meshgrad: stb/stb_image_write.h not found. Install the Debian package 'libstb-dev' "
+                      "(or run scripts/install-deps.sh).")
+endif()
+if(MESHGRAD_BUILD_TESTS)
+  meshgrad_require(doctest doctest-dev)
+endif()

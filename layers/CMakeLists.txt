@@ -1,0 +1,2 @@
+# ChebConv kernels, Linear, activations, losses, Adam, checkpoints.
+meshgrad_add_layer(layers DEPS meshgrad_autograd)

@@ -1,0 +1,120 @@
+#include "models/cli/args.hpp"
+
+#include <cstdio>
+#include <cstdlib>
+
+#include "autograd/error.hpp"
+
+namespace mg::cli {
+
+Args::Args(int argc, char** argv, std::string usage) : usage_(std::move(usage)) {
+  command_ = argc > 0 ? argv[0] : "";
+  for (int i = 1; i < argc; ++i) tokens_.emplace_back(argv[i]);
+  used_.assign(tokens_.size(), false);
+}
+
+bool Args::help() {
+  for (size_t i = 0; i < tokens_.size(); ++i)
+    if (tokens_[i] == "--help" || tokens_[i] == "-h") {
+      std::fputs(usage_.c_str(), stdout);
+      if (usage_.empty() || usage_.back() != '\n') std::fputc('\n', stdout);
+      return true;
+    }
+  return false;
+}
+
+bool Args::flag(const std::string& name) {
+  bool found = false;
+  for (size_t i = 0; i < tokens_.size(); ++i)
+    if (!used_[i] && tokens_[i] == name) used_[i] = found = true;
+  return found;
+}
+
+bool Args::has(const std::string& name) const {
+  for (size_t i = 0; i < tokens_.size(); ++i)
+    if (tokens_[i] == name || tokens_[i].rfind(name + "=", 0) == 0) return true;
+  return false;
+}
+
+std::vector<std::string> Args::get_all(const std::string& name) {
+  std::vector<std::string> values;
+  for (size_t i = 0; i < tokens_.size(); ++i) {
+    if (used_[i]) continue;
+    if (tokens_[i] == name) {
+      if (i + 1 >= tokens_.size())
+        throw UsageError(msg("meshgrad ", command_, ": option ", name, " needs a value\n", usage_));
+      used_[i] = used_[i + 1] = true;
+      values.push_back(tokens_[++i]);
+    } else if (tokens_[i].rfind(name + "=", 0) == 0) {
+      used_[i] = true;
+      values.push_back(tokens_[i].substr(name.size() + 1));
+    }
+  }
+  return values;
+}
+
+std::string Args::get(const std::string& name, const std::string& fallback) {
+  auto v = get_all(name);
+  if (v.size() > 1) throw UsageError(msg("meshgrad ", command_, ": option ", name, " given ", v.size(), " times"));
+  return v.empty() ? fallback : v[0];
+}
+
+std::string Args::required(const std::string& name) {
+  auto v = get_all(name);
+  if (v.empty()) throw UsageError(msg("meshgrad ", command_, ": missing required option ", name, "\n", usage_));
+  if (v.size() > 1) throw UsageError(msg("meshgrad ", command_, ": option ", name, " given ", v.size(), " times"));
+  return v[0];
+}
+
+long Args::parse_int(const std::string& name, const std::string& v) const {
+  char* end = nullptr;
+  long x = std::strtol(v.c_str(), &end, 10);
+  if (v.empty() || *end != '\0')
+    throw UsageError(msg("meshgrad ", command_, ": option ", name, " expects an integer, got '", v, "'"));
+  return x;
+}
+
+long Args::get_int(const std::string& name, long fallback) {
+  auto v = get(name, "");
+  return v.empty() ? fallback : parse_int(name, v);
+}
+
+double Args::get_double(const std::string& name, double fallback) {
+  auto v = get(name, "");
+  if (v.empty()) return fallback;
+  char* end = nullptr;
+  double x = std::strtod(v.c_str(), &end);
+  if (*end != '\0')
+    throw UsageError(msg("meshgrad ", command_, ": option ", name, " expects a number, got '", v, "'"));
+  return x;
+}
+
+std::vector<std::string> Args::positionals() {
+  std::vector<std::string> out;
+  for (size_t i = 0; i < tokens_.size(); ++i)
+    if (!used_[i] && (tokens_[i].size() < 2 || tokens_[i].rfind("--", 0) != 0)) {
+      used_[i] = true;
+      out.push_back(tokens_[i]);
+    }
+  return out;
+}
+
+void Args::finish() const {
+  for (size_t i = 0; i < tokens_.size(); ++i)
+    if (!used_[i]) {
+      bool option = tokens_[i].rfind("--", 0) == 0;
+      throw UsageError(msg("meshgrad ", command_, ": ", option ? "unknown option '" : "unexpected argument '",
+                           tokens_[i], "'\n", usage_));
+    }
+}
+
+static std::vector<const Command*>& registry() {
+  static std::vector<const Command*> r;
+  return r;
+}
+
+Command::Command(const char* n, const char* s, Fn f) : name(n), summary(s), fn(f) { registry().push_back(this); }
+
+const std::vector<const Command*>& commands() { return registry(); }
+
+}  // namespace mg::cli

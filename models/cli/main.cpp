@@ -1,0 +1,53 @@
+// meshgrad: one binary, one subcommand per file in this folder (each registers itself).
+// Exit codes: 0 ok, 1 runtime error, 2 usage error.
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "autograd/error.hpp"
+#include "models/cli/args.hpp"
+
+namespace {
+
+void print_usage(FILE* out) {
+  std::fprintf(out, "meshgrad %s — graph networks on meshes (DR disentangling of 3D faces)\n\n", MESHGRAD_VERSION);
+  std::fprintf(out, "usage: meshgrad <command> [options]   (meshgrad <command> --help for its options)\n\ncommands:\n");
+  auto cmds = mg::cli::commands();
+  std::sort(cmds.begin(), cmds.end(), [](auto a, auto b) { return std::strcmp(a->name, b->name) < 0; });
+  for (auto* c : cmds) std::fprintf(out, "  %-12s %s\n", c->name, c->summary);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    print_usage(stderr);
+    return 2;
+  }
+  std::string name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    print_usage(stdout);
+    return 0;
+  }
+  if (name == "--version") {
+    std::printf("meshgrad %s (%s)\n", MESHGRAD_VERSION, MESHGRAD_GIT_REVISION);
+    return 0;
+  }
+  for (auto* c : mg::cli::commands()) {
+    if (name != c->name) continue;
+    try {
+      return c->fn(argc - 1, argv + 1);
+    } catch (const mg::UsageError& e) {
+      std::fprintf(stderr, "error: %s\n", e.what());
+      return 2;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "error: %s\n", e.what());
+      return 1;
+    }
+  }
+  std::fprintf(stderr, "meshgrad: unknown command '%s'\n\n", name.c_str());
+  print_usage(stderr);
+  return 2;
+}

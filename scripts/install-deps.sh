@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Installs the Debian packages meshgrad builds against, and only those that are missing.
+# Safe to run twice: when everything is present it touches nothing.
+#   scripts/install-deps.sh            build + test dependencies
+#   scripts/install-deps.sh --bench    also Google Benchmark and the PyTorch peer's packages
+#   scripts/install-deps.sh --fuzz     also clang + libFuzzer runtime (for scripts/fuzz.sh)
+set -euo pipefail
+
+pkgs=(cmake g++ make libeigen3-dev libopenmesh-dev nlohmann-json3-dev doctest-dev libstb-dev)
+for arg in "$@"; do
+  case "$arg" in
+    --bench) pkgs+=(libbenchmark-dev python3-torch python3-numpy libopenblas0-openmp libjemalloc2) ;;
+    --fuzz) pkgs+=(clang libclang-rt-dev) ;;
+    -h|--help) sed -n '2,7p' "$0"; exit 0 ;;
+    *) echo "install-deps.sh: unknown option '$arg' (expected --bench or --fuzz)" >&2; exit 2 ;;
+  esac
+done
+
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+
+echo "install-deps.sh: installing ${missing[*]}" >&2
+sudo=""
+if [ "$(id -u)" -ne 0 ]; then
+  command -v sudo >/dev/null || { echo "install-deps.sh: need root or sudo to install: ${missing[*]}" >&2; exit 1; }
+  sudo="sudo"
+fi
+export DEBIAN_FRONTEND=noninteractive
+$sudo apt-get update -qq
+$sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null

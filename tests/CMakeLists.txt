@@ -1,0 +1,43 @@
+# One doctest executable per area (tests/<area>/*.cpp); every TEST_CASE becomes its own ctest test.
+include(/usr/lib/cmake/doctest/doctest.cmake OPTIONAL RESULT_VARIABLE have_doctest_cmake)
+if(NOT have_doctest_cmake)
+  include(doctest OPTIONAL RESULT_VARIABLE have_doctest_cmake)
+endif()
+
+set(area_libs
+  autograd meshgrad_autograd
+  layers   meshgrad_layers
+  mesh     meshgrad_mesh
+  data     meshgrad_models
+  models   meshgrad_models
+  cli      meshgrad_models)
+
+list(LENGTH area_libs n)
+math(EXPR last "${n} - 1")
+foreach(i RANGE 0 ${last} 2)
+  math(EXPR j "${i} + 1")
+  list(GET area_libs ${i} area)
+  list(GET area_libs ${j} lib)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*.cpp)
+  if(NOT srcs)
+    continue()
+  endif()
+  set(t test_${area})
+  add_executable(${t} doctest_main.cpp ${srcs})
+  target_link_libraries(${t} PRIVATE ${lib} doctest::doctest)
+  target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${t} PRIVATE
+    MESHGRAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    MESHGRAD_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+    MESHGRAD_CLI="$<TARGET_FILE:meshgrad_cli>")
+  if(lib STREQUAL meshgrad_models)
+    add_dependencies(${t} meshgrad_cli)  # these tests also run the binary
+  endif()
+  doctest_discover_tests(${t} TEST_PREFIX "${area}: " PROPERTIES TIMEOUT 600)
+endforeach()
+
+# find_package(meshgrad) from another project: install to a scratch prefix, build a consumer.
+add_test(NAME "install: find_package(meshgrad) consumer"
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${PROJECT_BINARY_DIR}
+          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer-check -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check.cmake)
+set_tests_properties("install: find_package(meshgrad) consumer" PROPERTIES TIMEOUT 600)
