@@ -1,0 +1,176 @@
+// The Chebyshev CSR kernels (layout and determinism: cheb_kernels.hpp, docs/layers.md).
+#include "layers/cheb_kernels.hpp"
+
+#include <algorithm>
+#include <vector>
+
+namespace mg::nn {
+
+template <typename T>
+Csr<T> csr_transpose(const Csr<T>& A) {
+  Csr<T> t;
+  t.rows = A.cols;
+  t.cols = A.rows;
+  t.row_ptr.assign(size_t(A.cols + 1), 0);
+  for (int32_t c : A.col) ++t.row_ptr[size_t(c) + 1];
+  for (int64_t r = 0; r < A.cols; ++r) t.row_ptr[size_t(r + 1)] += t.row_ptr[size_t(r)];
+  t.col.resize(A.col.size());
+  t.val.resize(A.val.size());
+  std::vector<int64_t> next(t.row_ptr.begin(), t.row_ptr.end() - 1);
+  // Rows of A in ascending order -> columns of each transposed row come out ascending.
+  for (int64_t r = 0; r < A.rows; ++r)
+    for (int64_t k = A.row_ptr[size_t(r)]; k < A.row_ptr[size_t(r + 1)]; ++k) {
+      int64_t dst = next[size_t(A.col[size_t(k)])]++;
+      t.col[size_t(dst)] = int32_t(r);
+      t.val[size_t(dst)] = A.val[size_t(k)];
+    }
+  return t;
+}
+
+template <typename T>
+bool csr_is_symmetric(const Csr<T>& A) {
+  if (A.rows != A.cols) return false;
+  Csr<T> t = csr_transpose(A);
+  return t.row_ptr == A.row_ptr && t.col == A.col && t.val == A.val;
+}
+
+template <typename T>
+ChebGraph<T>::ChebGraph(Csr<T> L) {
+  L.validate("ChebGraph: scaled Laplacian");
+  if (L.rows != L.cols) throw Error(msg("ChebGraph: scaled Laplacian must be square, got ", L.rows, " x ", L.cols));
+  symmetric = csr_is_symmetric(L);
+  auto shared = std::make_shared<const Csr<T>>(std::move(L));
+  op = shared;
+  transpose = symmetric ? shared : std::make_shared<const Csr<T>>(csr_transpose(*shared));
+}
+
+namespace {
+
+// acc[b*F + f] = sum over the non-zeros (j, w) of row v, in CSR order, of w * src[j][b][f].
+// This is the only place a sum is formed, so its order is the CSR order on every thread count.
+template <typename T>
+inline void row_product(const Csr<T>& L, int64_t v, const T* __restrict src, T* __restrict acc,
+                        const ChebLayout& lay) {
+  const int64_t B = lay.batch, F = lay.width;
+  const int64_t begin = L.row_ptr[size_t(v)], end = L.row_ptr[size_t(v + 1)];
+  std::fill(acc, acc + B * F, T(0));
+  for (int64_t k = begin; k < end; ++k) {
+    const T w = L.val[size_t(k)];
+    const T* __restrict row = src + int64_t(L.col[size_t(k)]) * lay.row_stride;
+    for (int64_t b = 0; b < B; ++b) {
+      const T* __restrict s = row + b * lay.run_stride;
+      T* __restrict a = acc + b * F;
+#pragma omp simd
+      for (int64_t f = 0; f < F; ++f) a[f] += w * s[f];
+    }
+  }
+}
+
+}  // namespace
+
+template <typename T>
+void cheb_forward_step(const Csr<T>& L, const T* in, const T* prev, T* out, T a, const ChebLayout& lay) {
+  const int64_t V = L.rows, B = lay.batch, F = lay.width;
+#pragma omp parallel
+  {
+    std::vector<T> acc(size_t(B * F));
+#pragma omp for schedule(static)
+    for (int64_t v = 0; v < V; ++v) {
+      row_product(L, v, in, acc.data(), lay);
+      for (int64_t b = 0; b < B; ++b) {
+        T* __restrict o = out + v * lay.row_stride + b * lay.run_stride;
+        const T* __restrict ac = acc.data() + b * F;
+        if (prev) {
+          const T* __restrict p = prev + v * lay.row_stride + b * lay.run_stride;
+#pragma omp simd
+          for (int64_t f = 0; f < F; ++f) o[f] = a * ac[f] - p[f];
+        } else {
+#pragma omp simd
+          for (int64_t f = 0; f < F; ++f) o[f] = a * ac[f];
+        }
+      }
+    }
+  }
+}
+
+template <typename T>
+void cheb_backward_step(const Csr<T>& Lt, const T* g_k, T* g_lower, T* g_lower2, T a, const ChebLayout& lay) {
+  const int64_t V = Lt.rows, B = lay.batch, F = lay.width;
+#pragma omp parallel
+  {
+    std::vector<T> acc(size_t(B * F));
+#pragma omp for schedule(static)
+    for (int64_t v = 0; v < V; ++v) {
+      row_product(Lt, v, g_k, acc.data(), lay);
+      for (int64_t b = 0; b < B; ++b) {
+        const int64_t off = v * lay.row_stride + b * lay.run_stride;
+        T* __restrict lo = g_lower + off;
+        const T* __restrict ac = acc.data() + b * F;
+#pragma omp simd
+        for (int64_t f = 0; f < F; ++f) lo[f] += a * ac[f];
+        if (g_lower2) {
+          // Row v of g_k is only read here and by neighbours' gathers, never written: no race.
+          T* __restrict lo2 = g_lower2 + off;
+          const T* __restrict gk = g_k + off;
+#pragma omp simd
+          for (int64_t f = 0; f < F; ++f) lo2[f] -= gk[f];
+        }
+      }
+    }
+  }
+}
+
+template <typename T>
+void cheb_forward(const ChebGraph<T>& g, T* tcat, int64_t B, int64_t K, int64_t F) {
+  const ChebLayout lay = ChebLayout::tcat(B, K, F);
+  for (int64_t k = 1; k < K; ++k) {
+    const T* prev = k >= 2 ? tcat + (k - 2) * F : nullptr;
+    cheb_forward_step(*g.op, tcat + (k - 1) * F, prev, tcat + k * F, T(k == 1 ? 1 : 2), lay);
+  }
+}
+
+// Reverse of cheb_forward: T_k = a_k L T_(k-1) - T_(k-2) sends its adjoint G_k to
+// G_(k-1) += a_k L^T G_k and G_(k-2) -= G_k, from the highest order down.
+template <typename T>
+void cheb_backward(const ChebGraph<T>& g, T* gtcat, int64_t B, int64_t K, int64_t F) {
+  const ChebLayout lay = ChebLayout::tcat(B, K, F);
+  for (int64_t k = K - 1; k >= 1; --k) {
+    T* lower2 = k >= 2 ? gtcat + (k - 2) * F : nullptr;
+    cheb_backward_step(*g.transpose, gtcat + k * F, gtcat + (k - 1) * F, lower2, T(k == 1 ? 1 : 2), lay);
+  }
+}
+
+template <typename T>
+void cheb_pack(const T* x, T* tcat, int64_t B, int64_t V, int64_t K, int64_t F) {
+#pragma omp parallel for schedule(static)
+  for (int64_t v = 0; v < V; ++v)
+    for (int64_t b = 0; b < B; ++b)
+      std::copy(x + (b * V + v) * F, x + (b * V + v + 1) * F, tcat + (v * B + b) * K * F);
+}
+
+template <typename T>
+void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int64_t F) {
+#pragma omp parallel for schedule(static)
+  for (int64_t v = 0; v < V; ++v)
+    for (int64_t b = 0; b < B; ++b) {
+      const T* __restrict s = gtcat + (v * B + b) * K * F;
+      T* __restrict d = dx + (b * V + v) * F;
+      for (int64_t f = 0; f < F; ++f) d[f] += s[f];
+    }
+}
+
+#define MG_CHEB_INSTANTIATE(T)                                                                                  \
+  template struct ChebGraph<T>;                                                                                 \
+  template Csr<T> csr_transpose(const Csr<T>&);                                                                 \
+  template bool csr_is_symmetric(const Csr<T>&);                                                                \
+  template void cheb_forward_step(const Csr<T>&, const T*, const T*, T*, T, const ChebLayout&);                 \
+  template void cheb_backward_step(const Csr<T>&, const T*, T*, T*, T, const ChebLayout&);                      \
+  template void cheb_forward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                               \
+  template void cheb_backward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                              \
+  template void cheb_pack(const T*, T*, int64_t, int64_t, int64_t, int64_t);                                    \
+  template void cheb_unpack_add(const T*, T*, int64_t, int64_t, int64_t, int64_t);
+MG_CHEB_INSTANTIATE(float)
+MG_CHEB_INSTANTIATE(double)
+#undef MG_CHEB_INSTANTIATE
+
+}  // namespace mg::nn

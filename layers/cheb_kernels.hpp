@@ -1,0 +1,84 @@
+#pragma once
+// The hand-written sparse kernels of the Chebyshev graph convolution (SPEC §4):
+//   T_0 x = x,  T_1 x = L~ x,  T_k x = 2 L~ T_(k-1) x - T_(k-2) x,
+// applied by the recurrence (T_k is never materialised), batched over B meshes sharing one graph,
+// and the transposed recurrence that carries the gradient back to x.
+//
+// Memory layout (docs/layers.md): one buffer "Tcat" of shape [V][B][K][F] (row-major), i.e. vertex
+// row v holds, for each mesh b, the concatenated features [T_0x | T_1x | ... | T_(K-1)x] of that
+// vertex. Why: the sparse product gathers whole neighbour rows (B runs of F contiguous values, all
+// within one contiguous B*K*F block), and the dense part of ChebConv is then, per mesh b, ONE GEMM of
+// the V x (K*F) matrix (outer stride B*K*F) with Theta [K*F, Fout], with no repacking in between.
+//
+// Determinism: OpenMP over rows with a static partition; each output row is computed by one thread,
+// summing its non-zeros in CSR order. No atomics, no cross-row reduction, so results are
+// bit-identical across runs and across thread counts.
+#include <cstdint>
+#include <memory>
+
+#include "autograd/csr.hpp"
+
+namespace mg::nn {
+
+// Where the rows of one Chebyshev slot live inside a [V][B][K][F]-style buffer: row v of mesh b is
+// `width` contiguous values at base + v * row_stride + b * run_stride.
+struct ChebLayout {
+  int64_t batch = 1;       // B: meshes sharing the graph
+  int64_t width = 0;       // F: features per vertex and mesh
+  int64_t row_stride = 0;  // distance between vertex rows (B*K*F for Tcat)
+  int64_t run_stride = 0;  // distance between the meshes of one row (K*F for Tcat)
+
+  // The layout of slot k of a Tcat buffer [V][B][K][F] (the slot offset is k * F).
+  static ChebLayout tcat(int64_t B, int64_t K, int64_t F) { return {B, F, B * K * F, K * F}; }
+};
+
+// The scaled Laplacian L~ and its transpose, checked once. For our graphs L~ is symmetric and
+// `transpose` is the same object; a non-symmetric operator gets its explicit transpose so that the
+// backward kernel (which needs L~^T) stays correct.
+template <typename T>
+struct ChebGraph {
+  std::shared_ptr<const Csr<T>> op;         // L~, #V by #V
+  std::shared_ptr<const Csr<T>> transpose;  // L~^T (== op when symmetric)
+  bool symmetric = false;
+
+  explicit ChebGraph(Csr<T> L);
+  int64_t vertices() const { return op->rows; }
+};
+
+// Exact transpose of a CSR matrix (columns stay ascending).
+template <typename T>
+Csr<T> csr_transpose(const Csr<T>& A);
+
+// True when A equals its transpose exactly (structure and values).
+template <typename T>
+bool csr_is_symmetric(const Csr<T>& A);
+
+// One forward step, for every row v and mesh b:  out = a * (L in) - prev   (prev == nullptr: out = a * (L in)).
+// in/out/prev point at the first row of their slot; all three use `lay`. `out` must not alias `in`.
+template <typename T>
+void cheb_forward_step(const Csr<T>& L, const T* in, const T* prev, T* out, T a, const ChebLayout& lay);
+
+// One backward step (the adjoint of a forward step with prev = the slot two below):
+//   g_lower += a * (L^T g_k)   and, if g_lower2 != nullptr,   g_lower2 -= g_k.
+// Pass Lt = L^T. g_k must not alias the other two.
+template <typename T>
+void cheb_backward_step(const Csr<T>& Lt, const T* g_k, T* g_lower, T* g_lower2, T a, const ChebLayout& lay);
+
+// Fills slots 1..K-1 of tcat ([V][B][K][F], slot 0 already holding x) by the recurrence.
+template <typename T>
+void cheb_forward(const ChebGraph<T>& g, T* tcat, int64_t B, int64_t K, int64_t F);
+
+// Given dLoss/dT_k x in every slot of gtcat ([V][B][K][F]), runs the transposed recurrence in place;
+// afterwards slot 0 holds dLoss/dx (the other slots are overwritten with intermediate adjoints).
+template <typename T>
+void cheb_backward(const ChebGraph<T>& g, T* gtcat, int64_t B, int64_t K, int64_t F);
+
+// x [B][V][F] -> slot 0 of tcat [V][B][K][F].
+template <typename T>
+void cheb_pack(const T* x, T* tcat, int64_t B, int64_t V, int64_t K, int64_t F);
+
+// dx [B][V][F] += slot 0 of gtcat [V][B][K][F].
+template <typename T>
+void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int64_t F);
+
+}  // namespace mg::nn

@@ -1,0 +1,126 @@
+// The Chebyshev CSR kernels against the dense reference, and their determinism across runs and threads.
+#include <doctest/doctest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "graph_fixture.hpp"
+#include "layers/cheb_kernels.hpp"
+#include "layers/cheb_reference.hpp"
+
+using namespace mg;
+
+namespace {
+
+// max |a - r| / (1 + |r|) over all elements.
+double max_rel_diff(const std::vector<float>& a, const std::vector<double>& r) {
+  REQUIRE(a.size() == r.size());
+  double m = 0;
+  for (size_t i = 0; i < a.size(); ++i) m = std::max(m, std::abs(double(a[i]) - r[i]) / (1.0 + std::abs(r[i])));
+  return m;
+}
+
+struct KernelRun {
+  std::vector<float> tcat, dx;
+};
+
+// Forward from x, then backward from g, with the given thread count.
+KernelRun run_kernels(const nn::ChebGraph<float>& g, const std::vector<float>& x, const std::vector<float>& grad,
+                      int64_t B, int64_t K, int64_t F, int threads) {
+  const int64_t V = g.vertices();
+  int saved = omp_get_max_threads();
+  omp_set_num_threads(threads);
+  KernelRun r;
+  r.tcat.assign(size_t(V * B * K * F), 0.f);
+  nn::cheb_pack(x.data(), r.tcat.data(), B, V, K, F);
+  nn::cheb_forward(g, r.tcat.data(), B, K, F);
+  std::vector<float> gt = grad;
+  nn::cheb_backward(g, gt.data(), B, K, F);
+  r.dx.assign(size_t(B * V * F), 0.f);
+  nn::cheb_unpack_add(gt.data(), r.dx.data(), B, V, K, F);
+  omp_set_num_threads(saved);
+  return r;
+}
+
+bool bit_identical(const std::vector<float>& a, const std::vector<float>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+}
+
+}  // namespace
+
+TEST_CASE("cheb kernels: forward and backward match the dense reference, batch 1/2/5, 1 and 2 threads") {
+  Csr<float> L = test::small_mesh_graph(37, 25, 7).cast<float>();
+  nn::ChebGraph<float> g(L);
+  CHECK(g.symmetric);
+  const int64_t V = 37, F = 5;
+  for (int64_t K : {1, 2, 3, 4})
+    for (int64_t B : {1, 2, 5})
+      for (int threads : {1, 2}) {
+        CAPTURE(K);
+        CAPTURE(B);
+        CAPTURE(threads);
+        auto x = test::random_values<float>(size_t(B * V * F), 11);
+        auto grad = test::random_values<float>(size_t(V * B * K * F), 12);
+        KernelRun r = run_kernels(g, x, grad, B, K, F, threads);
+        CHECK(max_rel_diff(r.tcat, nn::reference::forward(L, x, B, K, F)) < 2e-6 * double(K));
+        CHECK(max_rel_diff(r.dx, nn::reference::backward(L, grad, B, K, F)) < 2e-6 * double(K));
+      }
+}
+
+TEST_CASE("cheb kernels: bit-identical across repeated runs and across 1 vs 2 threads") {
+  Csr<float> L = test::small_mesh_graph(301, 200, 3).cast<float>();
+  nn::ChebGraph<float> g(L);
+  const int64_t V = 301, F = 19, K = 3;
+  for (int64_t B : {1, 2, 5}) {
+    CAPTURE(B);
+    auto x = test::random_values<float>(size_t(B * V * F), 21);
+    auto grad = test::random_values<float>(size_t(V * B * K * F), 22);
+    KernelRun one = run_kernels(g, x, grad, B, K, F, 1);
+    KernelRun again = run_kernels(g, x, grad, B, K, F, 1);
+    KernelRun two = run_kernels(g, x, grad, B, K, F, 2);
+    KernelRun two_again = run_kernels(g, x, grad, B, K, F, 2);
+    CHECK(bit_identical(one.tcat, again.tcat));
+    CHECK(bit_identical(one.dx, again.dx));
+    CHECK(bit_identical(one.tcat, two.tcat));
+    CHECK(bit_identical(one.dx, two.dx));
+    CHECK(bit_identical(two.tcat, two_again.tcat));
+    CHECK(bit_identical(two.dx, two_again.dx));
+  }
+}
+
+TEST_CASE("cheb kernels: a non-symmetric operator uses its explicit transpose in the backward") {
+  Csr<double> L = test::small_mesh_graph(23, 10, 5);
+  // Make it non-symmetric by scaling each row differently (a random-walk-like operator).
+  for (int64_t r = 0; r < L.rows; ++r)
+    for (int64_t k = L.row_ptr[size_t(r)]; k < L.row_ptr[size_t(r + 1)]; ++k) L.val[size_t(k)] *= 1.0 + 0.05 * double(r % 5);
+  nn::ChebGraph<double> g(L);
+  CHECK_FALSE(g.symmetric);
+  CHECK(g.transpose.get() != g.op.get());
+  const int64_t V = 23, F = 3, K = 3, B = 2;
+  auto grad = test::random_values<double>(size_t(V * B * K * F), 4);
+  auto gt = grad;
+  nn::cheb_backward(g, gt.data(), B, K, F);
+  std::vector<double> dx(size_t(B * V * F), 0.0);
+  nn::cheb_unpack_add(gt.data(), dx.data(), B, V, K, F);
+  auto ref = nn::reference::backward(L, grad, B, K, F);
+  double m = 0;
+  for (size_t i = 0; i < dx.size(); ++i) m = std::max(m, std::abs(dx[i] - ref[i]));
+  CHECK(m < 1e-12);
+}
+
+TEST_CASE("cheb kernels: csr_transpose is exact and ChebGraph rejects a non-square operator") {
+  Csr<double> A;
+  A.rows = 2;
+  A.cols = 3;
+  A.row_ptr = {0, 2, 3};
+  A.col = {0, 2, 1};
+  A.val = {1.0, 2.0, 3.0};
+  Csr<double> t = nn::csr_transpose(A);
+  CHECK(t.rows == 3);
+  CHECK(t.cols == 2);
+  CHECK(t.row_ptr == std::vector<int64_t>{0, 1, 2, 3});
+  CHECK(t.col == std::vector<int32_t>{0, 1, 0});
+  CHECK(t.val == std::vector<double>{1.0, 3.0, 2.0});
+  CHECK_THROWS_WITH_AS(nn::ChebGraph<double>{A}, doctest::Contains("must be square"), mg::Error);
+}
