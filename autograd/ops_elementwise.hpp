@@ -1,0 +1,143 @@
+#pragma once
+// Elementwise ops: add, sub, mul, scale, add_scalar, abs, square, exp, log, tanh, sigmoid,
+// leaky_relu. Each is y_i = f(x_i) (or f(a_i, b_i) on equal shapes); backward adds
+// grad_y_i * df/dx_i into each input's grad.
+#include <cmath>
+
+#include "autograd/parallel.hpp"
+#include "autograd/tape.hpp"
+
+namespace mg::ag {
+
+namespace detail {
+template <typename T>
+void check_defined(const char* op, const Var<T>& x) {
+  if (!x.defined()) throw Error(msg(op, ": input is a null Var"));
+}
+template <typename T>
+void check_same_shape(const char* op, const Var<T>& a, const Var<T>& b) {
+  check_defined(op, a);
+  check_defined(op, b);
+  if (a.shape() != b.shape())
+    throw Error(msg(op, ": shapes ", shape_str(a.shape()), " and ", shape_str(b.shape()), " differ"));
+}
+
+// y = f(x); backward: gx += gy * dfdx(x, y). Both closures see one element at a time.
+template <typename T, typename F, typename D>
+Var<T> unary(const char* op, const Var<T>& x, F f, D dfdx) {
+  check_defined(op, x);
+  const Tensor<T>& xv = x.value();
+  auto y = Tensor<T>::uninit(xv.shape());
+  const T* xp = xv.data();
+  T* yp = y.data();
+  for_each_index(xv.numel(), [&](int64_t i) { yp[i] = f(xp[i]); });
+  return make_result(op, std::move(y), {x}, [dfdx](Node<T>& n) {
+    const T *xp = n.in(0).data(), *yp = n.value.data(), *g = n.grad.data();
+    T* gx = n.grad_in(0)->data();
+    for_each_index(n.value.numel(), [&](int64_t i) { gx[i] += g[i] * dfdx(xp[i], yp[i]); });
+  });
+}
+
+// y = f(a, b); backward: ga += gy * dfda(a, b), gb += gy * dfdb(a, b).
+template <typename T, typename F, typename DA, typename DB>
+Var<T> binary(const char* op, const Var<T>& a, const Var<T>& b, F f, DA dfda, DB dfdb) {
+  check_same_shape(op, a, b);
+  const T *ap = a.value().data(), *bp = b.value().data();
+  auto y = Tensor<T>::uninit(a.shape());
+  T* yp = y.data();
+  for_each_index(y.numel(), [&](int64_t i) { yp[i] = f(ap[i], bp[i]); });
+  return make_result(op, std::move(y), {a, b}, [dfda, dfdb](Node<T>& n) {
+    const T *ap = n.in(0).data(), *bp = n.in(1).data(), *g = n.grad.data();
+    const int64_t count = n.value.numel();
+    if (Tensor<T>* ga = n.grad_in(0)) {
+      T* d = ga->data();
+      for_each_index(count, [&](int64_t i) { d[i] += g[i] * dfda(ap[i], bp[i]); });
+    }
+    if (Tensor<T>* gb = n.grad_in(1)) {
+      T* d = gb->data();
+      for_each_index(count, [&](int64_t i) { d[i] += g[i] * dfdb(ap[i], bp[i]); });
+    }
+  });
+}
+
+template <typename T>
+T sign(T v) {
+  return T((v > 0) - (v < 0));
+}
+}  // namespace detail
+
+template <typename T>
+Var<T> add(const Var<T>& a, const Var<T>& b) {
+  return detail::binary(
+      "add", a, b, [](T x, T y) { return x + y; }, [](T, T) { return T(1); }, [](T, T) { return T(1); });
+}
+
+template <typename T>
+Var<T> sub(const Var<T>& a, const Var<T>& b) {
+  return detail::binary(
+      "sub", a, b, [](T x, T y) { return x - y; }, [](T, T) { return T(1); }, [](T, T) { return T(-1); });
+}
+
+template <typename T>
+Var<T> mul(const Var<T>& a, const Var<T>& b) {
+  return detail::binary(
+      "mul", a, b, [](T x, T y) { return x * y; }, [](T, T y) { return y; }, [](T x, T) { return x; });
+}
+
+template <typename T>
+Var<T> scale(const Var<T>& a, typename Var<T>::scalar_type s) {
+  return detail::unary("scale", a, [s](T x) { return s * x; }, [s](T, T) { return s; });
+}
+
+template <typename T>
+Var<T> add_scalar(const Var<T>& a, typename Var<T>::scalar_type s) {
+  return detail::unary("add_scalar", a, [s](T x) { return x + s; }, [](T, T) { return T(1); });
+}
+
+// d|x|/dx = sign(x), taken as 0 at the kink.
+template <typename T>
+Var<T> abs(const Var<T>& x) {
+  return detail::unary("abs", x, [](T v) { return std::abs(v); }, [](T v, T) { return detail::sign(v); });
+}
+
+template <typename T>
+Var<T> square(const Var<T>& x) {
+  return detail::unary("square", x, [](T v) { return v * v; }, [](T v, T) { return T(2) * v; });
+}
+
+template <typename T>
+Var<T> exp(const Var<T>& x) {
+  return detail::unary("exp", x, [](T v) { return std::exp(v); }, [](T, T y) { return y; });
+}
+
+// Defined for x > 0; x <= 0 gives -inf / NaN as std::log does.
+template <typename T>
+Var<T> log(const Var<T>& x) {
+  return detail::unary("log", x, [](T v) { return std::log(v); }, [](T v, T) { return T(1) / v; });
+}
+
+template <typename T>
+Var<T> tanh(const Var<T>& x) {
+  return detail::unary("tanh", x, [](T v) { return std::tanh(v); }, [](T, T y) { return T(1) - y * y; });
+}
+
+// Written so that exp never overflows: for v < 0 use e^v / (1 + e^v).
+template <typename T>
+Var<T> sigmoid(const Var<T>& x) {
+  auto f = [](T v) {
+    if (v >= 0) return T(1) / (T(1) + std::exp(-v));
+    T e = std::exp(v);
+    return e / (T(1) + e);
+  };
+  return detail::unary("sigmoid", x, f, [](T, T y) { return y * (T(1) - y); });
+}
+
+// y = x for x > 0, slope * x otherwise (slope 0 is ReLU).
+template <typename T>
+Var<T> leaky_relu(const Var<T>& x, typename Var<T>::scalar_type slope) {
+  return detail::unary(
+      "leaky_relu", x, [slope](T v) { return v > 0 ? v : slope * v; },
+      [slope](T v, T) { return v > 0 ? T(1) : slope; });
+}
+
+}  // namespace mg::ag

@@ -1,0 +1,92 @@
+#pragma once
+// Matrix products (Eigen GEMM on maps of the tensors' storage) and the broadcast bias add.
+#include "autograd/ops_elementwise.hpp"
+
+namespace mg::ag {
+
+namespace detail {
+template <typename T>
+using CMap = Eigen::Map<const RowMatrix<T>>;
+template <typename T>
+using MMap = Eigen::Map<RowMatrix<T>>;
+}  // namespace detail
+
+// [M,K] x [K,N] -> [M,N].  Backward: gA += gC B^T, gB += A^T gC.
+template <typename T>
+Var<T> matmul(const Var<T>& a, const Var<T>& b) {
+  detail::check_defined("matmul", a);
+  detail::check_defined("matmul", b);
+  const Shape &sa = a.shape(), &sb = b.shape();
+  if (sa.size() != 2 || sb.size() != 2 || sa[1] != sb[0])
+    throw Error(msg("matmul: shapes ", shape_str(sa), " and ", shape_str(sb), " do not chain ([M,K] x [K,N])"));
+  const int64_t M = sa[0], N = sb[1];
+  Tensor<T> c({M, N});
+  c.mat().noalias() = a.value().mat() * b.value().mat();
+  return make_result("matmul", std::move(c), {a, b}, [](Node<T>& n) {
+    auto g = n.grad.mat();
+    if (Tensor<T>* ga = n.grad_in(0)) ga->mat().noalias() += g * n.in(1).mat().transpose();
+    if (Tensor<T>* gb = n.grad_in(1)) gb->mat().noalias() += n.in(0).mat().transpose() * g;
+  });
+}
+
+// [B,M,K] x [B,K,N] -> [B,M,N], one GEMM per batch item; or [B,M,K] x [K,N] (one shared right
+// operand), which is a single [B*M,K] x [K,N] GEMM.
+template <typename T>
+Var<T> bmm(const Var<T>& a, const Var<T>& b) {
+  detail::check_defined("bmm", a);
+  detail::check_defined("bmm", b);
+  const Shape &sa = a.shape(), &sb = b.shape();
+  const bool shared = sb.size() == 2;
+  if (sa.size() != 3 || (sb.size() != 3 && !shared) || (!shared && sb[0] != sa[0]) || sb[sb.size() - 2] != sa[2])
+    throw Error(msg("bmm: shapes ", shape_str(sa), " and ", shape_str(sb),
+                    " do not chain ([B,M,K] x [B,K,N] or [B,M,K] x [K,N])"));
+  const int64_t B = sa[0], M = sa[1], K = sa[2], N = sb.back();
+  Tensor<T> c({B, M, N});
+  const T *ap = a.value().data(), *bp = b.value().data();
+  if (shared) {
+    c.mat(B * M, N).noalias() = detail::CMap<T>(ap, B * M, K) * detail::CMap<T>(bp, K, N);
+  } else {
+    for (int64_t i = 0; i < B; ++i)
+      detail::MMap<T>(c.data() + i * M * N, M, N).noalias() =
+          detail::CMap<T>(ap + i * M * K, M, K) * detail::CMap<T>(bp + i * K * N, K, N);
+  }
+  return make_result("bmm", std::move(c), {a, b}, [=](Node<T>& n) {
+    const T *ap = n.in(0).data(), *bp = n.in(1).data(), *g = n.grad.data();
+    Tensor<T>*ga = n.grad_in(0), *gb = n.grad_in(1);
+    if (shared) {
+      detail::CMap<T> G(g, B * M, N);
+      if (ga) ga->mat(B * M, K).noalias() += G * detail::CMap<T>(bp, K, N).transpose();
+      if (gb) gb->mat(K, N).noalias() += detail::CMap<T>(ap, B * M, K).transpose() * G;
+      return;
+    }
+    for (int64_t i = 0; i < B; ++i) {
+      detail::CMap<T> G(g + i * M * N, M, N);
+      if (ga)
+        detail::MMap<T>(ga->data() + i * M * K, M, K).noalias() +=
+            G * detail::CMap<T>(bp + i * K * N, K, N).transpose();
+      if (gb)
+        detail::MMap<T>(gb->data() + i * K * N, K, N).noalias() +=
+            detail::CMap<T>(ap + i * M * K, M, K).transpose() * G;
+    }
+  });
+}
+
+// x [..., C] + b [C] broadcast over every leading index.  Backward: gx += gy, gb += column sums of gy.
+template <typename T>
+Var<T> add_bias(const Var<T>& x, const Var<T>& b) {
+  detail::check_defined("add_bias", x);
+  detail::check_defined("add_bias", b);
+  const Shape &sx = x.shape(), &sb = b.shape();
+  if (sx.empty() || sb.size() != 1 || sb[0] != sx.back())
+    throw Error(msg("add_bias: shapes ", shape_str(sx), " and ", shape_str(sb), " do not match (x [..., C], b [C])"));
+  Tensor<T> y = x.value();
+  if (y.is_view()) y = y.clone();
+  y.mat().rowwise() += b.value().mat(1, sb[0]).row(0);
+  return make_result("add_bias", std::move(y), {x, b}, [](Node<T>& n) {
+    auto g = n.grad.mat();
+    if (Tensor<T>* gx = n.grad_in(0)) gx->mat() += g;
+    if (Tensor<T>* gb = n.grad_in(1)) gb->mat(1, gb->numel()) += g.colwise().sum();
+  });
+}
+
+}  // namespace mg::ag

@@ -1,0 +1,218 @@
+#pragma once
+// The reverse-mode engine: nodes, the tape, backward().
+//
+// A Node holds a value, its gradient (allocated on first use) and, for op results, the input nodes
+// and the closure computing the inputs' gradients. Every op result that needs a gradient is
+// appended to a thread_local tape in creation order, which is a topological order, so backward()
+// is a reverse walk. Leaves (parameters, constants) are never on the tape; their grads persist
+// across backward() calls until zeroed. Each backward closure ACCUMULATES (+=) into its inputs'
+// grads, so a value used twice receives the sum of both uses.
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include "autograd/error.hpp"
+#include "autograd/tensor.hpp"
+
+namespace mg::ag {
+
+namespace detail {
+inline std::atomic<int64_t>& live_counter() {
+  static std::atomic<int64_t> n{0};
+  return n;
+}
+inline int& no_grad_depth() {
+  thread_local int depth = 0;
+  return depth;
+}
+}  // namespace detail
+
+inline size_t live_nodes() { return size_t(detail::live_counter().load()); }
+inline bool grad_enabled() { return detail::no_grad_depth() == 0; }
+
+// While alive, ops record nothing and their results need no grad (evaluation, numeric gradients).
+class NoGrad {
+ public:
+  NoGrad() { ++detail::no_grad_depth(); }
+  ~NoGrad() { --detail::no_grad_depth(); }
+  NoGrad(const NoGrad&) = delete;
+  NoGrad& operator=(const NoGrad&) = delete;
+};
+
+template <typename T>
+struct Node {
+  using Ptr = std::shared_ptr<Node>;
+  Tensor<T> value;
+  Tensor<T> grad;  // empty until ensure_grad()
+  bool requires_grad = false;
+  bool on_tape = false;
+  const char* op = "constant";
+  std::vector<Ptr> inputs;
+  // Reads this->grad (and whatever it captured) and accumulates into the inputs' grads.
+  std::function<void(Node&)> backward;
+
+  Node() { ++detail::live_counter(); }
+  ~Node() { --detail::live_counter(); }
+  Node(const Node&) = delete;
+  Node& operator=(const Node&) = delete;
+
+  Tensor<T>& ensure_grad() {
+    if (grad.shape() != value.shape()) grad = Tensor<T>(value.shape());
+    return grad;
+  }
+  // The grad of input i to accumulate into, or nullptr when that input needs none.
+  Tensor<T>* grad_in(size_t i) { return inputs[i]->requires_grad ? &inputs[i]->ensure_grad() : nullptr; }
+  const Tensor<T>& in(size_t i) const { return inputs[i]->value; }
+};
+
+template <typename T>
+class Var {
+ public:
+  using scalar_type = T;  // lets scale(x, 0.5) deduce T from x alone
+  Var() = default;
+  explicit Var(typename Node<T>::Ptr n) : n_(std::move(n)) {}
+
+  const Tensor<T>& value() const { return node().value; }
+  Tensor<T>& value() { return node().value; }
+  // Same shape as value; zero on first access; accumulates over backward() calls.
+  Tensor<T>& grad() { return node().ensure_grad(); }
+  const Shape& shape() const { return node().value.shape(); }
+  int64_t numel() const { return node().value.numel(); }
+  bool requires_grad() const { return node().requires_grad; }
+  bool defined() const { return n_ != nullptr; }
+  const char* op_name() const { return node().op; }
+  void zero_grad() { node().ensure_grad().zero(); }
+
+  Node<T>& node() const {
+    if (!n_) throw Error("Var: use of a null handle");
+    return *n_;
+  }
+  const typename Node<T>::Ptr& ptr() const { return n_; }
+
+ private:
+  typename Node<T>::Ptr n_;
+};
+
+template <typename T>
+std::vector<typename Node<T>::Ptr>& tape() {
+  thread_local std::vector<typename Node<T>::Ptr> nodes;
+  return nodes;
+}
+template <typename T>
+size_t tape_size() {
+  return tape<T>().size();
+}
+template <typename T>
+void clear_tape() {
+  for (auto& n : tape<T>()) n->on_tape = false;
+  tape<T>().clear();
+}
+
+template <typename T>
+Var<T> parameter(Tensor<T> value) {
+  auto n = std::make_shared<Node<T>>();
+  n->value = std::move(value);
+  n->requires_grad = true;
+  n->op = "parameter";
+  return Var<T>(std::move(n));
+}
+// value and grad are typically views into a parameter arena and an arena of gradients.
+template <typename T>
+Var<T> parameter(Tensor<T> value, Tensor<T> grad) {
+  if (grad.shape() != value.shape())
+    throw Error(msg("parameter: value shape ", shape_str(value.shape()), " and grad shape ",
+                    shape_str(grad.shape()), " differ"));
+  auto v = parameter(std::move(value));
+  v.node().grad = std::move(grad);
+  return v;
+}
+template <typename T>
+Var<T> constant(Tensor<T> value) {
+  auto n = std::make_shared<Node<T>>();
+  n->value = std::move(value);
+  return Var<T>(std::move(n));
+}
+
+namespace detail {
+template <typename T>
+bool any_requires_grad(const std::vector<Var<T>>& inputs) {
+  if (!grad_enabled()) return false;
+  for (auto& v : inputs)
+    if (v.requires_grad()) return true;
+  return false;
+}
+}  // namespace detail
+
+// The one way a node gets on the tape. Ops inside autograd/ pass a closure over the Node (its
+// inputs' values, its own value and grad); when no input needs a grad, or under NoGrad, the
+// result is a plain constant and nothing is recorded.
+template <typename T, typename F>
+Var<T> make_result(const char* op, Tensor<T> value, const std::vector<Var<T>>& inputs, F&& backward) {
+  auto n = std::make_shared<Node<T>>();
+  n->value = std::move(value);
+  n->op = op;
+  if (detail::any_requires_grad(inputs)) {
+    n->requires_grad = true;
+    n->on_tape = true;
+    n->inputs.reserve(inputs.size());
+    for (auto& v : inputs) n->inputs.push_back(v.ptr());
+    n->backward = std::forward<F>(backward);
+    tape<T>().push_back(n);
+  }
+  return Var<T>(std::move(n));
+}
+
+// A custom op defined outside autograd/ (e.g. ChebConv in layers/). backward receives the
+// output's gradient and the inputs' gradients (nullptr where an input needs none) and must
+// ACCUMULATE into them; whatever else it needs it captures. An empty backward is allowed for
+// ops that cannot be differentiated: backward() then throws naming the op if a gradient
+// reaches it.
+template <typename T>
+using BackwardFn = std::function<void(const Tensor<T>& grad_out, const std::vector<Tensor<T>*>& grad_in)>;
+
+template <typename T>
+Var<T> record(const char* op_name, Tensor<T> value, std::vector<Var<T>> inputs, BackwardFn<T> backward) {
+  for (size_t i = 0; i < inputs.size(); ++i)
+    if (!inputs[i].defined()) throw Error(msg(op_name, ": input ", i, " is a null Var"));
+  std::function<void(Node<T>&)> fn;
+  if (backward)
+    fn = [bw = std::move(backward)](Node<T>& n) {
+      std::vector<Tensor<T>*> g(n.inputs.size());
+      for (size_t i = 0; i < g.size(); ++i) g[i] = n.grad_in(i);
+      bw(n.grad, g);
+    };
+  return make_result(op_name, std::move(value), inputs, std::move(fn));
+}
+
+// Seeds d loss / d loss = 1, walks the tape in reverse, then clears it. Consumed nodes drop their
+// inputs and closures, so activations are freed as soon as the caller drops its handles.
+template <typename T>
+void backward(const Var<T>& loss) {
+  Node<T>& root = loss.node();
+  if (root.value.numel() != 1)
+    throw Error(msg("backward: the loss must have one element, got shape ", shape_str(root.value.shape())));
+  if (!root.requires_grad) throw Error("backward: the loss does not depend on any parameter (or was computed under NoGrad)");
+  if (!root.inputs.empty() && !root.on_tape)
+    throw Error(msg("backward: the loss (op '", root.op, "') is no longer on the tape (already backpropagated or cleared)"));
+  root.ensure_grad()[0] += T(1);
+  auto& nodes = tape<T>();
+  try {
+    for (size_t k = nodes.size(); k-- > 0;) {
+      Node<T>& n = *nodes[k];
+      if (n.grad.shape() == n.value.shape() && n.value.numel() > 0 && !n.inputs.empty()) {
+        if (!n.backward) throw Error(msg("backward: op '", n.op, "' has no backward (it cannot be differentiated)"));
+        n.backward(n);
+      }
+      n.backward = nullptr;
+      n.inputs.clear();
+    }
+  } catch (...) {
+    clear_tape<T>();
+    throw;
+  }
+  clear_tape<T>();
+}
+
+}  // namespace mg::ag
