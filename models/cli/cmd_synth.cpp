@@ -1,0 +1,45 @@
+// meshgrad synth: the embedded ICT face model -> a FaceWareHouse-layout dataset (models/synth.hpp).
+#include <cstdio>
+
+#include "autograd/error.hpp"
+#include "models/cli/args.hpp"
+#include "models/synth.hpp"
+
+namespace {
+
+const char* kUsage =
+    "usage: meshgrad synth --out DIR [--identities N] [--expressions E] [--seed S] [--vertices T]\n"
+    "                      [--model ICT_DIR] [--threads T] [--quiet]\n"
+    "Writes DIR/Tester_{i}/Blendshape/shape_{j}.obj (i = 1..N, j = 0..E-1, shape_0 neutral) in\n"
+    "millimetres, and DIR/meta.json. Identities are random ICT identities (w ~ N(0,1) over all modes);\n"
+    "shape_j, j >= 1, is a fixed blendshape recipe transferred to each identity (docs/data.md).\n"
+    "  --identities N   default 20      --expressions E  default 10 (including the neutral)\n"
+    "  --seed S         default 1       --vertices T     decimate the template once to <= T vertices\n"
+    "  --model DIR      the ICT model folder (default: data/ict-face next to the binary's source tree)\n"
+    "  --threads T      OpenMP threads (does not change the output)\n";
+
+int run(int argc, char** argv) {
+  mg::cli::Args a(argc, argv, kUsage);
+  if (a.help()) return 0;
+  mg::data::SynthOptions o;
+  o.out = a.required("--out");
+  o.identities = int(a.get_int("--identities", o.identities));
+  o.expressions = int(a.get_int("--expressions", o.expressions));
+  long seed = a.get_int("--seed", 1);
+  if (seed < 0) throw mg::UsageError(mg::msg("meshgrad synth: --seed must be >= 0, got ", seed));
+  o.seed = uint64_t(seed);
+  o.vertices = int(a.get_int("--vertices", 0));
+  o.model_dir = a.get("--model", "");
+  o.threads = int(a.get_int("--threads", 0));
+  o.quiet = a.flag("--quiet");
+  a.finish();
+  auto r = mg::data::synthesize(o);
+  if (!o.quiet)
+    std::printf("wrote %d identities x %d expressions (%d vertices, %d faces) to %s in %.1fs\n", r.identities,
+                r.expressions, r.vertices, r.faces, o.out.c_str(), r.seconds);
+  return 0;
+}
+
+mg::cli::Command reg{"synth", "write a FaceWareHouse-layout dataset from the embedded ICT face model", run};
+
+}  // namespace

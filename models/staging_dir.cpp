@@ -1,0 +1,59 @@
+#include "models/staging_dir.hpp"
+
+#include <filesystem>
+#include <unistd.h>
+
+#include "autograd/error.hpp"
+
+namespace fs = std::filesystem;
+
+namespace mg::data {
+
+namespace {
+void check_replaceable(const std::string& dir, const std::string& marker) {
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) return;
+  if (!fs::is_directory(dir, ec)) throw Error(msg(dir, ": exists and is not a folder; choose another output path"));
+  if (fs::is_empty(dir, ec)) return;
+  if (!fs::exists(fs::path(dir) / marker, ec))
+    throw Error(msg(dir, ": exists and was not written by meshgrad (no ", marker, "); remove it or choose another output path"));
+}
+}  // namespace
+
+StagingDir::StagingDir(std::string final_dir, std::string marker) : final_(std::move(final_dir)), marker_(std::move(marker)) {
+  while (final_.size() > 1 && final_.back() == '/') final_.pop_back();
+  if (final_.empty()) throw Error("output folder: empty path");
+  check_replaceable(final_, marker_);
+  tmp_ = final_ + ".tmp-" + std::to_string(::getpid());
+  std::error_code ec;
+  fs::remove_all(tmp_, ec);  // a leftover of an earlier run of this very pid
+  fs::create_directories(tmp_, ec);
+  if (ec) throw Error(msg(tmp_, ": cannot create folder (", ec.message(), ")"));
+}
+
+StagingDir::~StagingDir() {
+  if (committed_) return;
+  std::error_code ec;
+  fs::remove_all(tmp_, ec);
+}
+
+void StagingDir::commit() {
+  check_replaceable(final_, marker_);  // it may have appeared while we were working
+  std::error_code ec;
+  std::string old;
+  if (fs::exists(final_, ec)) {
+    old = final_ + ".old-" + std::to_string(::getpid());
+    fs::remove_all(old, ec);
+    fs::rename(final_, old, ec);
+    if (ec) throw Error(msg(final_, ": cannot move the previous output aside (", ec.message(), ")"));
+  }
+  fs::rename(tmp_, final_, ec);
+  if (ec) {
+    if (!old.empty()) fs::rename(old, final_, ec);
+    throw Error(msg(final_, ": cannot rename ", tmp_, " into place (", ec.message(), ")"));
+  }
+  committed_ = true;
+  if (!old.empty()) fs::remove_all(old, ec);
+}
+
+}  // namespace mg::data
