@@ -47,6 +47,7 @@ struct Node {
   Tensor<T> value;
   Tensor<T> grad;  // empty until ensure_grad()
   bool requires_grad = false;
+  bool leaf = true;      // false for an op result that was recorded (it stays false after backward)
   bool on_tape = false;
   const char* op = "constant";
   std::vector<Ptr> inputs;
@@ -155,6 +156,7 @@ Var<T> make_result(const char* op, Tensor<T> value, const std::vector<Var<T>>& i
   n->op = op;
   if (detail::any_requires_grad(inputs)) {
     n->requires_grad = true;
+    n->leaf = false;
     n->on_tape = true;
     n->inputs.reserve(inputs.size());
     for (auto& v : inputs) n->inputs.push_back(v.ptr());
@@ -194,7 +196,7 @@ void backward(const Var<T>& loss) {
   if (root.value.numel() != 1)
     throw Error(msg("backward: the loss must have one element, got shape ", shape_str(root.value.shape())));
   if (!root.requires_grad) throw Error("backward: the loss does not depend on any parameter (or was computed under NoGrad)");
-  if (!root.inputs.empty() && !root.on_tape)
+  if (!root.leaf && !root.on_tape)
     throw Error(msg("backward: the loss (op '", root.op, "') is no longer on the tape (already backpropagated or cleared)"));
   root.ensure_grad()[0] += T(1);
   auto& nodes = tape<T>();

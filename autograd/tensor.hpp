@@ -5,7 +5,16 @@
 // non-owning view into memory owned elsewhere (a parameter arena). Copies follow std::vector:
 // copying an owning tensor copies its elements; copying a view copies the pointer (a view stays a
 // view of the same memory). clone() is always a deep, owning copy. Moves are free.
+// GCC 12 flags Eigen's AVX-512 transposes (_mm512_undefined_pd) as maybe-uninitialized under
+// -march=native; the warning is a known false positive inside the compiler's own intrinsics.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <Eigen/Dense>
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 #include <algorithm>
 #include <cstdint>
@@ -77,6 +86,7 @@ class Tensor {
     t.numel_ = checked_numel(t.shape_, "Tensor::view");
     if (!data && t.numel_) throw Error("Tensor::view: null data for a non-empty shape");
     t.data_ = data;
+    t.owning_ = false;
     return t;
   }
 
