@@ -12,7 +12,7 @@
 // Translation: the energy only sees differences, so one vertex per connected component is pinned
 // during the solve, and afterwards each component is shifted so that its centroid equals the
 // target neutral's component centroid plus the source pair's centroid displacement on that
-// component. Since the energy is translation invariant per component, this is exactly the
+// component (components of the face graph, numbered in order of their lowest vertex). Since the energy is translation invariant per component, this is exactly the
 // least-squares solution under that centroid constraint. Consequences: a neutral -> neutral pair
 // returns the target neutral; with source neutral = target neutral the source expression is
 // reproduced exactly.
@@ -30,7 +30,7 @@ namespace mg::mesh {
 // data builder can compute it once per expression and apply it to many identities.
 struct SourceGradients {
   std::vector<Eigen::Matrix3d> Q;       // #F deformation gradients Q_t (column-vector convention)
-  Eigen::RowVector3d centroid_shift;    // mean(source_deformed) − mean(source_neutral)
+  Vertices centroid_shift;              // #components by 3: mean(deformed) − mean(neutral) per component
 };
 
 // Q_t for every triangle.
@@ -59,16 +59,14 @@ class DeformationTransfer {
  private:
   int nv_ = 0, nf_ = 0;
   Faces F_;
-  std::vector<Eigen::Matrix3d> Winv_;              // #F: W_t⁻¹ of the target neutral
-  std::vector<int> component_;                     // #V: connected component of each vertex
-  std::vector<int> pinned_;                        // one pinned vertex per component
-  std::vector<Eigen::RowVector3d> target_centroid_;  // per component
-  std::vector<int> component_size_;
-  Vertices pinned_pos_;                            // positions of the pinned vertices (target neutral)
-  std::vector<int> unknown_of_;                    // (#V + #F) -> column in the reduced system, −1 if pinned
-  Eigen::SparseMatrix<double, Eigen::RowMajor> At_;  // reduced Aᵀ: unknowns by 3·#F
-  Eigen::SparseMatrix<double, Eigen::RowMajor> Ap_;  // 3·#F by #pinned, the pinned columns of A
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;  // factor of AᵀA (reduced)
+  std::vector<int> component_;      // #V: connected component of each vertex
+  Vertices target_centroid_;        // #components by 3
+  std::vector<int> pinned_;         // #components: the lowest vertex of each component
+  Vertices pinned_pos_;             // #components by 3: their target-neutral positions
+  std::vector<int> unknown_of_;     // #V + #F: column in the reduced system, −1 if pinned
+  Eigen::SparseMatrix<double, Eigen::RowMajor> At_;  // reduced Aᵀ: #unknowns by 3·#F
+  Eigen::SparseMatrix<double, Eigen::RowMajor> Ap_;  // 3·#F by #components: pinned columns of A
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;  // factor of the reduced AᵀA
 };
 
 }  // namespace mg::mesh

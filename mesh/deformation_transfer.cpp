@@ -1,0 +1,199 @@
+#include "mesh/deformation_transfer.hpp"
+
+#include <cmath>
+#include <numeric>
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+
+#include "autograd/error.hpp"
+
+namespace mg::mesh {
+namespace {
+
+void check_faces(const Faces& F, long nv, const char* who) {
+  if (F.rows() == 0) throw Error(msg(who, ": no faces"));
+  for (long f = 0; f < F.rows(); ++f)
+    for (int c = 0; c < 3; ++c)
+      if (F(f, c) < 0 || F(f, c) >= nv)
+        throw Error(msg(who, ": face ", f, " vertex ", c, " = ", F(f, c), " is out of range [0, ", nv, ")"));
+}
+
+// S&P §3 frame [v2−v1, v3−v1, v4−v1] with v4 − v1 = n/√‖n‖, n = (v2−v1)×(v3−v1): the 4th
+// vertex makes the affine map of a triangle a full 3x3 matrix, scaled so that it has length units.
+// Returns false for a zero-area triangle.
+bool triangle_frame(const Vertices& V, const Faces& F, long f, Eigen::Matrix3d& frame) {
+  const Eigen::Vector3d a = V.row(F(f, 0)).transpose(), b = V.row(F(f, 1)).transpose(), c = V.row(F(f, 2)).transpose();
+  const Eigen::Vector3d e1 = b - a, e2 = c - a, n = e1.cross(e2);
+  const double nn = n.norm();
+  // Relative threshold: a triangle whose area is round-off of its edge lengths is degenerate.
+  if (!(nn > 1e-14 * std::max(e1.squaredNorm(), e2.squaredNorm())) || !std::isfinite(nn)) return false;
+  frame.col(0) = e1;
+  frame.col(1) = e2;
+  frame.col(2) = n / std::sqrt(nn);
+  return true;
+}
+
+// Connected components of the face graph, numbered in order of their lowest vertex.
+int face_components(const Faces& F, int nv, std::vector<int>& comp) {
+  std::vector<int> parent(nv);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (long f = 0; f < F.rows(); ++f)
+    for (int c = 1; c < 3; ++c) {
+      int r0 = find(F(f, 0)), r1 = find(F(f, c));
+      if (r0 != r1) parent[std::max(r0, r1)] = std::min(r0, r1);  // root = lowest vertex
+    }
+  comp.assign(nv, -1);
+  std::vector<int> id_of_root(nv, -1);
+  int n = 0;
+  for (int v = 0; v < nv; ++v) {
+    int r = find(v);
+    if (id_of_root[r] < 0) id_of_root[r] = n++;
+    comp[v] = id_of_root[r];
+  }
+  return n;
+}
+
+Vertices component_centroids(const Vertices& V, const std::vector<int>& comp, int ncomp) {
+  Vertices c = Vertices::Zero(ncomp, 3);
+  Eigen::VectorXd count = Eigen::VectorXd::Zero(ncomp);
+  for (long v = 0; v < V.rows(); ++v) c.row(comp[v]) += V.row(v), count(comp[v]) += 1;
+  for (int k = 0; k < ncomp; ++k) c.row(k) /= count(k);
+  return c;
+}
+
+}  // namespace
+
+SourceGradients source_gradients(const Vertices& source_neutral, const Vertices& source_deformed, const Faces& F) {
+  const long nv = source_neutral.rows();
+  if (source_deformed.rows() != nv)
+    throw Error(msg("deformation transfer: source neutral has ", nv, " vertices, source deformed has ",
+                    source_deformed.rows()));
+  if (!source_neutral.allFinite() || !source_deformed.allFinite())
+    throw Error("deformation transfer: non-finite source vertex position");
+  check_faces(F, nv, "deformation transfer (source)");
+  SourceGradients out;
+  out.Q.resize(F.rows());
+  long bad = -1;
+#pragma omp parallel for schedule(static)
+  for (long f = 0; f < F.rows(); ++f) {
+    Eigen::Matrix3d V0, V1;
+    if (!triangle_frame(source_neutral, F, f, V0)) {
+#pragma omp critical
+      if (bad < 0 || f < bad) bad = f;
+      continue;
+    }
+    triangle_frame(source_deformed, F, f, V1);  // a collapsed deformed triangle is a valid target
+    out.Q[f] = V1 * V0.inverse();               // Q_t = Ṽ_t V_t⁻¹ (S&P eq. 2)
+  }
+  if (bad >= 0) throw Error(msg("deformation transfer: source neutral triangle ", bad, " has zero area"));
+  std::vector<int> comp;
+  const int ncomp = face_components(F, static_cast<int>(nv), comp);
+  out.centroid_shift = component_centroids(source_deformed, comp, ncomp) - component_centroids(source_neutral, comp, ncomp);
+  return out;
+}
+
+DeformationTransfer::DeformationTransfer(const Vertices& target_neutral, const Faces& F)
+    : nv_(static_cast<int>(target_neutral.rows())), nf_(static_cast<int>(F.rows())), F_(F) {
+  if (nv_ == 0) throw Error("deformation transfer: empty target mesh");
+  if (!target_neutral.allFinite()) throw Error("deformation transfer: non-finite target vertex position");
+  check_faces(F, nv_, "deformation transfer (target)");
+  std::vector<char> used(nv_, 0);
+  for (long f = 0; f < F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) used[F(f, c)] = 1;
+  for (int v = 0; v < nv_; ++v)
+    if (!used[v]) throw Error(msg("deformation transfer: vertex ", v, " is in no face (its position is undetermined)"));
+
+  const int ncomp = face_components(F, nv_, component_);
+  target_centroid_ = component_centroids(target_neutral, component_, ncomp);
+  pinned_.assign(ncomp, -1);
+  for (int v = 0; v < nv_; ++v)
+    if (pinned_[component_[v]] < 0) pinned_[component_[v]] = v;
+  pinned_pos_.resize(ncomp, 3);
+  for (int k = 0; k < ncomp; ++k) pinned_pos_.row(k) = target_neutral.row(pinned_[k]);
+
+  // Unknowns: the #V vertices, then one 4th vertex per triangle; pinned vertices leave the system.
+  unknown_of_.assign(nv_ + nf_, 0);
+  std::vector<int> pin_col(nv_, -1);
+  for (int k = 0; k < ncomp; ++k) pin_col[pinned_[k]] = k, unknown_of_[pinned_[k]] = -1;
+  int nu = 0;
+  for (int u = 0; u < nv_ + nf_; ++u)
+    if (unknown_of_[u] == 0) unknown_of_[u] = nu++;
+
+  // Row 3t+k of A: row k of W_t⁻ᵀ X_tᵀ, i.e. Σ_m M(k,m)(x_m' − x_a) with M = W_t⁻ᵀ and
+  // x_m' ∈ {x_b, x_c, x_d}; its right-hand side is row k of Q_tᵀ (S&P eq. 5 with W the target frame).
+  std::vector<Eigen::Triplet<double>> tr, tp;
+  tr.reserve(12 * size_t(nf_));
+  for (int f = 0; f < nf_; ++f) {
+    Eigen::Matrix3d W;
+    if (!triangle_frame(target_neutral, F, f, W))
+      throw Error(msg("deformation transfer: target neutral triangle ", f, " has zero area"));
+    const Eigen::Matrix3d M = W.inverse().transpose();
+    const int idx[4] = {F(f, 0), F(f, 1), F(f, 2), nv_ + f};
+    for (int k = 0; k < 3; ++k) {
+      const double coef[4] = {-(M(k, 0) + M(k, 1) + M(k, 2)), M(k, 0), M(k, 1), M(k, 2)};
+      for (int m = 0; m < 4; ++m) {
+        const int u = idx[m];
+        if (unknown_of_[u] >= 0)
+          tr.emplace_back(3 * f + k, unknown_of_[u], coef[m]);
+        else
+          tp.emplace_back(3 * f + k, pin_col[u], coef[m]);
+      }
+    }
+  }
+  Eigen::SparseMatrix<double> A(3 * nf_, nu);
+  A.setFromTriplets(tr.begin(), tr.end());
+  Ap_.resize(3 * nf_, ncomp);
+  Ap_.setFromTriplets(tp.begin(), tp.end());
+  At_ = A.transpose();
+  const Eigen::SparseMatrix<double> AtA = (At_ * A).pruned();
+  ldlt_.compute(AtA);
+  if (ldlt_.info() != Eigen::Success)
+    throw Error(msg("deformation transfer: factorising the ", nu, "-unknown normal matrix failed (Eigen info ",
+                    int(ldlt_.info()), ")"));
+}
+
+Vertices DeformationTransfer::transfer(const Vertices& source_neutral, const Vertices& source_deformed) const {
+  if (source_neutral.rows() != nv_)
+    throw Error(msg("deformation transfer: source has ", source_neutral.rows(), " vertices, target has ", nv_));
+  return transfer(source_gradients(source_neutral, source_deformed, F_));
+}
+
+Vertices DeformationTransfer::transfer(const SourceGradients& source) const {
+  const int ncomp = static_cast<int>(pinned_.size());
+  if (static_cast<int>(source.Q.size()) != nf_ || source.centroid_shift.rows() != ncomp)
+    throw Error(msg("deformation transfer: source gradients for ", source.Q.size(), " triangles / ",
+                    source.centroid_shift.rows(), " components, target has ", nf_, " / ", ncomp));
+  // Right-hand side C − A_p x_p, rows 3t..3t+2 = Q_tᵀ.
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> C(3 * nf_, 3);
+#pragma omp parallel for schedule(static)
+  for (int f = 0; f < nf_; ++f) C.middleRows<3>(3 * f) = source.Q[f].transpose();
+  C -= Ap_ * pinned_pos_;
+  // b = Aᵀ (C − A_p x_p), one row per unknown, each a fixed-order sum (deterministic).
+  const long nu = At_.rows();
+  Eigen::MatrixXd b(nu, 3);
+#pragma omp parallel for schedule(static)
+  for (long r = 0; r < nu; ++r) {
+    Eigen::RowVector3d s = Eigen::RowVector3d::Zero();
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(At_, r); it; ++it)
+      s += it.value() * C.row(it.col());
+    b.row(r) = s;
+  }
+  const Eigen::MatrixXd x = ldlt_.solve(b);
+  if (ldlt_.info() != Eigen::Success) throw Error("deformation transfer: back-solve failed");
+
+  Vertices out(nv_, 3);
+  for (int v = 0; v < nv_; ++v)
+    out.row(v) = unknown_of_[v] >= 0 ? Eigen::RowVector3d(x.row(unknown_of_[v])) : pinned_pos_.row(component_[v]);
+  // Per component: centroid = target centroid + the source's centroid displacement.
+  const Vertices shift = target_centroid_ + source.centroid_shift - component_centroids(out, component_, ncomp);
+  for (int v = 0; v < nv_; ++v) out.row(v) += shift.row(component_[v]);
+  if (!out.allFinite()) throw Error("deformation transfer: solution is not finite");
+  return out;
+}
+
+}  // namespace mg::mesh
