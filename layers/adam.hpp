@@ -1,0 +1,108 @@
+#pragma once
+// Adam (Kingma & Ba 2015) over a ParamStore, with parameter groups and the step-decay schedule of
+// SPEC §5 (lr 1e-4, x 0.6 every 10 epochs).
+//
+// Per parameter p with gradient g (weight decay wd as an L2 term, g <- g + wd p, like torch.optim.Adam):
+//   m <- b1 m + (1 - b1) g,   v <- b2 v + (1 - b2) g^2,   t <- t + 1
+//   p <- p - lr * (m / (1 - b1^t)) / (sqrt(v / (1 - b2^t)) + eps)
+// m and v are arenas laid out like the store's value arena. The step count t is kept PER PARAMETER:
+// a module frozen for some stages (set_trainable(prefix, false)) is neither updated nor counted, so
+// when it is unfrozen its bias correction starts afresh, exactly as a new optimiser for that stage.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "layers/param_store.hpp"
+
+namespace mg::nn {
+
+struct AdamConfig {
+  double lr = 1e-4;
+  double beta1 = 0.9, beta2 = 0.999, eps = 1e-8;
+  double weight_decay = 0.0;
+};
+
+// lr(epoch) = base_lr * gamma^floor(epoch / every), epochs counted from 0 (epochs 0..every-1 use base_lr).
+struct StepDecay {
+  double base_lr = 1e-4, gamma = 0.6;
+  int64_t every = 10;
+  double lr(int64_t epoch) const {
+    if (epoch < 0 || every <= 0) throw Error(msg("StepDecay: epoch ", epoch, " / every ", every, " must be >= 0 / > 0"));
+    return base_lr * std::pow(gamma, double(epoch / every));
+  }
+};
+
+template <typename T>
+class Adam {
+ public:
+  // The store is a shared handle: Adam keeps its own copy of it.
+  Adam(ParamStore<T> store, AdamConfig cfg) : store_(std::move(store)), cfg_(cfg) {
+    store_.allocate();
+    const int64_t n = store_.arena_size();
+    m_ = Tensor<T>(Shape{n});
+    v_ = Tensor<T>(Shape{n});
+    steps_.assign(store_.entries().size(), 0);
+    trainable_.assign(store_.entries().size(), true);
+  }
+
+  // Parameter groups by name prefix ("id.enc." freezes the identity encoder); returns how many matched.
+  size_t set_trainable(const std::string& prefix, bool on) {
+    size_t count = 0;
+    const auto& es = store_.entries();
+    for (size_t i = 0; i < es.size(); ++i)
+      if (es[i].name.compare(0, prefix.size(), prefix) == 0) {
+        trainable_[i] = on;
+        ++count;
+      }
+    if (count == 0) throw Error(msg("Adam: no parameter name starts with '", prefix, "'"));
+    return count;
+  }
+  bool trainable(size_t index) const { return trainable_.at(index); }
+
+  void set_lr(double lr) { cfg_.lr = lr; }
+  double lr() const { return cfg_.lr; }
+  const AdamConfig& config() const { return cfg_; }
+
+  // One update of every trainable parameter from its gradient in the store's grad arena.
+  void step() {
+    T* p = store_.values();
+    const T* g = store_.grads();
+    const auto& es = store_.entries();
+    for (size_t i = 0; i < es.size(); ++i) {
+      if (!trainable_[i]) continue;
+      const int64_t t = ++steps_[i];
+      const double bc1 = 1.0 - std::pow(cfg_.beta1, double(t)), bc2 = 1.0 - std::pow(cfg_.beta2, double(t));
+      const T b1 = T(cfg_.beta1), b2 = T(cfg_.beta2), wd = T(cfg_.weight_decay), eps = T(cfg_.eps);
+      const T step_size = T(cfg_.lr / bc1), inv_sqrt_bc2 = T(1.0 / std::sqrt(bc2));
+      const int64_t off = es[i].offset, n = es[i].numel;
+      T *pp = p + off, *mm = m_.data() + off, *vv = v_.data() + off;
+      const T* gg = g + off;
+#pragma omp parallel for simd schedule(static) if (n > 32768)
+      for (int64_t j = 0; j < n; ++j) {
+        const T gj = gg[j] + wd * pp[j];
+        mm[j] = b1 * mm[j] + (T(1) - b1) * gj;
+        vv[j] = b2 * vv[j] + (T(1) - b2) * gj * gj;
+        pp[j] -= step_size * mm[j] / (std::sqrt(vv[j]) * inv_sqrt_bc2 + eps);
+      }
+    }
+  }
+
+  // State, laid out like the store (for checkpoints).
+  Tensor<T>& m() { return m_; }
+  Tensor<T>& v() { return v_; }
+  const Tensor<T>& m() const { return m_; }
+  const Tensor<T>& v() const { return v_; }
+  std::vector<int64_t>& steps() { return steps_; }
+  const std::vector<int64_t>& steps() const { return steps_; }
+  ParamStore<T>& store() { return store_; }
+  const ParamStore<T>& store() const { return store_; }
+
+ private:
+  ParamStore<T> store_;
+  AdamConfig cfg_;
+  Tensor<T> m_, v_;
+  std::vector<int64_t> steps_;
+  std::vector<bool> trainable_;
+};
+
+}  // namespace mg::nn
