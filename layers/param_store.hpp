@@ -35,7 +35,7 @@ class ParamStore {
   class Param {
    public:
     Param() = default;
-    const Var<T>& var() const {
+    Var<T> var() const {
       if (!impl_) throw Error("Param: use of an unset parameter handle");
       impl_->allocate();
       return impl_->entries[index_].var;
@@ -81,7 +81,7 @@ class ParamStore {
       if (impl_->entries[i].name == name) return i;
     throw Error(msg("ParamStore: no parameter named '", name, "'"));
   }
-  const Var<T>& var(const std::string& name) const {
+  Var<T> var(const std::string& name) const {
     impl_->allocate();
     return impl_->entries[index(name)].var;
   }
