@@ -9,6 +9,23 @@ template <typename T>
 using CMap = Eigen::Map<const RowMatrix<T>>;
 template <typename T>
 using MMap = Eigen::Map<RowMatrix<T>>;
+
+// Eigen's GEMM starts OpenMP threads from ~1e5 multiply-adds on; for the small products of an MLP
+// that costs more than the product (27 ms instead of 2 ms per toy step on a loaded 2-core box).
+// Below this much work the coefficient-based product runs serially instead.
+inline constexpr double kGemmThreadedWork = double(1 << 21);
+
+// dst (+)= a * b
+template <typename D, typename A, typename B>
+void product(D&& dst, const A& a, const B& b, bool accumulate) {
+  if (double(a.rows()) * double(a.cols()) * double(b.cols()) < kGemmThreadedWork) {
+    if (accumulate) dst.noalias() += a.lazyProduct(b);
+    else dst.noalias() = a.lazyProduct(b);
+  } else {
+    if (accumulate) dst.noalias() += a * b;
+    else dst.noalias() = a * b;
+  }
+}
 }  // namespace detail
 
 // [M,K] x [K,N] -> [M,N].  Backward: gA += gC B^T, gB += A^T gC.
@@ -21,11 +38,11 @@ Var<T> matmul(const Var<T>& a, const Var<T>& b) {
     throw Error(msg("matmul: shapes ", shape_str(sa), " and ", shape_str(sb), " do not chain ([M,K] x [K,N])"));
   const int64_t M = sa[0], N = sb[1];
   Tensor<T> c({M, N});
-  c.mat().noalias() = a.value().mat() * b.value().mat();
+  detail::product(c.mat(), a.value().mat(), b.value().mat(), false);
   return make_result("matmul", std::move(c), {a, b}, [](Node<T>& n) {
     auto g = n.grad.mat();
-    if (Tensor<T>* ga = n.grad_in(0)) ga->mat().noalias() += g * n.in(1).mat().transpose();
-    if (Tensor<T>* gb = n.grad_in(1)) gb->mat().noalias() += n.in(0).mat().transpose() * g;
+    if (Tensor<T>* ga = n.grad_in(0)) detail::product(ga->mat(), g, n.in(1).mat().transpose(), true);
+    if (Tensor<T>* gb = n.grad_in(1)) detail::product(gb->mat(), n.in(0).mat().transpose(), g, true);
   });
 }
 
@@ -44,29 +61,29 @@ Var<T> bmm(const Var<T>& a, const Var<T>& b) {
   Tensor<T> c({B, M, N});
   const T *ap = a.value().data(), *bp = b.value().data();
   if (shared) {
-    c.mat(B * M, N).noalias() = detail::CMap<T>(ap, B * M, K) * detail::CMap<T>(bp, K, N);
+    detail::product(c.mat(B * M, N), detail::CMap<T>(ap, B * M, K), detail::CMap<T>(bp, K, N), false);
   } else {
     for (int64_t i = 0; i < B; ++i)
-      detail::MMap<T>(c.data() + i * M * N, M, N).noalias() =
-          detail::CMap<T>(ap + i * M * K, M, K) * detail::CMap<T>(bp + i * K * N, K, N);
+      detail::product(detail::MMap<T>(c.data() + i * M * N, M, N), detail::CMap<T>(ap + i * M * K, M, K),
+                      detail::CMap<T>(bp + i * K * N, K, N), false);
   }
   return make_result("bmm", std::move(c), {a, b}, [=](Node<T>& n) {
     const T *ap = n.in(0).data(), *bp = n.in(1).data(), *g = n.grad.data();
     Tensor<T>*ga = n.grad_in(0), *gb = n.grad_in(1);
     if (shared) {
       detail::CMap<T> G(g, B * M, N);
-      if (ga) ga->mat(B * M, K).noalias() += G * detail::CMap<T>(bp, K, N).transpose();
-      if (gb) gb->mat(K, N).noalias() += detail::CMap<T>(ap, B * M, K).transpose() * G;
+      if (ga) detail::product(ga->mat(B * M, K), G, detail::CMap<T>(bp, K, N).transpose(), true);
+      if (gb) detail::product(gb->mat(K, N), detail::CMap<T>(ap, B * M, K).transpose(), G, true);
       return;
     }
     for (int64_t i = 0; i < B; ++i) {
       detail::CMap<T> G(g + i * M * N, M, N);
       if (ga)
-        detail::MMap<T>(ga->data() + i * M * K, M, K).noalias() +=
-            G * detail::CMap<T>(bp + i * K * N, K, N).transpose();
+        detail::product(detail::MMap<T>(ga->data() + i * M * K, M, K), G,
+                        detail::CMap<T>(bp + i * K * N, K, N).transpose(), true);
       if (gb)
-        detail::MMap<T>(gb->data() + i * K * N, K, N).noalias() +=
-            detail::CMap<T>(ap + i * M * K, M, K).transpose() * G;
+        detail::product(detail::MMap<T>(gb->data() + i * K * N, K, N),
+                        detail::CMap<T>(ap + i * M * K, M, K).transpose(), G, true);
     }
   });
 }
