@@ -116,27 +116,33 @@ DeformationTransfer::DeformationTransfer(const Vertices& target_neutral, const F
   pinned_pos_.resize(ncomp, 3);
   for (int k = 0; k < ncomp; ++k) pinned_pos_.row(k) = target_neutral.row(pinned_[k]);
 
-  // Unknowns: the #V vertices, then one 4th vertex per triangle; pinned vertices leave the system.
-  unknown_of_.assign(nv_ + nf_, 0);
+  // Unknowns: the #V vertices minus the pinned ones. S&P also solve for a 4th vertex per target
+  // triangle, but it only enters its own triangle's rows and can be eliminated in closed form:
+  // with W_t = [E_t, n̂_t] and n̂_t ⟂ E_t, W_t⁻¹ = [E_t⁺; n̂_tᵀ/‖n̂_t‖²], the optimal 4th vertex zeroes
+  // the normal part, and what remains is Σ_t ‖E'_t E_t⁺ − Q_t P_t‖²_F with P_t the projector onto
+  // the triangle's plane — the same minimiser in #V unknowns instead of #V + #F (Botsch et al. 2006).
+  // Row 3t+k of A is row k of E_t⁺ᵀ E'_tᵀ = M(k,0)(x_b − x_a) + M(k,1)(x_c − x_a), M = E_t⁺ᵀ (3x2);
+  // its right-hand side is row k of Q_tᵀ (the part outside the plane is orthogonal to A's range, so
+  // Aᵀ removes it and P_t need not be formed).
+  unknown_of_.assign(nv_, 0);
   std::vector<int> pin_col(nv_, -1);
   for (int k = 0; k < ncomp; ++k) pin_col[pinned_[k]] = k, unknown_of_[pinned_[k]] = -1;
   int nu = 0;
-  for (int u = 0; u < nv_ + nf_; ++u)
-    if (unknown_of_[u] == 0) unknown_of_[u] = nu++;
+  for (int v = 0; v < nv_; ++v)
+    if (unknown_of_[v] == 0) unknown_of_[v] = nu++;
 
-  // Row 3t+k of A: row k of W_t⁻ᵀ X_tᵀ, i.e. Σ_m M(k,m)(x_m' − x_a) with M = W_t⁻ᵀ and
-  // x_m' ∈ {x_b, x_c, x_d}; its right-hand side is row k of Q_tᵀ (S&P eq. 5 with W the target frame).
   std::vector<Eigen::Triplet<double>> tr, tp;
-  tr.reserve(12 * size_t(nf_));
+  tr.reserve(9 * size_t(nf_));
   for (int f = 0; f < nf_; ++f) {
     Eigen::Matrix3d W;
     if (!triangle_frame(target_neutral, F, f, W))
       throw Error(msg("deformation transfer: target neutral triangle ", f, " has zero area"));
-    const Eigen::Matrix3d M = W.inverse().transpose();
-    const int idx[4] = {F(f, 0), F(f, 1), F(f, 2), nv_ + f};
+    const Eigen::Matrix<double, 3, 2> E = W.leftCols<2>();
+    const Eigen::Matrix<double, 3, 2> M = E * (E.transpose() * E).inverse();  // E⁺ᵀ
+    const int idx[3] = {F(f, 0), F(f, 1), F(f, 2)};
     for (int k = 0; k < 3; ++k) {
-      const double coef[4] = {-(M(k, 0) + M(k, 1) + M(k, 2)), M(k, 0), M(k, 1), M(k, 2)};
-      for (int m = 0; m < 4; ++m) {
+      const double coef[3] = {-(M(k, 0) + M(k, 1)), M(k, 0), M(k, 1)};
+      for (int m = 0; m < 3; ++m) {
         const int u = idx[m];
         if (unknown_of_[u] >= 0)
           tr.emplace_back(3 * f + k, unknown_of_[u], coef[m]);
@@ -147,9 +153,10 @@ DeformationTransfer::DeformationTransfer(const Vertices& target_neutral, const F
   }
   Eigen::SparseMatrix<double> A(3 * nf_, nu);
   A.setFromTriplets(tr.begin(), tr.end());
-  Ap_.resize(3 * nf_, ncomp);
-  Ap_.setFromTriplets(tp.begin(), tp.end());
+  Eigen::SparseMatrix<double, Eigen::RowMajor> Ap(3 * nf_, ncomp);
+  Ap.setFromTriplets(tp.begin(), tp.end());
   At_ = A.transpose();
+  pinned_rhs_ = At_ * (Ap * pinned_pos_);  // the pinned vertices' constant part of the right-hand side
   const Eigen::SparseMatrix<double> AtA = (At_ * A).pruned();
   ldlt_.compute(AtA);
   if (ldlt_.info() != Eigen::Success)
@@ -168,19 +175,15 @@ Vertices DeformationTransfer::transfer(const SourceGradients& source) const {
   if (static_cast<int>(source.Q.size()) != nf_ || source.centroid_shift.rows() != ncomp)
     throw Error(msg("deformation transfer: source gradients for ", source.Q.size(), " triangles / ",
                     source.centroid_shift.rows(), " components, target has ", nf_, " / ", ncomp));
-  // Right-hand side C − A_p x_p, rows 3t..3t+2 = Q_tᵀ.
-  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> C(3 * nf_, 3);
-#pragma omp parallel for schedule(static)
-  for (int f = 0; f < nf_; ++f) C.middleRows<3>(3 * f) = source.Q[f].transpose();
-  C -= Ap_ * pinned_pos_;
-  // b = Aᵀ (C − A_p x_p), one row per unknown, each a fixed-order sum (deterministic).
+  // b = Aᵀ C − Aᵀ A_p x_p, where row 3t+k of C is row k of Q_tᵀ (column k of Q_t). One row per
+  // unknown, each a fixed-order sum, so the result does not depend on the thread count.
   const long nu = At_.rows();
   Eigen::MatrixXd b(nu, 3);
 #pragma omp parallel for schedule(static)
   for (long r = 0; r < nu; ++r) {
-    Eigen::RowVector3d s = Eigen::RowVector3d::Zero();
+    Eigen::RowVector3d s = -pinned_rhs_.row(r);
     for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(At_, r); it; ++it)
-      s += it.value() * C.row(it.col());
+      s += it.value() * source.Q[it.col() / 3].col(it.col() % 3).transpose();
     b.row(r) = s;
   }
   const Eigen::MatrixXd x = ldlt_.solve(b);

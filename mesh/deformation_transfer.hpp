@@ -5,9 +5,10 @@
 // expression), where V_t = [v2−v1, v3−v1, v4−v1] and the 4th vertex v4 = v1 + n/√‖n‖,
 // n = (v2−v1)×(v3−v1) (S&P §3). Target: the deformed vertices x and one free 4th vertex per
 // triangle minimise Σ_t ‖X_t W_t⁻¹ − Q_t‖²_F (W_t the target neutral's frame; S&P eq. 5 with the
-// identity correspondence), a sparse linear least-squares problem in (#V + #F) unknowns whose
-// normal matrix depends only on the target neutral. It is factored once (SimplicialLDLT) in the
-// constructor; each transfer is one right-hand side (3 columns) and one back-solve.
+// identity correspondence, unweighted). The 4th vertices are eliminated in closed form (see the
+// .cpp), leaving a sparse least-squares problem in the #V vertices whose normal matrix depends
+// only on the target neutral. It is factored once (SimplicialLDLT) in the constructor; each
+// transfer is one right-hand side (3 columns) and one back-solve.
 //
 // Translation: the energy only sees differences, so one vertex per connected component is pinned
 // during the solve, and afterwards each component is shifted so that its centroid equals the
@@ -63,9 +64,9 @@ class DeformationTransfer {
   Vertices target_centroid_;        // #components by 3
   std::vector<int> pinned_;         // #components: the lowest vertex of each component
   Vertices pinned_pos_;             // #components by 3: their target-neutral positions
-  std::vector<int> unknown_of_;     // #V + #F: column in the reduced system, −1 if pinned
+  std::vector<int> unknown_of_;     // #V: column in the reduced system, −1 if pinned
   Eigen::SparseMatrix<double, Eigen::RowMajor> At_;  // reduced Aᵀ: #unknowns by 3·#F
-  Eigen::SparseMatrix<double, Eigen::RowMajor> Ap_;  // 3·#F by #components: pinned columns of A
+  Eigen::MatrixXd pinned_rhs_;                       // #unknowns by 3: Aᵀ A_p x_p (pinned columns of A)
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;  // factor of the reduced AᵀA
 };
 

@@ -53,7 +53,7 @@ TEST_CASE("metrics: E_sed is 0 for the mesh itself and for a uniformly scaled co
   W = 2.5 * V;
   W.rowwise() += Eigen::RowVector3d(4, -1, 7);
   const SpatialEdgeDifference sed = spatial_edge_difference(V, W, F);
-  CHECK(sed.sigma.cwiseAbs().maxCoeff() < 1e-14);
+  for (long v = 0; v < sed.sigma.size(); ++v) CHECK(std::abs(sed.sigma(v)) < 1e-14);
   CHECK(average_vertex_distance(V, W) > 1.0);  // E_avd does see the scaling
   W = V;
   W.col(0) += 0.5 * V.col(1);  // shear: edge lengths change non-uniformly

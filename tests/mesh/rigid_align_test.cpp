@@ -1,4 +1,5 @@
 // Kabsch / Umeyama: recover known motions, on all points and on a subset; the reflection guard.
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -21,6 +22,14 @@ Vertices random_points(int n, unsigned seed) {
   return X;
 }
 
+// Largest |coordinate difference|; a plain loop (GCC 12 reports a false maybe-uninitialized in
+// Eigen's AVX-512 reduction of a #V by 3 row-major array).
+double max_abs_diff(const Vertices& A, const Vertices& B) {
+  double m = 0.0;
+  for (long i = 0; i < A.size(); ++i) m = std::max(m, std::abs(A.data()[i] - B.data()[i]));
+  return m;
+}
+
 Eigen::Matrix3d known_rotation() {
   return Eigen::AngleAxisd(2.1, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
 }
@@ -37,7 +46,7 @@ TEST_CASE("rigid_align: recovers a known rotation and translation") {
   CHECK((T.R - truth.R).cwiseAbs().maxCoeff() < 1e-12);
   CHECK((T.t - truth.t).cwiseAbs().maxCoeff() < 1e-12);
   CHECK(T.s == 1.0);
-  CHECK((align_to(X, Y) - Y).cwiseAbs().maxCoeff() < 1e-12);
+  CHECK(max_abs_diff(align_to(X, Y), Y) < 1e-12);
 
   // With scale (Umeyama).
   truth.s = 2.5;
@@ -70,7 +79,7 @@ TEST_CASE("rigid_align: the reflection guard returns a proper rotation") {
   const RigidTransform T = rigid_align(X, mirrored);
   CHECK(T.R.determinant() == doctest::Approx(1.0).epsilon(1e-12));
   CHECK((T.R * T.R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-12);
-  CHECK((apply_rigid(T, X) - mirrored).norm() > 1e-2);  // a rotation cannot reproduce a mirror image
+  CHECK(max_abs_diff(apply_rigid(T, X), mirrored) > 1e-2);  // a rotation cannot reproduce a mirror image
 
   // Planar points: H has rank 2 and the SVD's third axis sign is arbitrary; without the guard
   // about half of all rotations would come back as reflections.
