@@ -10,7 +10,7 @@ pkgs=(cmake g++ make libeigen3-dev libopenmesh-dev nlohmann-json3-dev doctest-de
 for arg in "$@"; do
   case "$arg" in
     --bench) pkgs+=(libbenchmark-dev python3-torch python3-numpy libopenblas0-openmp libjemalloc2) ;;
-    --fuzz) pkgs+=(clang libclang-rt-dev) ;;
+    --fuzz) pkgs+=(clang libclang-rt-dev libomp-dev) ;;
     -h|--help) sed -n '2,7p' "$0"; exit 0 ;;
     *) echo "install-deps.sh: unknown option '$arg' (expected --bench or --fuzz)" >&2; exit 2 ;;
   esac
