@@ -63,7 +63,7 @@ Var<T> cheb_conv(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>&
   } else if (kind == BiasKind::PerVertex) {
     const T* bv = bias.value().data();
     T* yp = y.data();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (B * V * Fout >= kChebParallelMin)
     for (int64_t r = 0; r < B * V; ++r)
       for (int64_t o = 0; o < Fout; ++o) yp[r * Fout + o] += bv[r % V];
   }
@@ -85,7 +85,7 @@ Var<T> cheb_conv(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>&
       gin[2]->mat(1, Fout) += G.colwise().sum();
     } else if (kind == BiasKind::PerVertex && gin[2]) {
       T* gb = gin[2]->data();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (B * V * Fout >= kChebParallelMin)
       for (int64_t v = 0; v < V; ++v) {
         T s = 0;  // fixed order: mesh by mesh, channel by channel
         for (int64_t b = 0; b < B; ++b)

@@ -71,7 +71,7 @@ inline void row_product(const Csr<T>& L, int64_t v, const T* __restrict src, T* 
 template <typename T>
 void cheb_forward_step(const Csr<T>& L, const T* in, const T* prev, T* out, T a, const ChebLayout& lay) {
   const int64_t V = L.rows, B = lay.batch, F = lay.width;
-#pragma omp parallel
+#pragma omp parallel if (V * B * F >= kChebParallelMin)
   {
     std::vector<T> acc(size_t(B * F));
 #pragma omp for schedule(static)
@@ -96,7 +96,7 @@ void cheb_forward_step(const Csr<T>& L, const T* in, const T* prev, T* out, T a,
 template <typename T>
 void cheb_backward_step(const Csr<T>& Lt, const T* g_k, T* g_lower, T* g_lower2, T a, const ChebLayout& lay) {
   const int64_t V = Lt.rows, B = lay.batch, F = lay.width;
-#pragma omp parallel
+#pragma omp parallel if (V * B * F >= kChebParallelMin)
   {
     std::vector<T> acc(size_t(B * F));
 #pragma omp for schedule(static)
@@ -142,7 +142,7 @@ void cheb_backward(const ChebGraph<T>& g, T* gtcat, int64_t B, int64_t K, int64_
 
 template <typename T>
 void cheb_pack(const T* x, T* tcat, int64_t B, int64_t V, int64_t K, int64_t F) {
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (V * B * F >= kChebParallelMin)
   for (int64_t v = 0; v < V; ++v)
     for (int64_t b = 0; b < B; ++b)
       std::copy(x + (b * V + v) * F, x + (b * V + v + 1) * F, tcat + (v * B + b) * K * F);
@@ -150,7 +150,7 @@ void cheb_pack(const T* x, T* tcat, int64_t B, int64_t V, int64_t K, int64_t F) 
 
 template <typename T>
 void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int64_t F) {
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (V * B * F >= kChebParallelMin)
   for (int64_t v = 0; v < V; ++v)
     for (int64_t b = 0; b < B; ++b) {
       const T* __restrict s = gtcat + (v * B + b) * K * F;

@@ -20,6 +20,11 @@
 
 namespace mg::nn {
 
+// Below this many values per slot (V*B*F) a kernel runs on one thread: an OpenMP region costs
+// microseconds (milliseconds on a contended machine), more than the whole product of a tiny graph.
+// Either path computes every row identically, so the results do not depend on it.
+inline constexpr int64_t kChebParallelMin = 16384;
+
 // Where the rows of one Chebyshev slot live inside a [V][B][K][F]-style buffer: row v of mesh b is
 // `width` contiguous values at base + v * row_stride + b * run_stride.
 struct ChebLayout {

@@ -71,7 +71,8 @@ TEST_CASE("cheb kernels: forward and backward match the dense reference, batch 1
 TEST_CASE("cheb kernels: bit-identical across repeated runs and across 1 vs 2 threads") {
   Csr<float> L = test::small_mesh_graph(301, 200, 3).cast<float>();
   nn::ChebGraph<float> g(L);
-  const int64_t V = 301, F = 19, K = 3;
+  const int64_t V = 301, F = 64, K = 3;
+  static_assert(301 * 64 >= nn::kChebParallelMin, "the threaded path must run");
   for (int64_t B : {1, 2, 5}) {
     CAPTURE(B);
     auto x = test::random_values<float>(size_t(B * V * F), 21);
@@ -84,6 +85,8 @@ TEST_CASE("cheb kernels: bit-identical across repeated runs and across 1 vs 2 th
     CHECK(bit_identical(one.dx, again.dx));
     CHECK(bit_identical(one.tcat, two.tcat));
     CHECK(bit_identical(one.dx, two.dx));
+    CHECK(max_rel_diff(two.tcat, nn::reference::forward(L, x, B, K, F)) < 1e-5);
+    CHECK(max_rel_diff(two.dx, nn::reference::backward(L, grad, B, K, F)) < 1e-5);
     CHECK(bit_identical(two.tcat, two_again.tcat));
     CHECK(bit_identical(two.dx, two_again.dx));
   }
