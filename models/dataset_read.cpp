@@ -1,13 +1,13 @@
 #include "models/dataset_read.hpp"
 
 #include <cctype>
-#include <omp.h>
 
 #include "autograd/error.hpp"
 #include "autograd/progress.hpp"
 #include "mesh/decimate.hpp"
 #include "mesh/io.hpp"
 #include "mesh/topology.hpp"
+#include "models/parallel_items.hpp"
 
 namespace mg::data {
 
@@ -54,24 +54,12 @@ void read_dataset_meshes(FaceDataset& d, const DatasetOptions& o) {
     d.F = first.F;
   }
   d.V.assign(size_t(n), mesh::Vertices());
-  std::vector<std::string> errors(static_cast<size_t>(n));
   Progress progress("read " + d.layout, o.quiet);
-  int done = 0;
-  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
-#pragma omp parallel for schedule(static) num_threads(threads)
-  for (int k = 0; k < n; ++k) {
-    try {
-      mesh::Mesh m = k == 0 ? first : mesh::read_mesh(path(k));
-      if (k > 0) mesh::require_same_topology(first, path(0), m, path(k));
-      d.V[size_t(k)] = decimating ? mesh::apply_decimation(m.V, dec) : std::move(m.V);
-    } catch (const std::exception& e) {
-      errors[size_t(k)] = e.what();
-    }
-#pragma omp critical(read_progress)
-    progress.update(double(++done) / n, msg("mesh ", done, "/", n));
-  }
-  for (auto& e : errors)
-    if (!e.empty()) throw Error(e);  // the lowest failing item, whatever the thread count
+  for_each_item(n, o.threads, progress, "mesh", [&](int k) {
+    mesh::Mesh m = k == 0 ? first : mesh::read_mesh(path(k));
+    if (k > 0) mesh::require_same_topology(first, path(0), m, path(k));
+    d.V[size_t(k)] = decimating ? mesh::apply_decimation(m.V, dec) : std::move(m.V);
+  });
   progress.finish_line(msg(n, " meshes, ", d.original_vertices, " vertices",
                            decimating ? msg(" -> ", d.F.rows() ? dec.kept.size() : 0, " kept") : std::string()));
 }

@@ -1,7 +1,6 @@
 #include "models/synth.hpp"
 
 #include <filesystem>
-#include <omp.h>
 
 #include <nlohmann/json.hpp>
 
@@ -14,6 +13,7 @@
 #include "models/data_rng.hpp"
 #include "models/expression_recipes.hpp"
 #include "models/ict_model.hpp"
+#include "models/parallel_items.hpp"
 #include "models/staging_dir.hpp"
 
 namespace mg::data {
@@ -71,33 +71,17 @@ SynthResult synthesize(const SynthOptions& o) {
   }
 
   StagingDir out(o.out, "meta.json");
-  std::vector<std::string> errors(static_cast<size_t>(N));
-  int done = 0;
-  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
-#pragma omp parallel for schedule(static, 1) num_threads(threads)
-  for (int i = 0; i < N; ++i) {
-    try {
-      mesh::Mesh m{generic, F, {}};
-      for (int k = 0; k < K; ++k) m.V += weights[size_t(i)][size_t(k)] * model.identity[size_t(k)];
-      std::string dir = identity_dir(out.path(), i);
-      std::filesystem::create_directories(dir);
-      mesh::write_mesh(dir + "/shape_0.obj", m);
-      if (!sources.empty()) {
-        mesh::DeformationTransfer dt(m.V, F);  // factor once per identity, reuse for every expression
-        for (size_t j = 0; j < sources.size(); ++j)
-          mesh::write_mesh(dir + "/shape_" + std::to_string(j + 1) + ".obj", mesh::Mesh{dt.transfer(sources[j]), F, {}});
-      }
-    } catch (const std::exception& e) {
-      errors[size_t(i)] = msg("identity ", i + 1, ": ", e.what());
-    }
-#pragma omp critical(synth_progress)
-    {
-      ++done;
-      progress.update(double(done) / N, msg("identity ", done, "/", N));
-    }
-  }
-  for (auto& e : errors)
-    if (!e.empty()) throw Error(msg("synth: ", e));  // the lowest failing identity, whatever the threads
+  for_each_item(N, o.threads, progress, "identity", [&](int i) {
+    mesh::Mesh m{generic, F, {}};
+    for (int k = 0; k < K; ++k) m.V += weights[size_t(i)][size_t(k)] * model.identity[size_t(k)];
+    std::string dir = identity_dir(out.path(), i);
+    std::filesystem::create_directories(dir);
+    mesh::write_mesh(dir + "/shape_0.obj", m);
+    if (sources.empty()) return;
+    mesh::DeformationTransfer dt(m.V, F);  // factor once per identity, reuse for every expression
+    for (size_t j = 0; j < sources.size(); ++j)
+      mesh::write_mesh(dir + "/shape_" + std::to_string(j + 1) + ".obj", mesh::Mesh{dt.transfer(sources[j]), F, {}});
+  });
 
   nlohmann::json meta;
   meta["generator"] = "meshgrad synth";

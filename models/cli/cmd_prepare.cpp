@@ -1,0 +1,62 @@
+// meshgrad prepare: a dataset folder -> PREP (DR features, split, targets, augmentation, statistics).
+#include <cstdio>
+
+#include "autograd/error.hpp"
+#include "models/cli/args.hpp"
+#include "models/prepare.hpp"
+
+namespace {
+
+const char* kUsage =
+    "usage: meshgrad prepare --data DIR --layout fwh|coma --out PREP [--test-identities K] [--augment N]\n"
+    "                        [--vertices T] [--seed S] [--threads T] [--quiet]\n"
+    "                        [--coma-neutral SUBJECT=SEQUENCE/FRAME ...] [--coma-frame-step S]\n"
+    "Reads every mesh (one topology), splits identities (the last 10 %, at least 2, are test), builds\n"
+    "the reference (mean training neutral), the triplets (M, M_id, M_exp), the DR of every mesh, the\n"
+    "augmented identities and the normalisation statistics (training split only), and writes PREP\n"
+    "(manifest.json + .npy arrays; docs/data.md). Nothing is written under PREP if a step fails.\n"
+    "  --layout fwh   ROOT/Tester_i/Blendshape/shape_j.obj      --layout coma  ROOT/subject/sequence/frame.ply\n"
+    "  --test-identities K   the last K identities are test     --augment N    augmented identities (default 0)\n"
+    "  --vertices T   decimate the first mesh to <= T vertices and apply the same subset to all\n"
+    "  --seed S       augmentation draws (default 1)            --threads T    OpenMP threads\n"
+    "  --coma-neutral S=Q/F  subject S's identity mesh (default: first frame of its first sequence)\n";
+
+int run(int argc, char** argv) {
+  mg::cli::Args a(argc, argv, kUsage);
+  if (a.help()) return 0;
+  mg::data::PrepareOptions o;
+  for (int i = 1; i < argc; ++i) o.command_line.push_back(argv[i]);
+  o.data = a.required("--data");
+  o.layout = a.required("--layout");
+  o.out = a.required("--out");
+  if (o.layout != "fwh" && o.layout != "coma")
+    throw mg::UsageError(mg::msg("meshgrad prepare: --layout must be fwh or coma, got '", o.layout, "'"));
+  o.test_identities = int(a.get_int("--test-identities", -1));
+  if (a.has("--test-identities") && o.test_identities < 1)
+    throw mg::UsageError(mg::msg("meshgrad prepare: --test-identities must be >= 1, got ", o.test_identities));
+  o.augment = int(a.get_int("--augment", 0));
+  o.vertices = int(a.get_int("--vertices", 0));
+  long seed = a.get_int("--seed", 1);
+  if (seed < 0) throw mg::UsageError(mg::msg("meshgrad prepare: --seed must be >= 0, got ", seed));
+  o.seed = uint64_t(seed);
+  o.threads = int(a.get_int("--threads", 0));
+  o.quiet = a.flag("--quiet");
+  for (auto& v : a.get_all("--coma-neutral")) {
+    auto eq = v.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == v.size())
+      throw mg::UsageError(mg::msg("meshgrad prepare: --coma-neutral expects SUBJECT=SEQUENCE/FRAME, got '", v, "'"));
+    o.coma_neutral[v.substr(0, eq)] = v.substr(eq + 1);
+  }
+  o.coma_frame_step = int(a.get_int("--coma-frame-step", 1));
+  a.finish();
+  auto r = mg::data::prepare(o);
+  if (!o.quiet)
+    std::printf("prepared %d meshes of %d identities (%d train, %d test), %d vertices, %d augmented -> %s in %.1fs\n",
+                r.meshes, r.identities, r.train_identities, r.test_identities, r.vertices, r.augmented, o.out.c_str(),
+                r.seconds);
+  return 0;
+}
+
+mg::cli::Command reg{"prepare", "turn a fwh/coma dataset into DR features, split, targets and statistics", run};
+
+}  // namespace
