@@ -97,13 +97,23 @@ constexpr const char* descr_of() {
   else return "<i8";
 }
 
+// Converts n stored S values to T; returns the index of the first value T cannot hold (a NaN,
+// infinite or out-of-range float, or a too-large integer, read into an integer type), or -1.
+// static_cast alone would be undefined behaviour for those (found by tests/fuzz/fuzz_npy).
 template <typename S, typename T>
-void convert(const char* raw, int64_t n, T* out) {
+int64_t convert(const char* raw, int64_t n, T* out) {
   for (int64_t i = 0; i < n; ++i) {
     S s;
     std::memcpy(&s, raw + i * int64_t(sizeof(S)), sizeof(S));
+    if constexpr (std::is_integral_v<T> && std::is_floating_point_v<S>) {
+      // -2^63 and 2^63 are exact in floating point; the open upper bound keeps the cast defined.
+      if (!(s >= S(std::numeric_limits<T>::min()) && s < -S(std::numeric_limits<T>::min()))) return i;
+    } else if constexpr (std::is_integral_v<T> && sizeof(S) > sizeof(T)) {
+      if (s < S(std::numeric_limits<T>::min()) || s > S(std::numeric_limits<T>::max())) return i;
+    }
     out[i] = static_cast<T>(s);
   }
+  return -1;
 }
 
 }  // namespace
@@ -189,11 +199,17 @@ NpyArray<T> read_npy(const std::string& path) {
     int64_t m = std::min(chunk, n - i);
     size_t bytes = size_t(m * dtype_bytes(hd.dtype));
     if (std::fread(raw.data(), 1, bytes, f.get()) != bytes) throw Error(msg(path, ": read error in the data"));
+    int64_t bad = -1;
     switch (hd.dtype) {
-      case Dtype::f4: convert<float>(raw.data(), m, out.data.data() + i); break;
-      case Dtype::f8: convert<double>(raw.data(), m, out.data.data() + i); break;
-      case Dtype::i4: convert<int32_t>(raw.data(), m, out.data.data() + i); break;
-      case Dtype::i8: convert<int64_t>(raw.data(), m, out.data.data() + i); break;
+      case Dtype::f4: bad = convert<float>(raw.data(), m, out.data.data() + i); break;
+      case Dtype::f8: bad = convert<double>(raw.data(), m, out.data.data() + i); break;
+      case Dtype::i4: bad = convert<int32_t>(raw.data(), m, out.data.data() + i); break;
+      case Dtype::i8: bad = convert<int64_t>(raw.data(), m, out.data.data() + i); break;
+    }
+    if (bad >= 0) {
+      static const char* stored[] = {"<f4", "<f8", "<i4", "<i8"};
+      throw Error(msg(path, ": element ", i + bad, " (stored as '", stored[int(hd.dtype)], "') is NaN, infinite or out of ",
+                      "range for the requested '", descr_of<T>(), "'"));
     }
   }
   return out;

@@ -20,7 +20,8 @@ struct NpyArray {
 };
 
 // Reads PATH and converts the stored values to T (T = float, double, int32_t or int64_t).
-// Conversion follows static_cast (float64 -> float32 rounds; float -> int truncates).
+// Conversion follows static_cast (float64 -> float32 rounds; float -> int truncates); a value the
+// integer T cannot hold (NaN, infinite, out of range) is an mg::Error naming the element.
 template <typename T>
 NpyArray<T> read_npy(const std::string& path);
 
