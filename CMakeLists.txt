@@ -21,6 +21,10 @@ include(MeshgradDeps)
 include(MeshgradLayer)
 
 add_compile_options(-Wall -Wextra)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # GCC 12 reports false "may be used uninitialized" inside Eigen's AVX-512 kernels.
+  add_compile_options(-Wno-maybe-uninitialized)
+endif()
 # Checkpoints record the revision they were trained at.
 execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
                 OUTPUT_VARIABLE MESHGRAD_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
