@@ -1,0 +1,128 @@
+// ChebConv forward+backward time and the effective bandwidth of its sparse part on the ICT face
+// graph (V = 9409), and Linear forward+backward GFLOP/s. Writes the "layers" section of bench/RESULTS.md.
+//   build/bench/bench_layers [--reps N]     (build with -DMESHGRAD_BUILD_BENCH=ON; runs on 2 threads)
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "autograd/autograd.hpp"
+#include "layers/cheb_conv.hpp"
+#include "layers/linear.hpp"
+#include "mesh/graph.hpp"
+#include "mesh/io.hpp"
+#include "results_md.hpp"
+
+using namespace mg;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+template <typename F>
+double median_seconds(int reps, F&& f) {
+  f();  // warm-up (first touch, caches)
+  std::vector<double> t;
+  for (int r = 0; r < reps; ++r) {
+    auto a = Clock::now();
+    f();
+    t.push_back(std::chrono::duration<double>(Clock::now() - a).count());
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+// PERF-NOTES "noise": a fixed FMA loop on 1 and 2 threads; a ratio near 1 means the second core is gone.
+double two_thread_speedup() {
+  auto run = [](int threads) {
+    auto a = Clock::now();
+    double sink = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : sink)
+    {
+      double x = 1.0 + omp_get_thread_num() * 1e-9;
+      for (long i = 0; i < 40000000L / threads; ++i) x = x * 0.9999999 + 1e-9;
+      sink += x;
+    }
+    if (sink == 42) std::puts("");
+    return std::chrono::duration<double>(Clock::now() - a).count();
+  };
+  return run(1) / run(2);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int reps = 7;
+  for (int i = 1; i + 1 < argc; ++i)
+    if (std::string(argv[i]) == "--reps") reps = std::max(1, std::atoi(argv[i + 1]));
+  omp_set_num_threads(2);
+  const std::string obj = std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face/neutral.obj";
+  mesh::Mesh m = mesh::read_mesh(obj);
+  Csr<double> A = mesh::adjacency(int(m.V.rows()), m.F);
+  Csr<double> L = mesh::normalized_laplacian(A);
+  auto g = std::make_shared<const nn::ChebGraph<float>>(mesh::scaled_laplacian(L, mesh::lambda_max(L)).cast<float>());
+  const int64_t V = g->vertices(), nnz = g->op->nnz(), K = 3;
+  std::printf("graph: V = %lld, nnz = %lld (%.2f per row), symmetric %d\n", (long long)V, (long long)nnz,
+              double(nnz) / double(V), int(g->symmetric));
+
+  std::string md = "ChebConv K = 3 (F -> F), ICT face graph V = " + std::to_string(V) + " (nnz " + std::to_string(nnz) +
+                   "), float32, 2 threads, median of " + std::to_string(reps) + " runs.\n" +
+                   "Sparse part = cheb_forward + cheb_backward on preallocated buffers; effective bandwidth = the bytes "
+                   "it must move (13 passes over a V*B*F slot + 4 reads of the CSR arrays, neighbour gathers counted "
+                   "once) / time. Layer = the whole tape node forward + backward (GEMMs, bias, allocation).\n\n"
+                   "| F | B | sparse fwd+bwd ms | effective GB/s | layer fwd+bwd ms | 2-thread speedup check |\n"
+                   "|---|---|---|---|---|---|\n";
+  for (int64_t F : {64, 128})
+    for (int64_t B : {1, 16}) {
+      const double speedup = two_thread_speedup();
+      std::vector<float> tcat(size_t(V * B * K * F), 0.5f), gt(tcat.size(), 0.25f);
+      const double t_sparse = median_seconds(reps, [&] {
+        nn::cheb_forward(*g, tcat.data(), B, K, F);
+        nn::cheb_backward(*g, gt.data(), B, K, F);
+      });
+      const double slot = double(V * B * F) * sizeof(float);
+      const double csr = double(nnz) * (sizeof(int32_t) + sizeof(float)) + double(V + 1) * sizeof(int64_t);
+      const double gbs = (13.0 * slot + 4.0 * csr) / t_sparse / 1e9;
+
+      nn::ParamStore<float> store;
+      ag::Rng rng(1);
+      nn::ChebConv<float> conv(store, "bench.cheb", g, F, F, K, nn::BiasKind::PerChannel, rng);
+      ag::Var<float> x = ag::parameter(ag::randn<float>({B, V, F}, rng));
+      ag::Tensor<float> w = ag::randn<float>({B, V, F}, rng);
+      const double t_layer = median_seconds(reps, [&] {
+        ag::backward(ag::sum(ag::mul(conv(x), ag::constant(w))));
+      });
+      std::printf("F %3lld B %2lld: sparse %.3f ms (%.1f GB/s), layer %.3f ms, speedup check %.2f\n", (long long)F,
+                  (long long)B, 1e3 * t_sparse, gbs, 1e3 * t_layer, speedup);
+      char row[200];
+      std::snprintf(row, sizeof row, "| %lld | %lld | %.3f | %.1f | %.2f | %.2f |\n", (long long)F, (long long)B,
+                    1e3 * t_sparse, gbs, 1e3 * t_layer, speedup);
+      md += row;
+    }
+
+  md += "\nLinear forward + backward (3 GEMMs of 2*B*in*out FLOP each), float32, 2 threads:\n\n"
+        "| B | in | out | ms | GFLOP/s |\n|---|---|---|---|---|\n";
+  struct Shape3 { int64_t B, in, out; };
+  for (Shape3 s : {Shape3{16, 3 * 9409, 300}, Shape3{16, 300, 9 * 9409}, Shape3{256, 1024, 1024}}) {
+    nn::ParamStore<float> store;
+    ag::Rng rng(2);
+    nn::Linear<float> lin(store, "bench.dense", s.in, s.out, rng);
+    ag::Var<float> x = ag::parameter(ag::randn<float>({s.B, s.in}, rng));
+    ag::Tensor<float> w = ag::randn<float>({s.B, s.out}, rng);
+    const double t = median_seconds(reps, [&] { ag::backward(ag::sum(ag::mul(lin(x), ag::constant(w)))); });
+    const double gflops = 3.0 * 2.0 * double(s.B * s.in * s.out) / t / 1e9;
+    std::printf("Linear B %lld %lld -> %lld: %.3f ms, %.1f GFLOP/s\n", (long long)s.B, (long long)s.in,
+                (long long)s.out, 1e3 * t, gflops);
+    char row[200];
+    std::snprintf(row, sizeof row, "| %lld | %lld | %lld | %.3f | %.1f |\n", (long long)s.B, (long long)s.in,
+                  (long long)s.out, 1e3 * t, gflops);
+    md += row;
+  }
+  md += "\nMachine: " + bench::machine_description() + ". Command: `build/bench/bench_layers --reps " +
+        std::to_string(reps) + "`.\n";
+  bench::update_results_section(std::string(MESHGRAD_SOURCE_DIR) + "/bench/RESULTS.md", "layers", md);
+  return 0;
+}
