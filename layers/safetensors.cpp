@@ -5,6 +5,7 @@
 #include <cerrno>
 #include <cstring>
 #include <limits>
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -143,6 +144,14 @@ SafetensorsReader::SafetensorsReader(std::string path) : path_(std::move(path)) 
     ranges.push_back({ent.begin, ent.end});
     entries_.emplace(name, std::move(ent));
   }
+  // Loading a checkpoint holds all of its tensors in memory: refuse one that cannot fit before any
+  // caller allocates for it (only a huge, e.g. sparse, file gets here: offsets lie inside the file).
+  uint64_t total = 0;
+  for (auto& r : ranges) total += r.second - r.first;
+  const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
+  if (pages > 0 && page > 0 && double(total) > double(pages) * double(page))
+    throw Error(msg(path_, ": its tensors need ", double(total) / 1e9, " GB (", total, " bytes), more than this machine's ",
+                    double(pages) * double(page) / 1e9, " GB of memory"));
   std::sort(ranges.begin(), ranges.end());
   for (size_t i = 1; i < ranges.size(); ++i)
     if (ranges[i].first < ranges[i - 1].second) throw Error(msg(path_, ": tensors overlap in the data buffer"));
