@@ -1,0 +1,46 @@
+// meshgrad eval: paper Table 1 (E_avd, E_sed, E_id, E_exp) for trained runs and baselines, plus the
+// report with figures (models/evaluate.hpp, docs/evaluation.md).
+#include <cstdio>
+#include <sstream>
+
+#include "autograd/error.hpp"
+#include "models/cli/args.hpp"
+#include "models/evaluate.hpp"
+
+namespace {
+
+const char* kUsage =
+    "usage: meshgrad eval --run RUN [--run RUN2 ...] [--prep PREP] [--baselines bilinear,linear]\n"
+    "                     [--out DIR] [--figure-meshes N] [--quiet]\n"
+    "Evaluates every run (the first is the trained model, the others ablations, each labelled from its\n"
+    "config) and the baselines (fitted on the same training split with the first run's latent sizes) on\n"
+    "the test identities of PREP (default: the prep recorded in the first run). Writes DIR/metrics.json,\n"
+    "DIR/report.md and the figures (default DIR: RUN/eval). --baselines none skips the baselines.\n";
+
+int run(int argc, char** argv) {
+  mg::cli::Args a(argc, argv, kUsage);
+  if (a.help()) return 0;
+  mg::eval::EvalOptions o;
+  o.runs = a.get_all("--run");
+  o.prep = a.get("--prep", "");
+  const std::string b = a.get("--baselines", "bilinear,linear");
+  o.out = a.get("--out", "");
+  o.figure_meshes = int(a.get_int("--figure-meshes", 4));
+  o.quiet = a.flag("--quiet");
+  a.finish();
+  if (o.runs.empty()) throw mg::UsageError("eval: --run RUN is required");
+  if (o.figure_meshes < 1 || o.figure_meshes > 16) throw mg::UsageError("eval: --figure-meshes must be in 1..16");
+  if (b != "none") {
+    std::stringstream ss(b);
+    std::string item;
+    while (std::getline(ss, item, ','))
+      if (!item.empty()) o.baselines.push_back(item);
+  }
+  mg::eval::run_eval(o);
+  std::printf("%s/report.md\n", (o.out.empty() ? o.runs[0] + "/eval" : o.out).c_str());
+  return 0;
+}
+
+mg::cli::Command reg{"eval", "Table 1 metrics, baselines and report figures for trained runs", run};
+
+}  // namespace

@@ -1,0 +1,38 @@
+// meshgrad eval as a command: outputs, table against metrics.json, exit codes.
+#include <doctest/doctest.h>
+
+#include <sys/wait.h>
+
+#include "tests/models/eval_check.hpp"
+#include "tests/models/eval_fixture.hpp"
+
+
+TEST_CASE("cli: eval writes metrics.json, report.md and figures; the table matches the metrics") {
+  const std::string out = mg::test::models_tmp() + "/eval-cli";
+  REQUIRE_MESSAGE(mg::test::run_cli("eval --run " + mg::test::tiny_run() + " --prep " + mg::test::tiny_prep() +
+                                    " --baselines bilinear,linear --out " + out + " --figure-meshes 2 --quiet") == 0,
+                  mg::test::cli_log());
+  CHECK(mg::test::cli_log().find(out + "/report.md") != std::string::npos);  // prints the report's path
+  const auto metrics = nlohmann::json::parse(mg::test::slurp(out + "/metrics.json"));
+  const auto labels = mg::test::check_table_against_metrics(mg::test::slurp(out + "/report.md"), metrics);
+  CHECK(labels.size() == 4);  // Ours, Bilinear, Linear composite, FLAME
+  for (auto& [name, file] : metrics["figures"]["files"].items()) {
+    const std::string head = mg::test::slurp(out + "/" + file.get<std::string>()).substr(0, 8);
+    CHECK_MESSAGE(head == std::string("\x89PNG\r\n\x1a\n", 8), name);
+  }
+}
+
+TEST_CASE("cli: eval with a bad --run exits 1 naming the path; unknown option exits 2") {
+  const std::string bad = mg::test::models_tmp() + "/no-such-run";
+  int rc = mg::test::run_cli("eval --run " + bad + " --prep " + bad);
+  CHECK(WEXITSTATUS(rc) == 1);
+  CHECK(mg::test::cli_log().find(bad) != std::string::npos);
+  rc = mg::test::run_cli("eval --run " + bad + " --frobnicate 3");
+  CHECK(WEXITSTATUS(rc) == 2);
+  CHECK(mg::test::cli_log().find("--frobnicate") != std::string::npos);
+  rc = mg::test::run_cli("eval --run " + bad + " --baselines cubic");
+  CHECK(WEXITSTATUS(rc) == 2);
+  CHECK(mg::test::cli_log().find("cubic") != std::string::npos);
+  rc = mg::test::run_cli("eval --prep " + bad);
+  CHECK(WEXITSTATUS(rc) == 2);
+}
