@@ -1,0 +1,54 @@
+// meshgrad train: staged training of the disentangling model (models/train.hpp).
+#include <cstdio>
+
+#include "autograd/error.hpp"
+#include "models/cli/args.hpp"
+#include "models/train.hpp"
+
+namespace {
+
+const char* kUsage =
+    "usage: meshgrad train --prep PREP --config CONFIG.json --out RUN [--stage id|exp|fusion|e2e|ae|all]\n"
+    "                      [--resume] [--threads T] [--seed S] [--quiet]\n"
+    "Trains the stages of SPEC §5 (id, exp, fusion, e2e; the meshae variant: ae) on a prepared dataset.\n"
+    "Each stage writes RUN/<stage>/{last,best}.safetensors and log.jsonl and starts from the previous\n"
+    "stage's best; RUN/final.safetensors is the last stage's best (docs/model.md).\n"
+    "  --stage S    one stage, or all (default)\n"
+    "  --resume     continue interrupted stages from their last checkpoint (bit-identical result)\n"
+    "  --seed S     overrides train.seed of the config\n"
+    "  --threads T  OpenMP threads (0: default)\n";
+
+int run(int argc, char** argv) {
+  mg::cli::Args a(argc, argv, kUsage);
+  if (a.help()) return 0;
+  mg::model::TrainOptions o;
+  o.prep = a.required("--prep");
+  o.config_path = a.required("--config");
+  o.out = a.required("--out");
+  o.stage = a.get("--stage", "all");
+  o.resume = a.flag("--resume");
+  o.threads = int(a.get_int("--threads", 0));
+  if (a.has("--seed")) {
+    long s = a.get_int("--seed", 0);
+    if (s < 0) throw mg::UsageError(mg::msg("meshgrad train: --seed must be >= 0, got ", s));
+    o.has_seed = true;
+    o.seed = uint64_t(s);
+  }
+  o.quiet = a.flag("--quiet");
+  a.finish();
+  auto stages = mg::model::train(o);
+  if (!o.quiet)
+    for (auto& s : stages) {
+      std::printf("stage %-6s epochs %d  best val %.6g (epoch %d)  %.3f s/step", s.stage.c_str(), s.epochs, s.best_val,
+                  s.best_epoch, s.seconds_per_step);
+      for (auto& [k, v] : s.last_val)
+        if (k.find("_units") != std::string::npos) std::printf("  %s %.4g", k.c_str(), v);
+      std::printf("\n");
+    }
+  if (!o.quiet) std::printf("run: %s (model %s/final.safetensors)\n", o.out.c_str(), o.out.c_str());
+  return 0;
+}
+
+mg::cli::Command reg{"train", "train the disentangling model stage by stage (id, exp, fusion, e2e)", run};
+
+}  // namespace

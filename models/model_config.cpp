@@ -1,0 +1,166 @@
+#include "models/model_config.hpp"
+
+#include <fstream>
+#include <sstream>
+
+#include "autograd/error.hpp"
+#include "models/json_fields.hpp"
+
+namespace mg::model {
+
+const char* to_string(FeatureKind k) { return k == FeatureKind::DR ? "dr" : "euclidean"; }
+const char* to_string(Variant v) { return v == Variant::Disentangled ? "disentangled" : "meshae"; }
+
+std::vector<std::string> stage_names(const ModelConfig& m) {
+  if (m.variant == Variant::MeshAE) return {"ae"};
+  if (m.fusion) return {"id", "exp", "fusion", "e2e"};
+  return {"id", "exp", "e2e"};
+}
+
+namespace {
+
+std::vector<int> positive_list(JsonFields& f, const std::string& key, std::vector<int> fallback, bool allow_empty) {
+  auto v = f.get(key, fallback);
+  bool ok = allow_empty || !v.empty();
+  for (int c : v) ok = ok && c > 0;
+  f.check(ok, key, allow_empty ? "an array of positive integers" : "a non-empty array of positive integers");
+  return v;
+}
+
+int positive(JsonFields& f, const std::string& key, int fallback) {
+  int v = f.get(key, fallback);
+  f.check(v > 0, key, "a positive integer");
+  return v;
+}
+
+ModelConfig parse_model(JsonFields f) {
+  ModelConfig m;
+  std::string variant = f.get<std::string>("variant", "disentangled");
+  f.check(variant == "disentangled" || variant == "meshae", "variant", "\"disentangled\" or \"meshae\"");
+  m.variant = variant == "meshae" ? Variant::MeshAE : Variant::Disentangled;
+  std::string feat = f.get<std::string>("features", m.variant == Variant::MeshAE ? "euclidean" : "dr");
+  f.check(feat == "dr" || feat == "euclidean", "features", "\"dr\" or \"euclidean\"");
+  m.features = feat == "dr" ? FeatureKind::DR : FeatureKind::Euclidean;
+  m.fusion = f.get("fusion", m.variant == Variant::Disentangled);
+  f.check(!(m.fusion && m.variant == Variant::MeshAE), "fusion", "false for the meshae variant");
+  m.latent_id = positive(f, "latent_id", m.latent_id);
+  m.latent_exp = positive(f, "latent_exp", m.latent_exp);
+  m.latent_ae = positive(f, "latent_ae", m.latent_ae);
+  m.cheb_order = positive(f, "cheb_order", m.cheb_order);
+  m.enc_channels = positive_list(f, "enc_channels", m.enc_channels, false);
+  m.id_bottleneck = positive(f, "id_bottleneck", m.id_bottleneck);
+  m.exp_bottleneck = positive(f, "exp_bottleneck", m.exp_bottleneck);
+  m.hidden = positive(f, "hidden", m.hidden);
+  m.fusion_pre = positive_list(f, "fusion_pre", m.fusion_pre, false);
+  m.fusion_residual = f.get("fusion_residual", m.fusion_residual);
+  f.check(m.fusion_residual >= 0, "fusion_residual", "an integer >= 0");
+  m.fusion_post = positive_list(f, "fusion_post", m.fusion_post, true);
+  int64_t seed = f.get<int64_t>("init_seed", 1);
+  f.check(seed >= 0, "init_seed", "an integer >= 0");
+  m.init_seed = uint64_t(seed);
+  f.finish();
+  return m;
+}
+
+StageConfig parse_stage(JsonFields f, const StageConfig& d) {
+  StageConfig s;
+  s.epochs = f.get("epochs", d.epochs);
+  f.check(s.epochs >= 0, "epochs", "an integer >= 0");
+  s.lr = f.get("lr", d.lr);
+  f.check(s.lr > 0 && s.lr < 1, "lr", "a learning rate in (0, 1)");
+  s.gamma = f.get("gamma", d.gamma);
+  f.check(s.gamma > 0 && s.gamma <= 1, "gamma", "a decay factor in (0, 1]");
+  s.every = positive(f, "every", d.every);
+  s.batch = positive(f, "batch", d.batch);
+  f.finish();
+  return s;
+}
+
+TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
+  TrainConfig t;
+  int64_t seed = f.get<int64_t>("seed", 1);
+  f.check(seed >= 0, "seed", "an integer >= 0");
+  t.seed = uint64_t(seed);
+  StageConfig defaults;
+  defaults.batch = positive(f, "batch", 1);
+  t.validation_fraction = f.get("validation_fraction", t.validation_fraction);
+  f.check(t.validation_fraction > 0 && t.validation_fraction < 1, "validation_fraction", "a fraction in (0, 1)");
+  t.alpha_id_kld = f.get("alpha_id_kld", t.alpha_id_kld);
+  f.check(t.alpha_id_kld >= 0, "alpha_id_kld", "a number >= 0");
+  t.alpha_exp_kld = f.get("alpha_exp_kld", t.alpha_exp_kld);
+  f.check(t.alpha_exp_kld >= 0, "alpha_exp_kld", "a number >= 0");
+  std::string nf = f.get<std::string>("on_nonfinite", "stop");
+  f.check(nf == "stop" || nf == "skip", "on_nonfinite", "\"stop\" or \"skip\"");
+  t.skip_nonfinite = nf == "skip";
+  t.augmented = f.get("augmented", t.augmented);
+  {
+    auto a = f.section("adam");
+    t.beta1 = a.get("beta1", t.beta1);
+    a.check(t.beta1 >= 0 && t.beta1 < 1, "beta1", "a number in [0, 1)");
+    t.beta2 = a.get("beta2", t.beta2);
+    a.check(t.beta2 >= 0 && t.beta2 < 1, "beta2", "a number in [0, 1)");
+    t.eps = a.get("eps", t.eps);
+    a.check(t.eps > 0, "eps", "a positive number");
+    a.finish();
+  }
+  auto st = f.section("stages");
+  const auto names = stage_names(m);
+  for (auto& n : names) t.stages[n] = parse_stage(st.section(n), defaults);
+  // A stage of another variant is a mistake worth naming (e.g. "fusion" with fusion off).
+  st.finish();
+  f.finish();
+  return t;
+}
+
+}  // namespace
+
+Config parse_config(const nlohmann::json& j, const std::string& file) {
+  JsonFields root(j, file);
+  Config c;
+  c.model = parse_model(root.section("model"));
+  c.train = parse_train(root.section("train"), c.model);
+  root.get<std::string>("comment", "");  // free text for humans
+  root.finish();
+  return c;
+}
+
+Config load_config(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw UsageError(msg(path, ": cannot open the config file"));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::exception& e) {
+    throw UsageError(msg(path, ": not valid JSON (", e.what(), ")"));
+  }
+  return parse_config(j, path);
+}
+
+nlohmann::json to_json(const Config& c) {
+  const ModelConfig& m = c.model;
+  nlohmann::json model = {{"variant", to_string(m.variant)},   {"features", to_string(m.features)},
+                          {"fusion", m.fusion},                 {"latent_id", m.latent_id},
+                          {"latent_exp", m.latent_exp},         {"latent_ae", m.latent_ae},
+                          {"cheb_order", m.cheb_order},         {"enc_channels", m.enc_channels},
+                          {"id_bottleneck", m.id_bottleneck},   {"exp_bottleneck", m.exp_bottleneck},
+                          {"hidden", m.hidden},                 {"fusion_pre", m.fusion_pre},
+                          {"fusion_residual", m.fusion_residual}, {"fusion_post", m.fusion_post},
+                          {"init_seed", m.init_seed}};
+  const TrainConfig& t = c.train;
+  nlohmann::json stages = nlohmann::json::object();
+  for (auto& [name, s] : t.stages)
+    stages[name] = {{"epochs", s.epochs}, {"lr", s.lr}, {"gamma", s.gamma}, {"every", s.every}, {"batch", s.batch}};
+  nlohmann::json train = {{"seed", t.seed},
+                          {"validation_fraction", t.validation_fraction},
+                          {"alpha_id_kld", t.alpha_id_kld},
+                          {"alpha_exp_kld", t.alpha_exp_kld},
+                          {"on_nonfinite", t.skip_nonfinite ? "skip" : "stop"},
+                          {"augmented", t.augmented},
+                          {"adam", {{"beta1", t.beta1}, {"beta2", t.beta2}, {"eps", t.eps}}},
+                          {"stages", stages}};
+  return {{"model", model}, {"train", train}};
+}
+
+}  // namespace mg::model

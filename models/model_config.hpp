@@ -1,0 +1,81 @@
+#pragma once
+// The configuration of a model and its training (configs/*.json), one struct per section.
+// Every number of SPEC §4-§5 is here with the spec's value as the default; parse_config() reads
+// a JSON file strictly (JsonFields: unknown keys, wrong types and impossible values are
+// mg::UsageError naming the file and the dotted key), to_json() writes the resolved config that
+// a run directory keeps (RUN/config.json), so that parse_config(to_json(c)) == c.
+//
+//   {
+//     "model": { "variant": "disentangled" | "meshae", "features": "dr" | "euclidean",
+//                "fusion": true, "latent_id": 50, "latent_exp": 25, "latent_ae": 75,
+//                "cheb_order": 3, "enc_channels": [128, 64, 64, 64], "id_bottleneck": 3,
+//                "exp_bottleneck": 1, "hidden": 300, "fusion_pre": [256, 128],
+//                "fusion_residual": 3, "fusion_post": [64], "init_seed": 1 },
+//     "train": { "seed": 1, "batch": 1, "validation_fraction": 0.1, "alpha_id_kld": 1e-5,
+//                "alpha_exp_kld": 1e-5, "on_nonfinite": "stop" | "skip", "augmented": true,
+//                "adam": { "beta1": 0.9, "beta2": 0.999, "eps": 1e-8 },
+//                "stages": { "id": {"epochs": 50, "lr": 1e-4, "gamma": 0.6, "every": 10, "batch": 1}, "exp": ..., "fusion": ..., "e2e": ..., "ae": ... } }
+//   }
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace mg::model {
+
+enum class Variant { Disentangled, MeshAE };
+enum class FeatureKind { DR, Euclidean };
+
+struct ModelConfig {
+  Variant variant = Variant::Disentangled;
+  FeatureKind features = FeatureKind::DR;
+  bool fusion = true;  // false: G = Ḡ + D_id + D_exp (the "w/o fusion" ablation)
+  int latent_id = 50, latent_exp = 25, latent_ae = 75;
+  int cheb_order = 3;                          // K
+  std::vector<int> enc_channels{128, 64, 64, 64};  // ChebConv widths before the bottleneck ChebConv
+  int id_bottleneck = 3, exp_bottleneck = 1;   // channels of the last encoder ChebConv
+  int hidden = 300;                            // the dense layer around the latent
+  std::vector<int> fusion_pre{256, 128};       // ChebConv widths before the residual blocks
+  int fusion_residual = 3;                     // residual ChebConv blocks at width fusion_pre.back()
+  std::vector<int> fusion_post{64};            // widths after them (then -> d, tanh)
+  uint64_t init_seed = 1;                      // Glorot initialisation
+
+  int feature_dim() const { return features == FeatureKind::DR ? 9 : 3; }  // d
+};
+
+struct StageConfig {
+  int epochs = 50;
+  double lr = 1e-4, gamma = 0.6;
+  int every = 10;  // lr x gamma every `every` epochs
+  int batch = 1;
+};
+
+struct TrainConfig {
+  uint64_t seed = 1;
+  double validation_fraction = 0.1;  // of the training identities (at least 1), for "best"
+  double alpha_id_kld = 1e-5, alpha_exp_kld = 1e-5;
+  bool skip_nonfinite = false;  // "on_nonfinite": "stop" (default) or "skip"
+  bool augmented = true;        // the identity stage also trains on the augmented identities
+  double beta1 = 0.9, beta2 = 0.999, eps = 1e-8;
+  std::map<std::string, StageConfig> stages;  // by stage name, every stage of the variant present
+};
+
+struct Config {
+  ModelConfig model;
+  TrainConfig train;
+};
+
+// The stage names of a variant, in training order: disentangled: id, exp, fusion (when on), e2e;
+// meshae: ae.
+std::vector<std::string> stage_names(const ModelConfig& m);
+
+Config parse_config(const nlohmann::json& j, const std::string& file);
+Config load_config(const std::string& path);  // reads the file, then parse_config
+nlohmann::json to_json(const Config& c);
+
+const char* to_string(FeatureKind k);
+const char* to_string(Variant v);
+
+}  // namespace mg::model

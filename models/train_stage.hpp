@@ -1,0 +1,42 @@
+#pragma once
+// The pieces of one training stage that train.cpp strings together: the sample lists (which
+// prepared meshes / augmented identities a stage steps over and validates on), batch packing,
+// and the validation terms in normalised and un-normalised units.
+#include <map>
+#include <string>
+#include <vector>
+
+#include "models/dr_net.hpp"
+#include "models/feature_source.hpp"
+
+namespace mg::model {
+
+// A training sample: a prepared mesh (its triplet) or an augmented identity (G = G_id).
+struct Sample {
+  bool augmented = false;
+  int index = 0;  // mesh index, or augmented index
+};
+
+struct StageSamples {
+  std::vector<Sample> train, validation;
+};
+
+// train: the training meshes of the non-validation identities (+ the augmented identities for the
+// id stage when `augmented`); validation: every mesh of the validation identities.
+StageSamples stage_samples(const data::PreparedData& prep, Stage stage, const std::vector<int>& validation_ids,
+                           bool augmented);
+
+// Fills b.G, b.G_id, b.G_exp [n, V, d] with samples[order[first .. first+n)].
+void pack_batch(const FeatureSource& src, const std::vector<Sample>& samples, const std::vector<size_t>& order,
+                size_t first, size_t n, Batch<float>& b);
+
+// Ḡ repeated n times: [n, V, d].
+ag::Tensor<float> mean_face_batch(const FeatureSource& src, int64_t n);
+
+// The stage's terms on samples, decoded from mu (no sampling, no KL): "L_id", "L_exp", "L_rec",
+// "L_dis" as the stage uses them, each also as "<term>_units" (mean |difference| × per-feature scale,
+// i.e. in DR units or millimetres), and "objective" (the sum the stage selects "best" on).
+std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage stage, const FeatureSource& src,
+                                               const std::vector<Sample>& samples, int batch);
+
+}  // namespace mg::model

@@ -1,0 +1,120 @@
+// The full model's L_total (eq. 6, every term: L_rec through the fusion net, L_dis through both
+// branches twice, L_id, L_exp, both KL terms with a fixed eps) against central finite differences,
+// in double on a 16-vertex grid with small channel counts, for every parameter of the store.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "models/cheb_graph.hpp"
+#include "models/dr_net.hpp"
+#include "tests/models/grid_fixture.hpp"
+
+using namespace mg;
+using namespace mg::model;
+
+namespace {
+
+ModelConfig tiny_config(bool fusion, FeatureKind kind) {
+  ModelConfig c;
+  c.features = kind;
+  c.fusion = fusion;
+  c.latent_id = 3;
+  c.latent_exp = 2;
+  c.enc_channels = {3};
+  c.id_bottleneck = 2;
+  c.exp_bottleneck = 1;
+  c.hidden = 5;
+  c.fusion_pre = {4};
+  c.fusion_residual = 1;
+  c.fusion_post = {3};
+  return c;
+}
+
+ag::Tensor<double> rand_features(ag::Shape s, ag::Rng& rng) { return ag::rand_uniform<double>(s, -0.8, 0.8, rng); }
+
+// max over parameters of |analytic - numeric| / max(1, |a|, |n|) (the gradcheck.hpp formula).
+double check_model(const ModelConfig& cfg, Stage stage, int B) {
+  auto g = test::grid_mesh(4, 4);
+  auto graph = make_cheb_graph<double>(int(g.V.rows()), g.F);
+  TrainConfig tc;
+  tc.alpha_id_kld = 0.3;  // large, so that a wrong KL gradient cannot hide behind alpha = 1e-5
+  tc.alpha_exp_kld = 0.2;
+  DrNet<double> net(cfg, graph, tc);
+  const int64_t V = 16, d = cfg.feature_dim();
+  ag::Rng rng(7);
+  Batch<double> b;
+  b.G = rand_features({B, V, d}, rng);
+  b.G_id = rand_features({B, V, d}, rng);
+  b.G_exp = rand_features({B, V, d}, rng);
+  b.eps_id = ag::randn<double>({B, net.latent_id()}, rng);
+  if (net.latent_exp()) b.eps_exp = ag::randn<double>({B, net.latent_exp()}, rng);
+  auto mean_face = rand_features({B, V, d}, rng);
+
+  auto& store = net.store();
+  store.zero_grad();
+  auto L = net.losses(stage, b, mean_face);
+  ag::backward(L.L_total);
+  std::vector<double> analytic(store.grads(), store.grads() + store.arena_size());
+
+  ag::NoGrad ng;
+  double* p = store.values();
+  double worst = 0;
+  const double h = 1e-6;
+  size_t checked = 0;
+  for (size_t i = 0; i < store.entries().size(); ++i) {
+    const auto& e = store.entries()[i];
+    const bool trained = DrNet<double>::trainable_prefix(stage).empty() ||
+                         e.name.rfind(DrNet<double>::trainable_prefix(stage), 0) == 0;
+    if (!trained) continue;
+    for (int64_t j = 0; j < e.numel; ++j) {
+      double& x = p[e.offset + j];
+      const double saved = x;
+      x = saved + h;
+      const double fp = net.losses(stage, b, mean_face).L_total.value()[0];
+      x = saved - h;
+      const double fm = net.losses(stage, b, mean_face).L_total.value()[0];
+      x = saved;
+      const double num = (fp - fm) / (2 * h), an = analytic[size_t(e.offset + j)];
+      const double rel = std::abs(an - num) / std::max({1.0, std::abs(an), std::abs(num)});
+      if (rel > worst) {
+        worst = rel;
+        if (rel > 1e-5) MESSAGE(e.name << "[" << j << "]: analytic " << an << " numeric " << num);
+      }
+      ++checked;
+    }
+  }
+  CHECK(checked > 100);
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("models: gradient check of L_total (all terms, fusion on) against finite differences") {
+  CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::E2E, 2) < 1e-6);
+}
+
+TEST_CASE("models: gradient check of L_total without fusion, Euclidean features, and of the stage losses") {
+  CHECK(check_model(tiny_config(false, FeatureKind::Euclidean), Stage::E2E, 2) < 1e-6);
+  CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::Id, 2) < 1e-6);
+  CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::Exp, 1) < 1e-6);
+  CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::Fusion, 2) < 1e-6);
+  auto ae = tiny_config(false, FeatureKind::Euclidean);
+  ae.variant = Variant::MeshAE;
+  ae.latent_ae = 4;
+  CHECK(check_model(ae, Stage::AE, 2) < 1e-6);
+}
+
+TEST_CASE("models: parameters are named and laid out in one arena") {
+  auto g = test::grid_mesh(4, 4);
+  DrNet<float> net(tiny_config(true, FeatureKind::DR), make_cheb_graph<float>(16, g.F));
+  auto& s = net.store();
+  CHECK_NOTHROW(s.index("id.enc.cheb0.theta"));
+  CHECK_NOTHROW(s.index("exp.enc.logvar.weight"));
+  CHECK_NOTHROW(s.index("exp.dec.dense1.bias"));
+  CHECK(s.var("fusion.cheb0.bias").shape() == ag::Shape{16, 1});  // per-vertex bias in the fusion net
+  CHECK(s.var("id.enc.cheb0.bias").shape() == ag::Shape{3});      // per-channel elsewhere
+  CHECK(s.var("id.enc.cheb0.theta").shape() == ag::Shape{27, 3});  // K = 3 blocks of 9 inputs
+  CHECK(s.var("exp.enc.dense.weight").shape() == ag::Shape{16, 5});  // flatten V x 1 for the expression branch
+  CHECK(s.arena_size() >= s.num_parameters());
+}
