@@ -12,15 +12,17 @@
 
 namespace fuzz {
 
+// Held by a pointer that is never freed, so the exit handler still sees it after static destruction.
 inline const std::string& scratch() {
-  static const std::string dir = [] {
+  static const std::string* dir = [] {
     const char* t = std::getenv("TMPDIR");
     std::string tmpl = std::string(t && *t ? t : "/tmp") + "/meshgrad-fuzz-XXXXXX";
     if (!::mkdtemp(tmpl.data())) std::abort();
+    auto* d = new std::string(tmpl);
     std::atexit([] { std::error_code ec; std::filesystem::remove_all(scratch(), ec); });
-    return tmpl;
+    return d;
   }();
-  return dir;
+  return *dir;
 }
 
 inline std::string write_input(const std::string& name, const uint8_t* data, size_t size) {
