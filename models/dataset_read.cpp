@@ -56,7 +56,24 @@ void read_dataset_meshes(FaceDataset& d, const DatasetOptions& o) {
   d.V.assign(size_t(n), mesh::Vertices());
   Progress progress("read " + d.layout, o.quiet);
   for_each_item(n, o.threads, progress, "mesh", [&](int k) {
-    mesh::Mesh m = k == 0 ? first : mesh::read_mesh(path(k));
+    mesh::Mesh m;
+    if (k == 0) {
+      m = first;
+    } else {
+      // mesh::read_mesh goes through OpenMesh's IOManager, whose readers are process-wide
+      // singletons with per-read state: parallel reads crash. Parse one file at a time; the
+      // topology check and the decimation below still run in parallel.
+      std::string error;  // an exception must not leave a critical section
+#pragma omp critical(mg_openmesh_io)
+      {
+        try {
+          m = mesh::read_mesh(path(k));
+        } catch (const std::exception& e) {
+          error = e.what();
+        }
+      }
+      if (!error.empty()) throw Error(error);
+    }
     if (k > 0) mesh::require_same_topology(first, path(0), m, path(k));
     d.V[size_t(k)] = decimating ? mesh::apply_decimation(m.V, dec) : std::move(m.V);
   });
