@@ -76,7 +76,6 @@ bool run_round(const std::string& cfg, const std::string& run, bool resume, cons
     int status = 0;
     if (::waitpid(pid, &status, WNOHANG) == pid) {
       ::close(in);
-      INFO(mg::test::cli_log());
       REQUIRE_MESSAGE((WIFEXITED(status) && WEXITSTATUS(status) == 0), "train failed; see " << run << ".log");
       return false;
     }
