@@ -3,6 +3,7 @@
 // Writes the "transfer" section of bench/RESULTS.md.
 #include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <string>
 
 #include <omp.h>
@@ -71,6 +72,9 @@ int main() {
   const double factor_s = median_of(factor_t), grad_s = median_of(grad_t), solve_s = median_of(solve_t),
                pair_s = median_of(pair_t);
 
+  std::string load;  // the machine is shared: record how busy it was
+  std::getline(std::ifstream("/proc/loadavg"), load);
+  load = load.substr(0, load.find(' ', load.find(' ', load.find(' ') + 1) + 1));  // 1, 5, 15 min
   char body[1024];
   std::snprintf(body, sizeof body,
                 "Deformation transfer, ICT face (V = %ld, F = %ld), 2 threads, %d expressions onto one identity; "
@@ -80,10 +84,10 @@ int main() {
                 "| source gradients (once per expression) | %.2f ms | %.0f /s |\n"
                 "| transfer from precomputed gradients | %.2f ms | %.0f transfers/s |\n"
                 "| transfer from a source pair | %.2f ms | %.0f transfers/s |\n\n"
-                "Machine: %s. (checksum %.6g)\n",
+                "Machine: %s; load average %s (numbers scale with the load). Checksum %.6g.\n",
                 long(neutral.V.rows()), long(neutral.F.rows()), n_expr, 1e3 * factor_s, 1.0 / factor_s, 1e3 * grad_s,
                 1.0 / grad_s, 1e3 * solve_s, 1.0 / solve_s, 1e3 * pair_s, 1.0 / pair_s,
-                mg::bench::machine_description().c_str(), checksum);
+                mg::bench::machine_description().c_str(), load.c_str(), checksum);
   std::fputs(body, stdout);
   mg::bench::update_results_section("bench/RESULTS.md", "transfer", body);
   return 0;

@@ -21,17 +21,16 @@ void check_faces(const Faces& F, long nv, const char* who) {
 
 // S&P §3 frame [v2−v1, v3−v1, v4−v1] with v4 − v1 = n/√‖n‖, n = (v2−v1)×(v3−v1): the 4th
 // vertex makes the affine map of a triangle a full 3x3 matrix, scaled so that it has length units.
-// Returns false for a zero-area triangle.
+// Always fills frame (4th column 0 for a collapsed triangle); returns false if the triangle has
+// zero area, i.e. its area is round-off of its edge lengths.
 bool triangle_frame(const Vertices& V, const Faces& F, long f, Eigen::Matrix3d& frame) {
   const Eigen::Vector3d a = V.row(F(f, 0)).transpose(), b = V.row(F(f, 1)).transpose(), c = V.row(F(f, 2)).transpose();
   const Eigen::Vector3d e1 = b - a, e2 = c - a, n = e1.cross(e2);
   const double nn = n.norm();
-  // Relative threshold: a triangle whose area is round-off of its edge lengths is degenerate.
-  if (!(nn > 1e-14 * std::max(e1.squaredNorm(), e2.squaredNorm())) || !std::isfinite(nn)) return false;
   frame.col(0) = e1;
   frame.col(1) = e2;
-  frame.col(2) = n / std::sqrt(nn);
-  return true;
+  frame.col(2) = nn > 0.0 ? Eigen::Vector3d(n / std::sqrt(nn)) : Eigen::Vector3d::Zero();
+  return nn > 1e-14 * std::max(e1.squaredNorm(), e2.squaredNorm()) && std::isfinite(nn);
 }
 
 // Connected components of the face graph, numbered in order of their lowest vertex.

@@ -39,7 +39,7 @@ struct Ict {
 
 }  // namespace
 
-TEST_CASE("deformation_transfer: neutral->neutral returns the target; a rigid rotation rotates it") {
+TEST_CASE("deformation_transfer: neutral->neutral returns the target and a rigid rotation rotates it") {
   const Ict ict;
   const Vertices target = ict.person();
   const DeformationTransfer dt(target, ict.neutral.F);
@@ -62,7 +62,7 @@ TEST_CASE("deformation_transfer: neutral->neutral returns the target; a rigid ro
             .norm() < 1e-9 * d);
 }
 
-TEST_CASE("deformation_transfer: source = target reproduces the source expression; reuse is deterministic") {
+TEST_CASE("deformation_transfer: source = target reproduces the source expression and reuse is deterministic") {
   const Ict ict;
   const Faces& F = ict.neutral.F;
   const DeformationTransfer dt(ict.neutral.V, F);
@@ -105,6 +105,7 @@ TEST_CASE("deformation_transfer: bad input names the element") {
   flat.row(3) = 0.5 * (V.row(1) + V.row(2));  // triangle 1 collapses onto the diagonal
   CHECK_THROWS_WITH_AS(DeformationTransfer(flat, F), doctest::Contains("triangle 1 has zero area"), mg::Error);
   CHECK_THROWS_WITH_AS(dt.transfer(flat, V), doctest::Contains("source neutral triangle 1"), mg::Error);
+  CHECK(dt.transfer(V, flat).allFinite());  // a source expression may collapse a triangle
   Faces G = F;
   G(0, 2) = 4;
   CHECK_THROWS_WITH_AS(DeformationTransfer(V, G), doctest::Contains("face 0 vertex 2 = 4"), mg::Error);
