@@ -1,0 +1,62 @@
+// meshgrad dr encode|decode: one mesh to its deformation representation (SPEC §3) and back.
+#include <cstdio>
+#include <string>
+
+#include "autograd/error.hpp"
+#include "autograd/npy.hpp"
+#include "mesh/dr_decode.hpp"
+#include "mesh/dr_encode.hpp"
+#include "mesh/io.hpp"
+#include "mesh/topology.hpp"
+#include "models/cli/args.hpp"
+
+namespace {
+
+const char* kUsage =
+    "usage: meshgrad dr encode --ref R.obj --mesh M.obj --out M.npy [--no-normal-term]\n"
+    "       meshgrad dr decode --ref R.obj --dr M.npy --out M2.obj [--no-normal-term]\n"
+    "\n"
+    "encode: the DR of M relative to the reference R (same topology), a V x 9 float64 .npy:\n"
+    "        [S00-1, S01, S02, S11-1, S12, S22-1, theta*wx, theta*wy, theta*wz] per vertex.\n"
+    "decode: the mesh (R's faces) whose DR is the given V x 9 array, centroid at R's centroid.\n"
+    "Meshes: .obj, .off or .ply. --no-normal-term drops the normal term of SPEC §3 (both sides must agree).\n";
+
+int run(int argc, char** argv) {
+  if (argc >= 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
+  if (argc < 2) throw mg::UsageError(mg::msg("meshgrad dr: expected 'encode' or 'decode'\n", kUsage));
+  std::string sub = argv[1];
+  if (sub != "encode" && sub != "decode")
+    throw mg::UsageError(mg::msg("meshgrad dr: unknown subcommand '", sub, "' (expected 'encode' or 'decode')\n", kUsage));
+  mg::cli::Args a(argc - 1, argv + 1, kUsage);
+  if (a.help()) return 0;
+  std::string ref_path = a.required("--ref");
+  std::string in_path = a.required(sub == "encode" ? "--mesh" : "--dr");
+  std::string out_path = a.required("--out");
+  mg::mesh::DrOptions opt;
+  opt.normal_term = !a.flag("--no-normal-term");
+  a.finish();
+
+  mg::mesh::Mesh ref = mg::mesh::read_mesh(ref_path);
+  mg::mesh::DrReference dr = mg::mesh::make_dr_reference(ref.V, ref.F, opt);
+  if (sub == "encode") {
+    mg::mesh::Mesh m = mg::mesh::read_mesh(in_path);
+    mg::mesh::require_same_topology(ref, ref_path, m, in_path);
+    mg::mesh::Features f = mg::mesh::dr_encode(dr, m.V);
+    mg::write_npy(out_path, {f.rows(), f.cols()}, f.data());
+  } else {
+    auto f = mg::read_npy<double>(in_path, {ref.V.rows(), mg::mesh::kDrDims});
+    mg::mesh::Features feat = Eigen::Map<const mg::mesh::Features>(f.data.data(), ref.V.rows(), mg::mesh::kDrDims);
+    mg::mesh::Mesh out;
+    out.V = mg::mesh::DrDecoder(dr).decode(feat);
+    out.F = ref.F;
+    mg::mesh::write_mesh(out_path, out);
+  }
+  return 0;
+}
+
+mg::cli::Command reg{"dr", "deformation representation: encode a mesh to V x 9 .npy, decode back", run};
+
+}  // namespace

@@ -1,0 +1,91 @@
+// meshgrad dr encode/decode and mesh info, run as the binary (MESHGRAD_CLI).
+#include <doctest/doctest.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "autograd/npy.hpp"
+#include "mesh/io.hpp"
+
+namespace {
+
+struct Run {
+  int code;
+  std::string out;
+};
+
+Run run(const std::string& args) {
+  std::string cmd = std::string(MESHGRAD_CLI) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p);
+  std::string out;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+  int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+const std::string kRef = MESHGRAD_SOURCE_DIR "/data/ict-face/neutral.obj";
+
+std::string tmp(const std::string& name) { return "/tmp/meshgrad-drcli-" + std::to_string(::getpid()) + "-" + name; }
+
+}  // namespace
+
+TEST_CASE("cli dr: encode then decode an ICT expression round-trips within 1e-4 x diameter") {
+  using namespace mg::mesh;
+  Mesh ref = read_mesh(kRef);
+  auto expr = mg::read_npy<float>(MESHGRAD_SOURCE_DIR "/data/ict-face/expression.npy");
+  Mesh m = ref;
+  for (Eigen::Index i = 0; i < m.V.size(); ++i) m.V.data()[i] += expr.data[size_t(7 * m.V.size() + i)];
+  std::string mesh = tmp("m.obj"), dr = tmp("m.npy"), back = tmp("back.obj");
+  write_mesh(mesh, m);
+  Run e = run("dr encode --ref " + kRef + " --mesh " + mesh + " --out " + dr);
+  REQUIRE_MESSAGE(e.code == 0, e.out);
+  auto f = mg::read_npy<double>(dr);
+  CHECK(f.shape == std::vector<int64_t>{9409, 9});
+  Run d = run("dr decode --ref " + kRef + " --dr " + dr + " --out " + back);
+  REQUIRE_MESSAGE(d.code == 0, d.out);
+  Mesh b = read_mesh(back);
+  CHECK(b.F == ref.F);
+  Eigen::RowVector3d t = m.V.colwise().mean() - b.V.colwise().mean();
+  double diam = (ref.V.colwise().maxCoeff() - ref.V.colwise().minCoeff()).norm();
+  double err = ((b.V.rowwise() + t) - m.V).rowwise().norm().mean() / diam;
+  MESSAGE("CLI round trip E_avd / diameter = " << err);
+  CHECK(err < 1e-4);
+  for (auto& p : {mesh, dr, back}) std::remove(p.c_str());
+}
+
+TEST_CASE("cli dr: topology mismatch exits 1 naming both files; usage errors exit 2") {
+  std::string other = tmp("tri.obj");
+  FILE* f = std::fopen(other.c_str(), "w");
+  std::fputs("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", f);
+  std::fclose(f);
+  Run r = run("dr encode --ref " + kRef + " --mesh " + other + " --out " + tmp("x.npy"));
+  CHECK(r.code == 1);
+  CHECK(r.out.find("have different topology: vertex count 9409 vs 3") != std::string::npos);
+  CHECK(r.out.find(other) != std::string::npos);
+  CHECK(run("dr encode --ref " + kRef + " --out x.npy").code == 2);
+  CHECK(run("dr transcode --ref " + kRef).code == 2);
+  CHECK(run("dr decode --ref " + kRef + " --dr a.npy --out b.obj --bogus").code == 2);
+  Run missing = run("dr decode --ref " + kRef + " --dr " + tmp("none.npy") + " --out " + tmp("b.obj"));
+  CHECK(missing.code == 1);
+  CHECK(missing.out.find("none.npy: cannot open") != std::string::npos);
+  std::remove(other.c_str());
+}
+
+TEST_CASE("cli mesh info: counts, boundary loops and manifoldness of the ICT neutral") {
+  Run r = run("mesh info " + kRef);
+  REQUIRE_MESSAGE(r.code == 0, r.out);
+  CHECK(r.out.find("vertices        9409") != std::string::npos);
+  CHECK(r.out.find("faces           18460") != std::string::npos);
+  CHECK(r.out.find("boundary loops  4") != std::string::npos);
+  CHECK(r.out.find("manifold        yes") != std::string::npos);
+  CHECK(r.out.find("euler           -2") != std::string::npos);
+  CHECK(run("mesh info").code == 2);
+  CHECK(run("mesh info " + tmp("nope.obj")).code == 1);
+}
