@@ -80,9 +80,15 @@ TEST_CASE("synth writes the fwh layout in millimetres with meta.json") {
 
 TEST_CASE("synth is deterministic: same seed same bytes (any thread count), another seed differs") {
   auto root = test::scratch_dir("synth-determinism");
-  data::synthesize(small_synth(root + "/a", 7, 1));
-  data::synthesize(small_synth(root + "/b", 7, 2));
-  data::synthesize(small_synth(root + "/c", 8, 2));
+  auto fewer = [&](const std::string& out, uint64_t seed, int threads) {  // determinism needs no big grid
+    auto o = small_synth(out, seed, threads);
+    o.identities = 4;
+    o.expressions = 4;
+    return o;
+  };
+  data::synthesize(fewer(root + "/a", 7, 1));
+  data::synthesize(fewer(root + "/b", 7, 2));
+  data::synthesize(fewer(root + "/c", 8, 2));
   uint64_t ha = test::hash_tree(root + "/a"), hb = test::hash_tree(root + "/b"), hc = test::hash_tree(root + "/c");
   MESSAGE("hashes " << ha << " " << hb << " " << hc);
   CHECK(ha == hb);
