@@ -112,8 +112,18 @@ std::string render_report(const json& metrics) {
   }
 
   r << "## Configuration\n\n";
-  for (auto& m : methods)
-    r << "- **" << m.at("label").get<std::string>() << "** (`" << m.at("source").get<std::string>() << "`): " << config_line(m) << "\n";
+  auto epochs = [](const json& m) {
+    int n = 0;
+    for (auto& [name, s] : m.at("config").at("train").at("stages").items()) n += s.at("epochs").get<int>();
+    return n;
+  };
+  for (auto& m : methods) {
+    r << "- **" << m.at("label").get<std::string>() << "** (`" << m.at("source").get<std::string>() << "`): " << config_line(m);
+    if (m.at("kind") == "network" && ours.at("kind") == "network" && epochs(m) < epochs(ours))
+      r << " — trained with fewer epochs (" << epochs(m) << ") than " << ours.at("label").get<std::string>() << " ("
+        << epochs(ours) << "), so its row is not a like-for-like comparison";
+    r << "\n";
+  }
   r << "\n## Data\n\n";
   r << "- prepared data: `" << d.at("prep").get<std::string>() << "`, layout " << d.at("layout").get<std::string>() << "\n";
   r << "- " << d.at("identities").get<int>() << " identities x " << d.at("expressions").get<int>() << " expressions, "
