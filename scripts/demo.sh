@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The README's main command: install what is missing, build Release, run the main job on the
-# embedded data and print where its report is.
+# embedded data (synth -> prepare -> train all stages -> eval) and print where its report is.
 #   scripts/demo.sh [--out DIR]     (default: demo-out/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,6 +14,7 @@ while [ $# -gt 0 ]; do
   shift
 done
 
+start=$(date +%s)
 scripts/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j "$(nproc)" --target meshgrad_cli
@@ -21,6 +22,39 @@ mg=build/bin/meshgrad
 mkdir -p "$out"
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
 
-# Until the face model lands (issues 5-7), the main job is the engine's toy regression.
-"$mg" toy --out "$out/toy"
-echo "demo: report at $out/toy/report.md"
+# The embedded ICT face model at reduced resolution (docs/model.md: sizing of the demo).
+t0=$(date +%s)
+"$mg" synth --out "$out/synth" --identities 20 --expressions 10 --vertices 1000 --seed 1 --quiet
+"$mg" prepare --data "$out/synth" --layout fwh --out "$out/prep" --test-identities 2 --augment 40 --quiet
+t1=$(date +%s)
+"$mg" train --prep "$out/prep" --config configs/demo.json --out "$out/run"
+t2=$(date +%s)
+echo "demo: data $((t1 - t0)) s, training $((t2 - t1)) s"
+
+# Ablations (Table 1 rows) with about a third of the main run's epochs (configs/demo_*.json):
+# each is trained only if its estimated time (main training time x its share of the epochs) still
+# leaves ${eval_reserve}s for eval inside the 15-minute budget; skipped ones are named here and are
+# absent from the report's table.
+budget=${DEMO_BUDGET_SECONDS:-900} eval_reserve=120
+runs=(--run "$out/run")
+for ab in wo_fusion wo_dr wo_both meshae; do
+  est=$(( (t2 - t1) * 32 / 100 ))
+  if [ $(( $(date +%s) - start + est + eval_reserve )) -lt "$budget" ]; then
+    ta=$(date +%s)
+    "$mg" train --prep "$out/prep" --config "configs/demo_$ab.json" --out "$out/run_$ab" --quiet
+    echo "demo: ablation $ab trained in $(( $(date +%s) - ta )) s"
+    runs+=(--run "$out/run_$ab")
+  else
+    echo "demo: ablation $ab skipped (estimated ${est}s would exceed the ${budget}s budget)"
+  fi
+done
+
+if "$mg" eval --help >/dev/null 2>&1; then
+  "$mg" eval "${runs[@]}" --prep "$out/prep" --baselines bilinear,linear --out "$out/report"
+  echo "demo: report at $out/report/report.md"
+else
+  echo "demo: (meshgrad eval is not built yet; final validation losses per stage are in $out/run/<stage>/log.jsonl)"
+  for s in id exp fusion e2e; do tail -n 1 "$out/run/$s/log.jsonl" | cut -c 1-300; done
+fi
+echo "demo: trained model at $out/run/final.safetensors (run directory $out/run)"
+echo "demo: total $(( $(date +%s) - start )) s"
