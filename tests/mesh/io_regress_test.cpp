@@ -88,6 +88,24 @@ TEST_CASE("mesh: io regression: a PLY header without end_header is refused, not 
   CHECK(o.error.find("no end_header") != std::string::npos);
 }
 
+// fuzz_mesh timeout-140a7f89: the header ends with "end_header#": OpenMesh reads tokens and never sees
+// "end_header", so it loops as above; only the exact end_header line counts.
+TEST_CASE("mesh: io regression: a PLY header ending in 'end_header#' is refused, not an endless loop") {
+  TmpFile f("end-header-hash.ply", from_hex(
+      "706c790a666f726d61742062696e6172795f6c6974746c655f656e6469616e20312e300a656c656d656e742076657274"
+      "657820340a70726f706572747920666c6f617420780a70726f706572747920666c6f617420790a70726f706572747920"
+      "666c6f6174207a0a70726f7065727479207563686172207265640a70726f706572747920756368617220677265656e0a"
+      "70726f706572747920756368617220626c75650a656c656d656e74206661636520340a70726f7065727479206c697374"
+      "20756368617220696e74207665727465785f696e64696365730a656e645f686561646572230000000000000000000000"
+      "00c864320000803f0000000000000000c86432000000000000803f00000000c8643200000000000000000000803fc864"
+      "320300000000020001030000000000000000000100000003000000030100000002000000030000000300000000030000"
+      "0002000000"));
+  Outcome o = read_in_child(f.path);
+  REQUIRE_MESSAGE(o.finished, "read_mesh hung or crashed on a PLY ending in 'end_header#'");
+  CHECK(o.error.find(f.path) != std::string::npos);
+  CHECK(o.error.find("no end_header") != std::string::npos);
+}
+
 TEST_CASE("mesh: io regression: PLY counts larger than the file can hold are refused before OpenMesh reserves them") {
   const std::string head =
       "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty float y\n"
