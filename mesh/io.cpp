@@ -239,8 +239,14 @@ void ply_counts(const std::string& path, long& nv, long& nf) {
   std::string line;
   nv = nf = -1;
   if (!std::getline(in, line) || line.rfind("ply", 0) != 0) throw Error(msg(path, ": not a PLY file (no 'ply' magic)"));
-  bool ended = false;  // OpenMesh's PLY reader loops forever on a header without end_header (fuzz_mesh)
-  while (std::getline(in, line) && !(ended = line.rfind("end_header", 0) == 0)) {
+  // OpenMesh's PLY header parser loops forever when its token stream never yields "end_header"
+  // (fuzz_mesh: a damaged "!nd_header", and "end_header#"): require that exact line first.
+  bool ended = false;
+  auto is_end = [](std::string l) {
+    while (!l.empty() && std::isspace(static_cast<unsigned char>(l.back()))) l.pop_back();
+    return l == "end_header";
+  };
+  while (std::getline(in, line) && !(ended = is_end(line))) {
     std::istringstream ls(line);
     std::string w, what;
     long n = -1;

@@ -22,6 +22,9 @@ mg=build/bin/meshgrad
 mkdir -p "$out"
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
 
+# The engine on its own first: a small MLP on a toy regression, printing the falling loss (seconds).
+"$mg" toy --out "$out/toy"
+
 # The embedded ICT face model at reduced resolution (docs/model.md: sizing of the demo).
 t0=$(date +%s)
 "$mg" synth --out "$out/synth" --identities 20 --expressions 10 --vertices 1000 --seed 1 --quiet

@@ -104,7 +104,8 @@ TEST_CASE("bad input: the manifest covers every file of tests/data/bad and nothi
 }
 
 TEST_CASE("bad input: each reader refuses its file with a message naming the file and the problem") {
-  for (auto& [name, want] : manifest().items()) {
+  const auto m = manifest();  // keep it alive: items() of a temporary dangles inside the loop
+  for (auto& [name, want] : m.items()) {
     CAPTURE(name);
     const std::string got = read_with_its_reader(name);
     REQUIRE_MESSAGE(!got.empty(), name << " was accepted");
@@ -115,7 +116,8 @@ TEST_CASE("bad input: each reader refuses its file with a message naming the fil
 }
 
 TEST_CASE("bad input: the CLI exits 1 on a bad mesh and 2 on a bad config, with the reader's message") {
-  for (auto& [name, want] : manifest().items()) {
+  const auto m = manifest();  // keep it alive: items() of a temporary dangles inside the loop
+  for (auto& [name, want] : m.items()) {
     const std::string ext = ext_of(name), path = kBad + "/" + name;
     CAPTURE(name);
     if (ext == "obj" || ext == "ply" || ext == "off") {
