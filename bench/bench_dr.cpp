@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -60,7 +61,7 @@ int main() {
   double t_fact = std::chrono::duration<double>(Clock::now() - t0).count();
 
   std::string table = "| threads | encode meshes/s | decode meshes/s | 2-thread spin check (rate 2T / 1T) |\n|---|---|---|---|\n";
-  std::vector<Features> feats(size_t(n));
+  std::vector<Features> feats(static_cast<size_t>(n));
   for (int threads : {1, 2}) {
     double spin = spin_rate(2) / spin_rate(1);
     omp_set_num_threads(threads);
@@ -89,6 +90,10 @@ int main() {
                      mg::bench::machine_description() +
                      "\n\nCommand: `cmake -B build -DMESHGRAD_BUILD_BENCH=ON && cmake --build build --target bench_dr && "
                      "build/bench/bench_dr`\n";
+  std::string load;
+  std::getline(std::ifstream("/proc/loadavg"), load);
+  body += "\nLoad average at the end of the run (shared machine; a 2T/1T spin ratio well below 2 or a load above\n"
+          "2 means the 2-thread row measured the scheduler, not the code): `" + load + "`\n";
   std::printf("%s", setup);
   mg::bench::update_results_section(std::string(MESHGRAD_SOURCE_DIR) + "/bench/RESULTS.md", "dr", body);
   return 0;
