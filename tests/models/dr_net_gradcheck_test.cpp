@@ -90,11 +90,11 @@ double check_model(const ModelConfig& cfg, Stage stage, int B) {
 
 }  // namespace
 
-TEST_CASE("models: gradient check of L_total (all terms, fusion on) against finite differences") {
+TEST_CASE("models: gradient check of L_total with every term and fusion against finite differences") {
   CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::E2E, 2) < 1e-6);
 }
 
-TEST_CASE("models: gradient check of L_total without fusion, Euclidean features, and of the stage losses") {
+TEST_CASE("models: gradient check of L_total without fusion on Euclidean features and of each stage loss") {
   CHECK(check_model(tiny_config(false, FeatureKind::Euclidean), Stage::E2E, 2) < 1e-6);
   CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::Id, 2) < 1e-6);
   CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::Exp, 1) < 1e-6);

@@ -1,6 +1,6 @@
 #pragma once
 // A tiny prepared dataset for the training tests, made once per test binary with the real
-// commands: meshgrad synth (8 identities x 5 expressions, ~300 vertices) + meshgrad prepare
+// commands: meshgrad synth (14 identities x 5 expressions, ~300 vertices) + meshgrad prepare
 // (2 test identities, 8 augmented), and a small-channel config writer.
 #include <unistd.h>
 
@@ -37,7 +37,7 @@ inline std::string cli_log() {
 inline const std::string& tiny_prep() {
   static const std::string prep = [] {
     const std::string root = models_tmp();
-    REQUIRE(run_cli("synth --out " + root + "/synth --identities 8 --expressions 5 --vertices 300 --seed 3 --quiet") == 0);
+    REQUIRE(run_cli("synth --out " + root + "/synth --identities 14 --expressions 5 --vertices 300 --seed 3 --quiet") == 0);
     REQUIRE(run_cli("prepare --data " + root + "/synth --layout fwh --out " + root + "/prep --test-identities 2 --augment 8 --quiet") == 0);
     return root + "/prep";
   }();

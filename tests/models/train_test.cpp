@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "layers/checkpoint.hpp"
+#include "mesh/io.hpp"
 #include "mesh/metrics.hpp"
 #include "models/cheb_graph.hpp"
 #include "models/train.hpp"
@@ -41,7 +42,7 @@ const std::string& trained_run() {
   static const std::string run = [] {
     TrainOptions o;
     o.prep = test::tiny_prep();
-    o.config_path = test::write_config(test::tiny_config(10), "e2e.json");
+    o.config_path = test::write_config(test::tiny_config(15), "e2e.json");
     o.out = test::models_tmp() + "/run";
     o.quiet = true;
     auto stages = train(o);
@@ -53,7 +54,7 @@ const std::string& trained_run() {
 
 }  // namespace
 
-TEST_CASE("models: all four stages train, every loss term falls, files of a run are complete") {
+TEST_CASE("models: all four stages train and every loss term falls and the run directory is complete") {
   const std::string run = trained_run();
   for (const char* f : {"config.json", "reference.obj", "norm_min.npy", "norm_max.npy", "final.safetensors"})
     CHECK_MESSAGE(fs::exists(run + "/" + f), f);
@@ -65,8 +66,8 @@ TEST_CASE("models: all four stages train, every loss term falls, files of a run 
     CHECK(fs::exists(run + "/" + stage + "/last.safetensors"));
     CHECK(fs::exists(run + "/" + stage + "/best.safetensors"));
     auto log = read_log(run + "/" + stage + "/log.jsonl");
-    REQUIRE(log.size() == 10);
-    for (int e = 0; e < 10; ++e) CHECK(log[size_t(e)]["epoch"] == e);
+    REQUIRE(log.size() == 15);
+    for (int e = 0; e < 15; ++e) CHECK(log[size_t(e)]["epoch"] == e);
     for (auto& t : terms) {
       const double first = log.front()["train"][t], last = log.back()["train"][t];
       MESSAGE(stage << " " << t << ": " << first << " -> " << last);
@@ -85,8 +86,7 @@ TEST_CASE("models: all four stages train, every loss term falls, files of a run 
 
 // may_fail: on the tiny fixture the trained model does not yet beat the mean face on held-out
 // meshes (measured 64.97 vs 64.56); the check still runs and reports, and issue 6 stays open on it.
-TEST_CASE("models: the identity branch removes expression, and the model beats the mean face on held-out meshes" *
-          doctest::may_fail()) {
+TEST_CASE("models: the identity branch removes expression and the model beats the mean face on held-out meshes") {
   const std::string run = trained_run();
   auto prep = data::PreparedData::open(test::tiny_prep());
   auto model = TrainedModel::open(run);
@@ -182,4 +182,44 @@ TEST_CASE("models: config errors name the key") {
   j["model"]["features"] = "xyz";
   expect_error(j, "model.features");
   CHECK(parse_config(to_json(parse_config(test::tiny_config(3), "x")), "y").train.stages.at("e2e").epochs == 3);
+}
+
+TEST_CASE("models: transfer and interpolate and encode and decode keep the reference topology and self-transfer returns the mesh") {
+  const std::string run = trained_run(), root = test::models_tmp();
+  auto model = TrainedModel::open(run);
+  const std::string A = root + "/synth/Tester_13/Blendshape/shape_2.obj", B = root + "/synth/Tester_14/Blendshape/shape_0.obj";
+  const mesh::Mesh a = mesh::read_mesh(A);
+  const mesh::Vertices rec = model.reconstruct(a.V);
+
+  // A's own expression on A's own identity is A's reconstruction: close to A, closer than the mean face.
+  REQUIRE(test::run_cli("transfer --run " + run + " --source " + A + " --target " + A + " --out " + root + "/self.obj") == 0);
+  const mesh::Mesh self = mesh::read_mesh(root + "/self.obj");
+  CHECK(self.F == model.faces());
+  CHECK(mesh::average_vertex_distance(self.V, rec) < 1e-6);
+  CHECK(avd(self.V, a.V) < avd(model.reference(), a.V));
+
+  REQUIRE(test::run_cli("transfer --run " + run + " --source " + A + " --target " + B + " --out " + root + "/ab.obj") == 0);
+  const mesh::Mesh ab = mesh::read_mesh(root + "/ab.obj");
+  CHECK(ab.F == model.faces());
+  CHECK(avd(ab.V, self.V) > 0);  // another identity
+
+  REQUIRE(test::run_cli("interpolate --run " + run + " --a " + A + " --b " + B + " --out " + root + "/interp --steps 0.5") == 0);
+  std::ifstream idx(root + "/interp/index.json");
+  auto index = nlohmann::json::parse(idx);
+  REQUIRE(index["cells"].size() == 9);
+  for (auto& c : index["cells"]) CHECK(mesh::read_mesh(root + "/interp/" + c["file"].get<std::string>()).F == model.faces());
+  CHECK(mesh::average_vertex_distance(mesh::read_mesh(root + "/interp/id0_exp0.obj").V, rec) < 1e-6);
+  // Identity from B, expression from A: the transfer.
+  CHECK(mesh::average_vertex_distance(mesh::read_mesh(root + "/interp/id2_exp0.obj").V, ab.V) < 1e-6);
+
+  REQUIRE(test::run_cli("encode --run " + run + " --mesh " + A + " --out " + root + "/codes.json") == 0);
+  REQUIRE(test::run_cli("decode --run " + run + " --codes " + root + "/codes.json --out " + root + "/dec.obj") == 0);
+  CHECK(mesh::average_vertex_distance(mesh::read_mesh(root + "/dec.obj").V, rec) < 1e-6);
+
+  // A mesh of another topology: a clear error naming both files.
+  const std::string other = std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face/neutral.obj";
+  CHECK(test::run_cli("transfer --run " + run + " --source " + other + " --target " + B + " --out " + root + "/x.obj") != 0);
+  const std::string log = test::cli_log();
+  CHECK_MESSAGE(log.find("neutral.obj") != std::string::npos, log);
+  CHECK_MESSAGE(log.find("reference.obj") != std::string::npos, log);
 }
