@@ -84,8 +84,7 @@ TEST_CASE("models: all four stages train and every loss term falls and the run d
   CHECK(val.contains("L_rec_units"));
 }
 
-// may_fail: on the tiny fixture the trained model does not yet beat the mean face on held-out
-// meshes (measured 64.97 vs 64.56); the check still runs and reports, and issue 6 stays open on it.
+// The fixture has 14 identities: with fewer (8) the held-out reconstruction did not beat the mean face.
 TEST_CASE("models: the identity branch removes expression and the model beats the mean face on held-out meshes") {
   const std::string run = trained_run();
   auto prep = data::PreparedData::open(test::tiny_prep());
