@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "autograd/error.hpp"
+#include "autograd/profile.hpp"
 #include "autograd/tensor.hpp"
 
 namespace mg::ag {
@@ -151,6 +152,7 @@ bool any_requires_grad(const std::vector<Var<T>>& inputs) {
 // result is a plain constant and nothing is recorded.
 template <typename T, typename F>
 Var<T> make_result(const char* op, Tensor<T> value, const std::vector<Var<T>>& inputs, F&& backward) {
+  OpProfile::forward_done(op, double(value.numel()) * sizeof(T));
   auto n = std::make_shared<Node<T>>();
   n->value = std::move(value);
   n->op = op;
@@ -205,7 +207,9 @@ void backward(const Var<T>& loss) {
       Node<T>& n = *nodes[k];
       if (n.grad.shape() == n.value.shape() && n.value.numel() > 0 && !n.inputs.empty()) {
         if (!n.backward) throw Error(msg("backward: op '", n.op, "' has no backward (it cannot be differentiated)"));
+        const auto begun = OpProfile::on() ? OpProfile::Clock::now() : OpProfile::Clock::time_point{};
         n.backward(n);
+        OpProfile::backward_done(n.op, begun);
       }
       n.backward = nullptr;
       n.inputs.clear();

@@ -24,6 +24,7 @@
 #include <utility>
 #include <vector>
 
+#include "autograd/block_cache.hpp"
 #include "autograd/error.hpp"
 
 namespace mg::ag {
@@ -179,12 +180,25 @@ class Tensor {
     if (rows < 0 || cols < 0 || rows * cols != numel_)
       throw Error(msg("Tensor::mat: ", rows, " x ", cols, " does not match shape ", shape_str(shape_)));
   }
+  // Large buffers come from the BlockCache (reused across steps, huge-page backed); the rest from new.
   void allocate() {
     owning_ = true;
-    data_ = numel_ ? static_cast<T*>(::operator new(sizeof(T) * size_t(numel_), std::align_val_t(kAlign))) : nullptr;
+    const size_t bytes = sizeof(T) * size_t(numel_);
+    if (!numel_)
+      data_ = nullptr;
+    else if (BlockCache::cached_size(bytes))
+      data_ = static_cast<T*>(BlockCache::instance().acquire(bytes));
+    else
+      data_ = static_cast<T*>(::operator new(bytes, std::align_val_t(kAlign)));
   }
   void release() {
-    if (owning_ && data_) ::operator delete(data_, std::align_val_t(kAlign));
+    if (owning_ && data_) {
+      const size_t bytes = sizeof(T) * size_t(numel_);
+      if (BlockCache::cached_size(bytes))
+        BlockCache::instance().release(data_);
+      else
+        ::operator delete(data_, std::align_val_t(kAlign));
+    }
     data_ = nullptr;
   }
   void reset_empty() {

@@ -1,0 +1,92 @@
+#pragma once
+// A per-op profile of the tape: where a training step spends its time, by op name.
+//
+//   ag::OpProfile::start();   ... forward, backward, as often as wanted ...
+//   std::cout << ag::OpProfile::table();   ag::OpProfile::stop();
+//
+// Backward time is exact: each node's closure is timed. Forward time is attributed by marks:
+// an op's forward is the time since the previous op result was made (or since start() or the
+// last backward), because ops compute their value before handing it to the tape. Code between
+// ops that is not an op (batch loading, the optimiser) therefore lands on the next op; time it
+// outside the profile. Off by default; when off it costs one branch per op. Per thread.
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace mg::ag {
+
+class OpProfile {
+ public:
+  using Clock = std::chrono::steady_clock;
+  struct Stat {
+    int64_t calls = 0;
+    double forward_s = 0, backward_s = 0, output_mb = 0;
+  };
+
+  static void start() {
+    auto& p = self();
+    p.on_ = true;
+    p.stats_.clear();
+    p.mark_ = Clock::now();
+  }
+  static void stop() { self().on_ = false; }
+  static bool on() { return self().on_; }
+  static const std::map<std::string, Stat>& stats() { return self().stats_; }
+
+  // Called by make_result after the op's value exists.
+  static void forward_done(const char* op, double output_bytes) {
+    auto& p = self();
+    if (!p.on_) return;
+    const auto now = Clock::now();
+    Stat& s = p.stats_[op];
+    ++s.calls;
+    s.forward_s += seconds(p.mark_, now);
+    s.output_mb += output_bytes / 1e6;
+    p.mark_ = now;
+  }
+  static void backward_done(const char* op, Clock::time_point begun) {
+    auto& p = self();
+    if (!p.on_) return;
+    const auto now = Clock::now();
+    p.stats_[op].backward_s += seconds(begun, now);
+    p.mark_ = now;
+  }
+  static void reset_mark() { self().mark_ = Clock::now(); }
+
+  // Markdown: op, calls, forward s, backward s, share of the total, MB of outputs; slowest first.
+  static std::string table() {
+    std::vector<std::pair<std::string, Stat>> rows(stats().begin(), stats().end());
+    std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) {
+      return a.second.forward_s + a.second.backward_s > b.second.forward_s + b.second.backward_s;
+    });
+    double total = 0;
+    for (auto& r : rows) total += r.second.forward_s + r.second.backward_s;
+    std::string out = "| op | calls | forward s | backward s | share | output MB |\n|---|---|---|---|---|---|\n";
+    char line[256];
+    for (auto& [name, s] : rows) {
+      std::snprintf(line, sizeof line, "| %s | %lld | %.4f | %.4f | %.1f %% | %.1f |\n", name.c_str(),
+                    static_cast<long long>(s.calls), s.forward_s, s.backward_s,
+                    total > 0 ? 100.0 * (s.forward_s + s.backward_s) / total : 0.0, s.output_mb);
+      out += line;
+    }
+    std::snprintf(line, sizeof line, "| total | | | | %.4f s | |\n", total);
+    return out + line;
+  }
+
+ private:
+  static OpProfile& self() {
+    thread_local OpProfile p;
+    return p;
+  }
+  static double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+  bool on_ = false;
+  Clock::time_point mark_{};
+  std::map<std::string, Stat> stats_;
+};
+
+}  // namespace mg::ag
