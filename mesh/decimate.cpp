@@ -1,5 +1,6 @@
 #include "mesh/decimate.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Geometry>
@@ -103,6 +104,23 @@ Decimation decimate(const Vertices& V, const Faces& F, int target_vertices, cons
   if (auto defect = find_mesh_defect(apply_decimation(V, out), out.F))
     throw Error(msg("decimate: the reduced mesh is invalid: ", defect->message));
   return out;
+}
+
+Decimation decimate_to_target(const Vertices& V, const Faces& F, int target_vertices, double tolerance,
+                              DecimateOptions options) {
+  if (!(tolerance >= 0)) throw Error(msg("decimate: tolerance = ", tolerance, ", expected >= 0"));
+  const double limit = double(target_vertices) * (1.0 + tolerance);
+  size_t fewest = size_t(V.rows());
+  const int first = std::max(1, options.boundary_stride);
+  for (int stride : {1, 2, 3, 4, 6, 8, 12, 16}) {
+    if (stride < first) continue;
+    options.boundary_stride = stride;
+    Decimation d = decimate(V, F, target_vertices, options);
+    if (double(d.kept.size()) <= limit) return d;
+    fewest = std::min(fewest, d.kept.size());
+  }
+  throw Error(msg("decimate: cannot reach ", target_vertices, " vertices (within ", tolerance * 100,
+                  " %) while keeping every 16th boundary vertex; the fewest reached is ", fewest));
 }
 
 Vertices apply_decimation(const Vertices& V_full, const Decimation& d) {

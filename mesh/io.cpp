@@ -13,6 +13,7 @@
 
 #include "autograd/atomic_file.hpp"
 #include "autograd/error.hpp"
+#include "mesh/ply_header.hpp"
 #include "mesh/validate.hpp"
 
 namespace mg::mesh {
@@ -232,44 +233,9 @@ Mesh read_text_mesh(const std::string& path, const std::string& ext, const ReadO
   return m;
 }
 
-// "element vertex N" / "element face M" from a PLY header (ASCII even for binary PLY).
-void ply_counts(const std::string& path, long& nv, long& nf) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(msg(path, ": cannot open (", std::strerror(errno), ")"));
-  std::string line;
-  nv = nf = -1;
-  if (!std::getline(in, line) || line.rfind("ply", 0) != 0) throw Error(msg(path, ": not a PLY file (no 'ply' magic)"));
-  // OpenMesh's PLY header parser loops forever when its token stream never yields "end_header"
-  // (fuzz_mesh: a damaged "!nd_header", and "end_header#"): require that exact line first.
-  bool ended = false;
-  auto is_end = [](std::string l) {
-    while (!l.empty() && std::isspace(static_cast<unsigned char>(l.back()))) l.pop_back();
-    return l == "end_header";
-  };
-  while (std::getline(in, line) && !(ended = is_end(line))) {
-    std::istringstream ls(line);
-    std::string w, what;
-    long n = -1;
-    if (ls >> w >> what >> n && w == "element") {
-      if (what == "vertex") nv = n;
-      if (what == "face") nf = n;
-    }
-  }
-  if (!ended) throw Error(msg(path, ": PLY header has no end_header line (truncated or corrupt header)"));
-  if (nv < 0 || nf < 0) throw Error(msg(path, ": PLY header lacks 'element vertex' or 'element face'"));
-  // A vertex takes at least 3 bytes (x, y, z), a triangle at least 4: refuse counts the file cannot
-  // hold before OpenMesh reserves memory for them.
-  in.clear();
-  in.seekg(0, std::ios::end);
-  const double bytes = double(in.tellg());
-  if (3.0 * double(nv) + 4.0 * double(nf) > bytes)
-    throw Error(msg(path, ": PLY header declares ", nv, " vertices and ", nf, " faces, more than a file of ", bytes,
-                    " bytes can hold (truncated?)"));
-}
-
 Mesh read_ply(const std::string& path, const ReadOptions& opt) {
-  long nv, nf;
-  ply_counts(path, nv, nf);
+  const PlyCounts counts = check_ply_header(path);
+  const long nv = long(counts.vertices), nf = long(counts.faces);
   bool has_colors = false;
   OmMesh om = om_read(path, true, &has_colors);
   auto polys = om_polys(om);

@@ -93,3 +93,25 @@ TEST_CASE("decimate: bad input is an error") {
   d.kept = {0, 7};
   CHECK_THROWS_WITH_AS(apply_decimation(V, d), doctest::Contains("kept[1] = 7"), mg::Error);
 }
+
+// `meshgrad synth --vertices 300` used to give 452 vertices: with every boundary vertex locked the
+// ICT face cannot get below that. decimate_to_target coarsens the boundary loops as far as needed.
+TEST_CASE("decimate: decimate_to_target reaches 300 vertices on the ICT face, where locked boundaries stop near 450") {
+  const Mesh full = read_mesh(kNeutral);
+  const Decimation locked = decimate(full.V, full.F, 300);
+  MESSAGE("all boundary vertices locked: " << locked.kept.size() << " vertices for a target of 300");
+  CHECK(locked.kept.size() > 315);  // why decimate_to_target exists
+  const Decimation d = decimate_to_target(full.V, full.F, 300, 0.05);
+  MESSAGE("decimate_to_target: " << d.kept.size() << " vertices");
+  CHECK(d.kept.size() >= 300);
+  CHECK(d.kept.size() <= 315);
+  const Vertices V = apply_decimation(full.V, d);
+  const auto defect = find_mesh_defect(V, d.F);
+  CHECK_MESSAGE(!defect, (defect ? defect->message : ""));
+  const TopologyReport r = topology_report(static_cast<int>(d.kept.size()), d.F);
+  CHECK(r.manifold());
+  CHECK(r.components == 1);
+  const Decimation again = decimate_to_target(full.V, full.F, 300, 0.05);
+  CHECK(again.kept == d.kept);
+  CHECK_THROWS_WITH_AS(decimate_to_target(full.V, full.F, 300, -0.1), doctest::Contains("tolerance = -0.1"), mg::Error);
+}

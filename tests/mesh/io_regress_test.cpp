@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -26,7 +27,8 @@ struct Outcome {
   std::string error;      // the mg::Error message; empty when the mesh was accepted
 };
 
-// read_mesh(path) in a child with a 10 s alarm; the error message comes back through a pipe.
+// read_mesh(path) in a child with a 10 s alarm and a 1 GB address-space limit (a reader that
+// allocates what a damaged header asks for dies of bad_alloc there); the message comes back through a pipe.
 Outcome read_in_child(const std::string& path) {
   int fd[2];
   REQUIRE(::pipe(fd) == 0);
@@ -35,6 +37,9 @@ Outcome read_in_child(const std::string& path) {
   if (pid == 0) {
     ::close(fd[0]);
     ::alarm(10);
+    struct rlimit lim {};
+    lim.rlim_cur = lim.rlim_max = rlim_t(1) << 30;
+    ::setrlimit(RLIMIT_AS, &lim);
     std::string m;
     int code = 0;
     try {
@@ -71,7 +76,7 @@ struct TmpFile {
 }  // namespace
 
 // fuzz_mesh timeout-eaac027e: a binary PLY whose "end_header" is damaged ("!nd_header"): OpenMesh's
-// PLY header parser never returns. The reader must stop at its own header scan.
+// PLY header parser never returns. The reader must stop at its own header check (an unknown keyword).
 TEST_CASE("mesh: io regression: a PLY header without end_header is refused, not an endless loop") {
   TmpFile f("no-end-header.ply", from_hex(
       "706c790a666f726d61742062696e6172795f6c6974746c655f656e6469616e20312e300a656c656d656e742076657274"
@@ -85,7 +90,7 @@ TEST_CASE("mesh: io regression: a PLY header without end_header is refused, not 
   Outcome o = read_in_child(f.path);
   REQUIRE_MESSAGE(o.finished, "read_mesh hung or crashed on a PLY without end_header");
   CHECK(o.error.find(f.path) != std::string::npos);
-  CHECK(o.error.find("no end_header") != std::string::npos);
+  CHECK(o.error.find("PLY header line 12: unknown keyword '!nd_header'") != std::string::npos);
 }
 
 // fuzz_mesh timeout-140a7f89: the header ends with "end_header#": OpenMesh reads tokens and never sees
@@ -103,16 +108,71 @@ TEST_CASE("mesh: io regression: a PLY header ending in 'end_header#' is refused,
   Outcome o = read_in_child(f.path);
   REQUIRE_MESSAGE(o.finished, "read_mesh hung or crashed on a PLY ending in 'end_header#'");
   CHECK(o.error.find(f.path) != std::string::npos);
-  CHECK(o.error.find("no end_header") != std::string::npos);
+  CHECK(o.error.find("PLY header has no end_header line") != std::string::npos);
 }
 
 TEST_CASE("mesh: io regression: PLY counts larger than the file can hold are refused before OpenMesh reserves them") {
   const std::string head =
-      "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty float y\n"
+      "ply\nformat binary_little_endian 1.0\nelement vertex 2000000000\nproperty float x\nproperty float y\n"
       "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
   TmpFile f("huge-count.ply", head + std::string(64, '\0'));
   Outcome o = read_in_child(f.path);
   REQUIRE(o.finished);
   CHECK(o.error.find(f.path) != std::string::npos);
-  CHECK(o.error.find("declares 4000000000 vertices and 1 faces, more than a file of") != std::string::npos);
+  CHECK(o.error.find("'element vertex 2000000000' (line 3) needs at least 24000000000 bytes (12 per vertex, "
+                     "binary_little_endian)") != std::string::npos);
+  TmpFile g("too-big-count.ply", "ply\nformat ascii 1.0\nelement vertex 4000000000\nproperty float x\nend_header\n");
+  o = read_in_child(g.path);
+  REQUIRE(o.finished);
+  CHECK(o.error.find("line 3: element vertex: count 4000000000 is not an integer in [0, 2147483647]") != std::string::npos);
+}
+
+// fuzz_mesh oom-c5b6939b, kept as tests/data/bad/fuzz_oom_header.ply (written by make_bad.py):
+// "element vertex <80 bytes of 0x19>4" then a second "element vertex 4"; OpenMesh's can_u_read grew
+// its element list past 1 GB.
+TEST_CASE("mesh: io regression: a PLY element count that is not a number is refused, not allocated") {
+  const std::string path = std::string(MESHGRAD_SOURCE_DIR) + "/tests/data/bad/fuzz_oom_header.ply";
+  Outcome o = read_in_child(path);
+  REQUIRE_MESSAGE(o.finished, "read_mesh crashed (bad_alloc under the 1 GB limit?) on a garbage element count");
+  CHECK(o.error.find(path) != std::string::npos);
+  CHECK(o.error.find("PLY header line 3: element vertex: count '") != std::string::npos);
+  CHECK(o.error.find("is not an integer in [0, 2147483647]") != std::string::npos);
+}
+
+// Our header check is strict where OpenMesh's token stream would go astray; every refusal names
+// the line and what was expected.
+TEST_CASE("mesh: io regression: the PLY header check names the line and what was expected") {
+  const std::string fmt = "ply\nformat ascii 1.0\n";
+  const std::string vtx = "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n";
+  const std::string face = "element face 1\nproperty list uchar int vertex_indices\n";
+  const std::string data = "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  const std::pair<std::string, std::string> cases[] = {
+      {fmt + vtx + face + data, ""},  // the valid file the others damage
+      {fmt + vtx + "element vertex 3\n" + face + data, "line 7: element 'vertex' declared twice (first on line 3)"},
+      {fmt + vtx + "property float end_header\n" + face + data, "line 7: property name 'end_header' is not a plain name"},
+      {fmt + vtx + "propertx float w\n" + face + data, "line 7: unknown keyword 'propertx'"},
+      {fmt + vtx + "element face 1 2\n" + data, "line 7: expected 'element NAME COUNT'"},
+      {"ply\nformat ascii 2.0\n" + vtx + face + data, "line 2: expected 'format ascii|binary_little_endian|binary_big_endian 1.0'"},
+      {fmt + vtx + "property short4 q\n" + face + data, "line 7: property q: unknown type 'short4'"},
+      {fmt + "element vertex 3\nproperty float x\nproperty float y\n" + face + "end_header\n0 0\n1 0\n0 1\n3 0 1 2\n",
+       "element vertex (line 3) has no scalar property z"},
+      {fmt + vtx + "element face 1\nproperty list uchar int indices\n" + data,
+       "element face (line 7) has no list property vertex_indices"},
+      {fmt + vtx + face + "end_header extra\n", "expected 'end_header' alone"},
+      {fmt + "element vertex 30\nproperty float x\nproperty float y\nproperty float z\n" + face + data,
+       "'element vertex 30' (line 3) needs at least 180 bytes (6 per vertex, ascii)"},
+  };
+  int k = 0;
+  for (auto& [text, expected] : cases) {
+    TmpFile f("header-" + std::to_string(k++) + ".ply", text);
+    Outcome o = read_in_child(f.path);
+    REQUIRE(o.finished);
+    CAPTURE(text);
+    if (expected.empty()) {
+      CHECK(o.error == "");
+    } else {
+      CHECK(o.error.find(f.path) != std::string::npos);
+      CHECK_MESSAGE(o.error.find(expected) != std::string::npos, o.error);
+    }
+  }
 }
