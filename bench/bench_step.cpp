@@ -1,0 +1,313 @@
+// Seconds per training step of our DrNet (SPEC §4-§5), the cases of issue 8, as JSON lines that
+// bench/compare.sh pairs with bench/peer/torch_drnet.py. Also writes the graph (and, for the
+// correctness check, the initial parameters, inputs and expected values) that the peer reads.
+//
+//   bench_step --case id|exp|fusion|e2e|cheb [--vertices N] [--batch B] [--warmup W] [--steps S] [--threads T]
+//   bench_step --case e2e --memory ...     peak RSS of the steps (VmHWM after a reset) and the floor
+//   bench_step --export-graph FILE [--vertices N]             graph + network sizes for the peer
+//   bench_step --check FILE [--vertices N] [--batch B]       + parameters, a batch, first-step values
+//   bench_step --spin                                          the 1- vs 2-thread FMA check
+// --vertices 0 (default) is the ICT face graph (9409); another N decimates it to about N vertices.
+// A step is what models/train.cpp does: zero_grad, the stage's losses, backward, Adam step
+// (trainable prefix of the stage; the fusion stage's branches run frozen under NoGrad).
+#include <omp.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "autograd/autograd.hpp"
+#include "bench_util.hpp"
+#include "layers/adam.hpp"
+#include "layers/safetensors.hpp"
+#include "mesh/decimate.hpp"
+#include "mesh/io.hpp"
+#include "models/cheb_graph.hpp"
+#include "models/dr_net.hpp"
+
+using namespace mg;
+using json = nlohmann::json;
+
+namespace {
+
+struct Options {
+  std::string kase, export_graph, check;
+  int vertices = 0, batch = 1, warmup = 2, steps = 5, threads = 2;
+  bool memory = false, spin = false;
+};
+
+Options parse(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw UsageError(msg("bench_step: ", a, " needs a value"));
+      return argv[++i];
+    };
+    if (a == "--case") o.kase = value();
+    else if (a == "--vertices") o.vertices = std::stoi(value());
+    else if (a == "--batch") o.batch = std::stoi(value());
+    else if (a == "--warmup") o.warmup = std::stoi(value());
+    else if (a == "--steps") o.steps = std::stoi(value());
+    else if (a == "--threads") o.threads = std::stoi(value());
+    else if (a == "--export-graph") o.export_graph = value();
+    else if (a == "--check") o.check = value();
+    else if (a == "--memory") o.memory = true;
+    else if (a == "--spin") o.spin = true;
+    else throw UsageError(msg("bench_step: unknown option '", a, "'"));
+  }
+  if (o.batch < 1 || o.steps < 1 || o.warmup < 0 || o.threads < 1)
+    throw UsageError("bench_step: --batch, --steps, --threads must be >= 1 and --warmup >= 0");
+  return o;
+}
+
+// The face graph: the ICT neutral, or its decimation to about `target` vertices.
+struct Graph {
+  std::shared_ptr<const nn::ChebGraph<float>> cheb;
+  int64_t V = 0;
+};
+
+Graph load_graph(int target) {
+  mesh::Mesh m = mesh::read_mesh(std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face/neutral.obj");
+  Graph g;
+  if (target > 0 && target < m.V.rows()) {
+    mesh::DecimateOptions opt;
+    opt.boundary_stride = 4;  // the ICT face has long boundary loops; locking all of them stops near 4000
+    mesh::Decimation d = mesh::decimate(m.V, m.F, target, opt);
+    g.cheb = model::make_cheb_graph<float>(int(d.kept.size()), d.F);
+  } else {
+    g.cheb = model::make_cheb_graph<float>(int(m.V.rows()), m.F);
+  }
+  g.V = g.cheb->vertices();
+  return g;
+}
+
+json network_json(const model::ModelConfig& c, const model::TrainConfig& t, int64_t V) {
+  return {{"V", V},
+          {"d", c.feature_dim()},
+          {"K", c.cheb_order},
+          {"enc_channels", c.enc_channels},
+          {"id_bottleneck", c.id_bottleneck},
+          {"exp_bottleneck", c.exp_bottleneck},
+          {"hidden", c.hidden},
+          {"latent_id", c.latent_id},
+          {"latent_exp", c.latent_exp},
+          {"fusion_pre", c.fusion_pre},
+          {"fusion_residual", c.fusion_residual},
+          {"fusion_post", c.fusion_post},
+          {"alpha_id_kld", t.alpha_id_kld},
+          {"alpha_exp_kld", t.alpha_exp_kld},
+          {"lr", 1e-4},
+          {"beta1", t.beta1},
+          {"beta2", t.beta2},
+          {"eps", t.eps},
+          {"leaky_slope", nn::kLeakySlope}};
+}
+
+void add_graph(nn::SafetensorsWriter& w, const Csr<float>& L) {
+  w.add("graph.row_ptr", {int64_t(L.row_ptr.size())}, L.row_ptr.data());
+  w.add("graph.col", {int64_t(L.col.size())}, L.col.data());
+  w.add("graph.val", {int64_t(L.val.size())}, L.val.data());
+}
+
+// The model, a random normalised batch (values in the [-0.9, 0.9] range of SPEC §3) and Ḡ.
+struct Setup {
+  model::ModelConfig cfg;
+  model::TrainConfig train;
+  std::unique_ptr<model::DrNet<float>> net;
+  model::Batch<float> batch;
+  ag::Tensor<float> mean;
+
+  Setup(const Graph& g, int64_t B) {
+    net = std::make_unique<model::DrNet<float>>(cfg, g.cheb, train);
+    net->store().allocate();
+    const int64_t V = g.V, d = cfg.feature_dim();
+    ag::Rng rng(7);
+    batch.G = ag::rand_uniform<float>({B, V, d}, -0.9f, 0.9f, rng);
+    batch.G_id = ag::rand_uniform<float>({B, V, d}, -0.9f, 0.9f, rng);
+    batch.G_exp = ag::rand_uniform<float>({B, V, d}, -0.9f, 0.9f, rng);
+    batch.eps_id = ag::randn<float>({B, cfg.latent_id}, rng);
+    batch.eps_exp = ag::randn<float>({B, cfg.latent_exp}, rng);
+    ag::Tensor<float> one = ag::rand_uniform<float>({1, V, d}, -0.9f, 0.9f, rng);
+    mean = ag::Tensor<float>({B, V, d});
+    for (int64_t b = 0; b < B; ++b) std::copy(one.data(), one.data() + V * d, mean.data() + b * V * d);
+  }
+};
+
+model::Stage stage_of(const std::string& c) {
+  if (c == "id" || c == "exp" || c == "fusion" || c == "e2e") return model::stage_from_name(c);
+  throw UsageError(msg("bench_step: unknown case '", c, "' (expected id, exp, fusion, e2e or cheb)"));
+}
+
+nn::Adam<float> make_adam(Setup& s, model::Stage stage) {
+  nn::Adam<float> adam(s.net->store(), {1e-4, s.train.beta1, s.train.beta2, s.train.eps, 0.0});
+  const std::string prefix = model::DrNet<float>::trainable_prefix(stage);
+  if (!prefix.empty()) {
+    adam.set_trainable("", false);
+    adam.set_trainable(prefix, true);
+  }
+  return adam;
+}
+
+// Bytes the tape keeps for backward right now: every node value once, plus each cheb_conv node's
+// Tcat [V][B][K][Fin] (captured by its closure, not a node value: K*Fin = theta rows).
+int64_t tape_activation_bytes() {
+  std::set<const float*> seen;
+  int64_t bytes = 0;
+  for (auto& n : ag::tape<float>()) {
+    if (seen.insert(n->value.data()).second) bytes += n->value.numel() * int64_t(sizeof(float));
+    if (std::string(n->op) == "cheb_conv") {
+      const auto& x = n->inputs.at(0)->value;  // [B, V, Fin]
+      const auto& th = n->inputs.at(1)->value;  // [K*Fin, Fout]
+      bytes += x.size(0) * x.size(1) * th.size(0) * int64_t(sizeof(float));
+    }
+  }
+  return bytes;
+}
+
+json run_stage(const Options& o, const Graph& g) {
+  const model::Stage stage = stage_of(o.kase);
+  Setup s(g, o.batch);
+  auto adam = make_adam(s, stage);
+  auto& store = s.net->store();
+  int64_t act_bytes = 0;
+  auto step = [&] {
+    store.zero_grad();
+    model::Losses<float> L = s.net->losses(stage, s.batch, s.mean);
+    if (!act_bytes) act_bytes = tape_activation_bytes();
+    ag::backward(L.L_total);
+    adam.step();
+  };
+  const bool reset = o.memory && bench::reset_peak_rss();
+  const int64_t rss_before = bench::proc_status_bytes("VmRSS");
+  auto t = bench::time_runs(o.warmup, o.steps, step);
+  json j{{"impl", "meshgrad"}, {"case", o.kase}, {"V", g.V}, {"B", o.batch}, {"threads", o.threads},
+         {"warmup", o.warmup}, {"steps", o.steps}, {"median_s", bench::median(t)}, {"times", t}};
+  if (o.memory) {
+    const int64_t P = store.num_parameters(), f = int64_t(sizeof(float));
+    const int64_t inputs = 4 * s.batch.G.numel() * f;
+    j["peak_rss_bytes"] = bench::proc_status_bytes("VmHWM");
+    j["peak_reset"] = reset;
+    j["rss_before_steps_bytes"] = rss_before;
+    j["parameters"] = P;
+    j["floor_state_bytes"] = 4 * P * f;  // params + grads + Adam m, v
+    j["floor_activation_bytes"] = act_bytes + inputs;
+    j["floor_bytes"] = 4 * P * f + act_bytes + inputs;
+  }
+  return j;
+}
+
+// ChebConv 128 -> 128 forward + backward alone (x needs a grad too, as inside a network).
+json run_cheb(const Options& o, const Graph& g) {
+  const int64_t F = 128, K = 3, B = o.batch;
+  nn::ParamStore<float> store;
+  ag::Rng rng(3);
+  nn::ChebConv<float> conv(store, "bench.cheb", g.cheb, F, F, K, nn::BiasKind::PerChannel, rng);
+  store.allocate();
+  ag::Var<float> x = ag::parameter(ag::randn<float>({B, g.V, F}, rng));
+  ag::Tensor<float> w = ag::randn<float>({B, g.V, F}, rng);
+  auto t = bench::time_runs(o.warmup, o.steps, [&] {
+    store.zero_grad();
+    x.zero_grad();
+    ag::backward(ag::sum(ag::mul(conv(x), ag::constant(w))));
+  });
+  return {{"impl", "meshgrad"}, {"case", "cheb"}, {"V", g.V}, {"B", B}, {"threads", o.threads}, {"warmup", o.warmup},
+          {"steps", o.steps}, {"median_s", bench::median(t)}, {"times", t}};
+}
+
+double l2(const float* p, int64_t n) {
+  double s = 0;
+  for (int64_t i = 0; i < n; ++i) s += double(p[i]) * double(p[i]);
+  return std::sqrt(s);
+}
+
+json terms_json(const model::Losses<float>& L) {
+  json j;
+  auto put = [&](const char* name, const ag::Var<float>& v) {
+    if (v.defined()) j[name] = double(v.value()[0]);
+  };
+  put("L_id", L.L_id), put("L_id_kld", L.L_id_kld), put("L_exp", L.L_exp), put("L_exp_kld", L.L_exp_kld);
+  put("L_rec", L.L_rec), put("L_dis", L.L_dis), put("L_total", L.L_total);
+  return j;
+}
+
+// The peer's correctness check: from the same initial parameters and batch, each stage's loss
+// terms, the gradient norm of every parameter after backward, and L_total after one Adam step.
+void write_check(const Options& o, const Graph& g) {
+  Setup s(g, o.batch);
+  auto& store = s.net->store();
+  const ag::Tensor<float> initial = ag::Tensor<float>::view(store.values(), {store.arena_size()}).clone();
+  json expected;
+  for (const char* name : {"id", "exp", "fusion", "e2e"}) {
+    const model::Stage stage = model::stage_from_name(name);
+    std::copy(initial.data(), initial.data() + initial.numel(), store.values());
+    auto adam = make_adam(s, stage);
+    store.zero_grad();
+    model::Losses<float> L = s.net->losses(stage, s.batch, s.mean);
+    json c{{"terms", terms_json(L)}};
+    ag::backward(L.L_total);
+    json norms;
+    for (auto& e : store.entries()) norms[e.name] = l2(store.grads() + e.offset, e.numel);
+    c["grad_norms"] = norms;
+    adam.step();
+    {
+      ag::NoGrad ng;
+      c["L_total_after_step"] = double(s.net->losses(stage, s.batch, s.mean).L_total.value()[0]);
+    }
+    expected[name] = c;
+  }
+  std::copy(initial.data(), initial.data() + initial.numel(), store.values());
+
+  nn::SafetensorsWriter w;
+  add_graph(w, *g.cheb->op);
+  for (auto& e : store.entries()) w.add("param." + e.name, e.shape, initial.data() + e.offset);
+  w.add("input.G", s.batch.G.shape(), s.batch.G.data());
+  w.add("input.G_id", s.batch.G_id.shape(), s.batch.G_id.data());
+  w.add("input.G_exp", s.batch.G_exp.shape(), s.batch.G_exp.data());
+  w.add("input.eps_id", s.batch.eps_id.shape(), s.batch.eps_id.data());
+  w.add("input.eps_exp", s.batch.eps_exp.shape(), s.batch.eps_exp.data());
+  w.add("input.mean", s.mean.shape(), s.mean.data());
+  w.set_metadata("network", network_json(s.cfg, s.train, g.V).dump());
+  w.set_metadata("expected", expected.dump());
+  w.write(o.check);
+  std::printf("%s\n", json{{"impl", "meshgrad"}, {"check_file", o.check}, {"V", g.V}, {"B", o.batch},
+                           {"expected", expected}}.dump().c_str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) try {
+  const Options o = parse(argc, argv);
+  omp_set_num_threads(o.threads);
+  if (o.spin) {
+    std::printf("%s\n", json{{"spin_check", bench::spin_check_ratio()}}.dump().c_str());
+    return 0;
+  }
+  if (o.kase.empty() && o.export_graph.empty() && o.check.empty())
+    throw UsageError("bench_step: give --case, --export-graph, --check or --spin (see the file header)");
+  const Graph g = load_graph(o.vertices);
+  if (!o.export_graph.empty()) {
+    nn::SafetensorsWriter w;
+    add_graph(w, *g.cheb->op);
+    w.set_metadata("network", network_json(model::ModelConfig{}, model::TrainConfig{}, g.V).dump());
+    w.write(o.export_graph);
+    std::printf("%s\n", json{{"graph_file", o.export_graph}, {"V", g.V}, {"nnz", g.cheb->op->nnz()}}.dump().c_str());
+  }
+  if (!o.check.empty()) write_check(o, g);
+  if (!o.kase.empty()) {
+    json j = o.kase == "cheb" ? run_cheb(o, g) : run_stage(o, g);
+    std::printf("%s\n", j.dump().c_str());
+  }
+  return 0;
+} catch (const UsageError& e) {
+  std::fprintf(stderr, "%s\n", e.what());
+  return 2;
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "bench_step: %s\n", e.what());
+  return 1;
+}
