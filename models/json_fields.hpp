@@ -5,6 +5,8 @@
 //   double lr = t.get("lr", 1e-4);            t.check(lr > 0, "lr", "a positive number");
 //   auto stages = t.section("stages");         ... stages.finish();
 //   t.finish();
+#include <cstdint>
+#include <limits>
 #include <set>
 #include <string>
 #include <vector>
@@ -70,8 +72,7 @@ class JsonFields {
       if (!v.is_boolean()) bad(key, "true or false", v);
       return v.get<bool>();
     } else if constexpr (std::is_integral_v<T>) {
-      if (!v.is_number_integer()) bad(key, "an integer", v);
-      return v.get<T>();
+      return integer<T>(v, key, v);
     } else if constexpr (std::is_floating_point_v<T>) {
       if (!v.is_number()) bad(key, "a number", v);
       return v.get<T>();
@@ -83,12 +84,26 @@ class JsonFields {
       std::vector<int> out;
       for (auto& e : v) {
         if (!e.is_number_integer()) bad(key, "an array of integers", v);
-        out.push_back(e.get<int>());
+        out.push_back(integer<int>(e, key, v));
       }
       return out;
     } else {
       static_assert(sizeof(T) == 0, "JsonFields: unsupported type");
     }
+  }
+
+  // nlohmann's get<T>() wraps a value T cannot hold (2^32 + 5 -> 5 for int): refuse it instead.
+  template <typename T>
+  T integer(const nlohmann::json& e, const std::string& key, const nlohmann::json& whole) const {
+    if (!e.is_number_integer()) bad(key, "an integer", whole);
+    const bool fits = e.is_number_unsigned()
+                          ? e.get<uint64_t>() <= uint64_t(std::numeric_limits<T>::max())
+                          : e.get<int64_t>() >= int64_t(std::numeric_limits<T>::min()) &&
+                                (std::is_unsigned_v<T> || e.get<int64_t>() <= int64_t(std::numeric_limits<T>::max()));
+    if (!fits)
+      throw UsageError(msg(where(key), ": expected an integer in [", +std::numeric_limits<T>::min(), ", ",
+                           +std::numeric_limits<T>::max(), "], got ", whole.dump()));
+    return e.get<T>();
   }
 
   [[noreturn]] void bad(const std::string& key, const char* expected, const nlohmann::json& v) const {

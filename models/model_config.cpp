@@ -1,5 +1,8 @@
 #include "models/model_config.hpp"
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -22,14 +25,14 @@ namespace {
 std::vector<int> positive_list(JsonFields& f, const std::string& key, std::vector<int> fallback, bool allow_empty) {
   auto v = f.get(key, fallback);
   bool ok = allow_empty || !v.empty();
-  for (int c : v) ok = ok && c > 0;
-  f.check(ok, key, allow_empty ? "an array of positive integers" : "a non-empty array of positive integers");
+  for (int c : v) ok = ok && c > 0 && c <= kMaxWidth;
+  f.check(ok, key, msg(allow_empty ? "an array" : "a non-empty array", " of integers in [1, ", kMaxWidth, "]"));
   return v;
 }
 
-int positive(JsonFields& f, const std::string& key, int fallback) {
+int positive(JsonFields& f, const std::string& key, int fallback, int max) {
   int v = f.get(key, fallback);
-  f.check(v > 0, key, "a positive integer");
+  f.check(v > 0 && v <= max, key, msg("an integer in [1, ", max, "]"));
   return v;
 }
 
@@ -43,17 +46,18 @@ ModelConfig parse_model(JsonFields f) {
   m.features = feat == "dr" ? FeatureKind::DR : FeatureKind::Euclidean;
   m.fusion = f.get("fusion", m.variant == Variant::Disentangled);
   f.check(!(m.fusion && m.variant == Variant::MeshAE), "fusion", "false for the meshae variant");
-  m.latent_id = positive(f, "latent_id", m.latent_id);
-  m.latent_exp = positive(f, "latent_exp", m.latent_exp);
-  m.latent_ae = positive(f, "latent_ae", m.latent_ae);
-  m.cheb_order = positive(f, "cheb_order", m.cheb_order);
+  m.latent_id = positive(f, "latent_id", m.latent_id, kMaxWidth);
+  m.latent_exp = positive(f, "latent_exp", m.latent_exp, kMaxWidth);
+  m.latent_ae = positive(f, "latent_ae", m.latent_ae, kMaxWidth);
+  m.cheb_order = positive(f, "cheb_order", m.cheb_order, kMaxChebOrder);
   m.enc_channels = positive_list(f, "enc_channels", m.enc_channels, false);
-  m.id_bottleneck = positive(f, "id_bottleneck", m.id_bottleneck);
-  m.exp_bottleneck = positive(f, "exp_bottleneck", m.exp_bottleneck);
-  m.hidden = positive(f, "hidden", m.hidden);
+  m.id_bottleneck = positive(f, "id_bottleneck", m.id_bottleneck, kMaxWidth);
+  m.exp_bottleneck = positive(f, "exp_bottleneck", m.exp_bottleneck, kMaxWidth);
+  m.hidden = positive(f, "hidden", m.hidden, kMaxWidth);
   m.fusion_pre = positive_list(f, "fusion_pre", m.fusion_pre, false);
   m.fusion_residual = f.get("fusion_residual", m.fusion_residual);
-  f.check(m.fusion_residual >= 0, "fusion_residual", "an integer >= 0");
+  f.check(m.fusion_residual >= 0 && m.fusion_residual <= kMaxResidual, "fusion_residual",
+          msg("an integer in [0, ", kMaxResidual, "]"));
   m.fusion_post = positive_list(f, "fusion_post", m.fusion_post, true);
   int64_t seed = f.get<int64_t>("init_seed", 1);
   f.check(seed >= 0, "init_seed", "an integer >= 0");
@@ -65,13 +69,13 @@ ModelConfig parse_model(JsonFields f) {
 StageConfig parse_stage(JsonFields f, const StageConfig& d) {
   StageConfig s;
   s.epochs = f.get("epochs", d.epochs);
-  f.check(s.epochs >= 0, "epochs", "an integer >= 0");
+  f.check(s.epochs >= 0 && s.epochs <= kMaxEpochs, "epochs", msg("an integer in [0, ", kMaxEpochs, "]"));
   s.lr = f.get("lr", d.lr);
   f.check(s.lr > 0 && s.lr < 1, "lr", "a learning rate in (0, 1)");
   s.gamma = f.get("gamma", d.gamma);
   f.check(s.gamma > 0 && s.gamma <= 1, "gamma", "a decay factor in (0, 1]");
-  s.every = positive(f, "every", d.every);
-  s.batch = positive(f, "batch", d.batch);
+  s.every = positive(f, "every", d.every, kMaxEpochs);
+  s.batch = positive(f, "batch", d.batch, kMaxBatch);
   f.finish();
   return s;
 }
@@ -82,7 +86,7 @@ TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
   f.check(seed >= 0, "seed", "an integer >= 0");
   t.seed = uint64_t(seed);
   StageConfig defaults;
-  defaults.batch = positive(f, "batch", 1);
+  defaults.batch = positive(f, "batch", 1, kMaxBatch);
   t.validation_fraction = f.get("validation_fraction", t.validation_fraction);
   f.check(t.validation_fraction > 0 && t.validation_fraction < 1, "validation_fraction", "a fraction in (0, 1)");
   t.alpha_id_kld = f.get("alpha_id_kld", t.alpha_id_kld);
@@ -161,6 +165,63 @@ nlohmann::json to_json(const Config& c) {
                           {"adam", {{"beta1", t.beta1}, {"beta2", t.beta2}, {"eps", t.eps}}},
                           {"stages", stages}};
   return {{"model", model}, {"train", train}};
+}
+
+namespace {
+
+// Parameters of one ChebConv in -> out (theta K·in·out, bias at most one per vertex and channel).
+double cheb_params(double K, double in, double out, double V) { return K * in * out + V * out; }
+
+}  // namespace
+
+TrainingSize training_size(const Config& c, int64_t vertices) {
+  const ModelConfig& m = c.model;
+  const double V = double(vertices), d = m.feature_dim(), K = m.cheb_order, H = m.hidden;
+  TrainingSize t;
+  double widths = 0;  // Σ channels over the layers: the activations of one mesh are V times it
+  auto branch = [&](double bottleneck, double latent) {
+    double in = d;
+    for (int w : m.enc_channels) {
+      t.parameters += cheb_params(K, in, w, V);
+      widths += w;
+      in = w;
+    }
+    t.parameters += cheb_params(K, in, bottleneck, V) + bottleneck * V * H + H  // Dense cV -> hidden
+                    + 2 * (H * latent + latent) + (latent * H + H) + (H * d * V + d * V);
+    widths += bottleneck + 2 * d;
+  };
+  if (m.variant == Variant::MeshAE) {
+    branch(m.id_bottleneck, m.latent_ae);
+  } else {
+    branch(m.id_bottleneck, m.latent_id);
+    branch(m.exp_bottleneck, m.latent_exp);
+    if (m.fusion) {
+      double in = 2 * d;
+      std::vector<int> ws = m.fusion_pre;
+      ws.insert(ws.end(), size_t(m.fusion_residual), m.fusion_pre.back());
+      ws.insert(ws.end(), m.fusion_post.begin(), m.fusion_post.end());
+      ws.push_back(int(d));
+      for (int w : ws) {
+        t.parameters += cheb_params(K, in, w, V);
+        widths += w;
+        in = w;
+      }
+    }
+  }
+  for (auto& [name, s] : c.train.stages) t.batch = std::max(t.batch, s.batch);
+  // float32: value, gradient and two Adam moments per parameter; per layer and mesh of a batch the
+  // K Chebyshev terms, the output and its gradient stay on the tape.
+  t.bytes = 4.0 * (4.0 * t.parameters + double(t.batch) * V * widths * (K + 2.0) * 2.0);
+  return t;
+}
+
+void check_training_memory(const Config& c, int64_t vertices, const std::string& file) {
+  const TrainingSize t = training_size(c, vertices);
+  const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
+  if (memory > 0 && t.bytes > memory)
+    throw UsageError(msg(file, ": this model needs about ", t.bytes / 1e9, " GB to train on ", vertices,
+                         " vertices (", t.parameters, " parameters, batch ", t.batch, "), more than this machine's ",
+                         memory / 1e9, " GB of memory; reduce model.hidden, the channel widths or the batch"));
 }
 
 }  // namespace mg::model

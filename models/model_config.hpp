@@ -25,6 +25,14 @@
 
 namespace mg::model {
 
+// Documented maxima (docs/reliability.md): far above any face model, low enough that a typo (a
+// digit too many) is refused by name before it reaches the allocator.
+constexpr int kMaxWidth = 4096;       // every channel width, hidden, latent and bottleneck
+constexpr int kMaxChebOrder = 32;     // cheb_order (K)
+constexpr int kMaxResidual = 64;      // fusion_residual
+constexpr int kMaxEpochs = 1000000;   // epochs and every
+constexpr int kMaxBatch = 65536;      // batch
+
 enum class Variant { Disentangled, MeshAE };
 enum class FeatureKind { DR, Euclidean };
 
@@ -74,6 +82,18 @@ std::vector<std::string> stage_names(const ModelConfig& m);
 Config parse_config(const nlohmann::json& j, const std::string& file);
 Config load_config(const std::string& path);  // reads the file, then parse_config
 nlohmann::json to_json(const Config& c);
+
+// What training this config on a mesh of `vertices` vertices needs, estimated before anything
+// is allocated: parameters (float32 value, gradient, Adam m and v) and the activations of the
+// largest batch on the tape.
+struct TrainingSize {
+  double parameters = 0, bytes = 0;
+  int batch = 1;
+};
+TrainingSize training_size(const Config& c, int64_t vertices);
+// Throws mg::UsageError naming `file`, the estimated size and the machine's memory when the
+// estimate exceeds physical memory.
+void check_training_memory(const Config& c, int64_t vertices, const std::string& file);
 
 const char* to_string(FeatureKind k);
 const char* to_string(Variant v);

@@ -100,6 +100,9 @@ put("unknown_key.json", json.dumps({"model": {"latent_id": 8, "latnet_exp": 4}},
 put("wrong_type.json", json.dumps({"train": {"stages": {"id": {"epochs": "ten"}}}}, indent=2))
 put("bad_value.json", json.dumps({"train": {"adam": {"beta1": 1.5}}}, indent=2))
 put("not_json.json", '{"model": {"latent_id": 8,}')
+put("int_overflow.json", json.dumps({"model": {"hidden": 2**32 + 300}}, indent=2))  # would wrap to 300
+put("huge_width.json", json.dumps({"model": {"enc_channels": [128, 1000000]}}, indent=2))
+put("huge_epochs.json", json.dumps({"train": {"stages": {"id": {"epochs": 2**31}}}}, indent=2))
 
 # Datasets in the FaceWareHouse layout (Tester_i/Blendshape/shape_j.obj).
 put("fwh_wrong_vertex_count/Tester_1/Blendshape/shape_0.obj", good)
