@@ -1,11 +1,21 @@
 #include "models/augment.hpp"
 
+#include <unistd.h>
+
 #include <cmath>
 
 #include "autograd/error.hpp"
 #include "models/data_rng.hpp"
 
 namespace mg::data {
+
+void check_augmentation_memory(int64_t count, int64_t vertices, int m, const std::string& what) {
+  const double bytes = double(count) * (double(vertices) * 9.0 * 4.0 + double(m) * (4.0 + 8.0));
+  const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
+  if (memory > 0 && bytes > memory)
+    throw UsageError(msg(what, " ", count, " needs ", bytes / 1e9, " GB (", bytes, " bytes: ", count, " x ", vertices,
+                         " vertices x 9 float32 features), more than this machine's ", memory / 1e9, " GB of memory"));
+}
 
 std::vector<double> polar_to_cartesian(double r, const std::vector<double>& theta) {
   const size_t m = theta.size() + 1;

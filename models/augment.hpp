@@ -3,6 +3,7 @@
 // neutral DR features with coefficients drawn in polar coordinates, decode the result to a mesh
 // and re-encode it, so that every augmented feature is the DR of a real mesh.
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "mesh/dr_decode.hpp"
@@ -24,6 +25,11 @@ struct AugmentDraw {
 // Draw n of a run seeded with seed: m distinct candidates (uniform, without replacement),
 // r ~ U(0.5, 1.2), θ ~ U(0, π/2). Depends only on (seed, n, candidates, m), not on other draws.
 AugmentDraw draw_augmentation(uint64_t seed, uint64_t n, const std::vector<int>& candidates, int m);
+
+// Refuses (mg::UsageError) an augmentation whose arrays would not fit in physical memory, before
+// they are allocated: count × (V × 9 float32 features + m sources and coefficients); the message
+// gives the bytes it would need. `what` names the option (e.g. "prepare: --augment").
+void check_augmentation_memory(int64_t count, int64_t vertices, int m, const std::string& what);
 
 // Σ a_k · DR_k, decoded by `decoder` (the reference's factorisation) and re-encoded: #V by 9.
 // dr_of[s] is the #V by 9 neutral DR of identity s. Throws mg::Error if the decoded mesh has a

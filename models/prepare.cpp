@@ -138,6 +138,7 @@ PrepareResult prepare(const PrepareOptions& o) {
   a.aug_m = std::min(o.augment_m, int(a.train_ids.size()));
   std::vector<mesh::Features> neutral_dr(static_cast<size_t>(N));
   for (int i : a.train_ids) neutral_dr[size_t(i)] = load(a.dr, size_t(d.identity_mesh[size_t(i)]), V);
+  check_augmentation_memory(o.augment, V, a.aug_m, "prepare: --augment");
   a.dr_aug.resize(size_t(o.augment) * row);
   a.aug_sources.resize(size_t(o.augment) * a.aug_m);
   a.aug_coefficients.resize(size_t(o.augment) * a.aug_m);

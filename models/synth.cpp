@@ -31,7 +31,7 @@ void to_synthesis_resolution(IctModel& m, int target_vertices, nlohmann::json& d
   for (auto& d : m.expression) scale(d);
   decimation_info = {{"requested_vertices", target_vertices}, {"full_vertices", m.neutral.V.rows()}};
   if (target_vertices <= 0 || target_vertices >= m.neutral.V.rows()) return;
-  auto dec = mesh::decimate(m.neutral.V, m.neutral.F, target_vertices);
+  auto dec = mesh::decimate_to_target(m.neutral.V, m.neutral.F, target_vertices, kVertexTolerance);
   m.neutral.V = mesh::apply_decimation(m.neutral.V, dec);
   m.neutral.F = dec.F;
   for (auto& d : m.identity) d = mesh::apply_decimation(d, dec);

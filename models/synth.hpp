@@ -11,13 +11,17 @@
 
 namespace mg::data {
 
+// --vertices T: the decimated template has T vertices when the decimater can get there, never
+// more than T · (1 + kVertexTolerance) (mesh/decimate.hpp decimate_to_target); else an error.
+constexpr double kVertexTolerance = 0.05;
+
 struct SynthOptions {
   std::string out;             // DIR (written as DIR.tmp-<pid>, renamed at the end)
   std::string model_dir;       // the ICT model folder; empty -> default_ict_dir()
   int identities = 20;         // N ≥ 1
   int expressions = 10;        // E ≥ 1 (shape_0 .. shape_{E−1})
   uint64_t seed = 1;
-  int vertices = 0;            // 0: full resolution; else decimate the template once to ≤ this many
+  int vertices = 0;            // 0: full resolution; else decimate the template once to T (see above)
   int threads = 0;             // 0: OpenMP's default
   bool quiet = false;
 };

@@ -34,6 +34,14 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
+std::string read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(msg(path, ": cannot open"));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
 std::string read_text(const std::string& path) {
   std::ifstream in(path);
   std::stringstream ss;
@@ -257,7 +265,8 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
     nn::save_checkpoint<float>(best, store, nullptr, make_meta(name, r, seed, resolved_));
   }
   const auto names = stage_names(cfg_.model);
-  if (name == names.back()) fs::copy_file(best, run_ + "/final.safetensors", fs::copy_options::overwrite_existing);
+  // final is what users load: tmp + fsync + rename, so a kill mid-copy never leaves it truncated.
+  if (name == names.back()) write_file_atomic(run_ + "/final.safetensors", read_bytes(best));
 
   StageSummary sum;
   sum.stage = name;
@@ -294,6 +303,7 @@ std::vector<StageSummary> train(const TrainOptions& opt) {
   }
   if (opt.threads > 0) omp_set_num_threads(opt.threads);
   data::PreparedData prep = data::PreparedData::open(opt.prep);
+  check_training_memory(cfg, prep.vertices(), opt.config_path);
   Trainer t(prep, cfg, opt.out, opt.quiet);
   std::vector<StageSummary> out;
   for (auto& name : todo) {

@@ -1,7 +1,9 @@
 #include "models/cli/args.hpp"
 
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 
 #include "autograd/error.hpp"
 
@@ -68,10 +70,19 @@ std::string Args::required(const std::string& name) {
 
 long Args::parse_int(const std::string& name, const std::string& v) const {
   char* end = nullptr;
+  errno = 0;
   long x = std::strtol(v.c_str(), &end, 10);
-  if (v.empty() || *end != '\0')
+  if (v.empty() || *end != '\0' || errno == ERANGE)
     throw UsageError(msg("meshgrad ", command_, ": option ", name, " expects an integer, got '", v, "'"));
   return x;
+}
+
+int Args::get_int32(const std::string& name, int fallback) {
+  const long x = get_int(name, fallback);
+  if (x < std::numeric_limits<int>::min() || x > std::numeric_limits<int>::max())
+    throw UsageError(msg("meshgrad ", command_, ": option ", name, " expects an integer in [",
+                         std::numeric_limits<int>::min(), ", ", std::numeric_limits<int>::max(), "], got ", x));
+  return int(x);
 }
 
 long Args::get_int(const std::string& name, long fallback) {

@@ -24,6 +24,7 @@ class Args {
   std::string required(const std::string& name);
   std::vector<std::string> get_all(const std::string& name);  // a repeatable option
   long get_int(const std::string& name, long fallback);
+  int get_int32(const std::string& name, int fallback);  // get_int, refusing values beyond int
   double get_double(const std::string& name, double fallback);
   std::vector<std::string> positionals();
   void finish() const;  // throws UsageError naming the first unknown option or extra argument

@@ -31,15 +31,15 @@ int run(int argc, char** argv) {
   o.out = a.required("--out");
   if (o.layout != "fwh" && o.layout != "coma")
     throw mg::UsageError(mg::msg("meshgrad prepare: --layout must be fwh or coma, got '", o.layout, "'"));
-  o.test_identities = int(a.get_int("--test-identities", -1));
+  o.test_identities = a.get_int32("--test-identities", -1);
   if (a.has("--test-identities") && o.test_identities < 1)
     throw mg::UsageError(mg::msg("meshgrad prepare: --test-identities must be >= 1, got ", o.test_identities));
-  o.augment = int(a.get_int("--augment", 0));
-  o.vertices = int(a.get_int("--vertices", 0));
+  o.augment = a.get_int32("--augment", 0);
+  o.vertices = a.get_int32("--vertices", 0);
   long seed = a.get_int("--seed", 1);
   if (seed < 0) throw mg::UsageError(mg::msg("meshgrad prepare: --seed must be >= 0, got ", seed));
   o.seed = uint64_t(seed);
-  o.threads = int(a.get_int("--threads", 0));
+  o.threads = a.get_int32("--threads", 0);
   o.quiet = a.flag("--quiet");
   for (auto& v : a.get_all("--coma-neutral")) {
     auto eq = v.find('=');
@@ -47,7 +47,7 @@ int run(int argc, char** argv) {
       throw mg::UsageError(mg::msg("meshgrad prepare: --coma-neutral expects SUBJECT=SEQUENCE/FRAME, got '", v, "'"));
     o.coma_neutral[v.substr(0, eq)] = v.substr(eq + 1);
   }
-  o.coma_frame_step = int(a.get_int("--coma-frame-step", 1));
+  o.coma_frame_step = a.get_int32("--coma-frame-step", 1);
   a.finish();
   auto r = mg::data::prepare(o);
   if (!o.quiet)

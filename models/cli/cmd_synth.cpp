@@ -14,7 +14,8 @@ const char* kUsage =
     "millimetres, and DIR/meta.json. Identities are random ICT identities (w ~ N(0,1) over all modes);\n"
     "shape_j, j >= 1, is a fixed blendshape recipe transferred to each identity (docs/data.md).\n"
     "  --identities N   default 20      --expressions E  default 10 (including the neutral)\n"
-    "  --seed S         default 1       --vertices T     decimate the template once to <= T vertices\n"
+    "  --seed S         default 1       --vertices T     decimate the template once to T vertices\n"
+    "                   (T >= 100; exactly T when reachable, at most 5 % more, else an error)\n"
     "  --model DIR      the ICT model folder (default: data/ict-face next to the binary's source tree)\n"
     "  --threads T      OpenMP threads (does not change the output)\n";
 
@@ -23,14 +24,14 @@ int run(int argc, char** argv) {
   if (a.help()) return 0;
   mg::data::SynthOptions o;
   o.out = a.required("--out");
-  o.identities = int(a.get_int("--identities", o.identities));
-  o.expressions = int(a.get_int("--expressions", o.expressions));
+  o.identities = a.get_int32("--identities", o.identities);
+  o.expressions = a.get_int32("--expressions", o.expressions);
   long seed = a.get_int("--seed", 1);
   if (seed < 0) throw mg::UsageError(mg::msg("meshgrad synth: --seed must be >= 0, got ", seed));
   o.seed = uint64_t(seed);
-  o.vertices = int(a.get_int("--vertices", 0));
+  o.vertices = a.get_int32("--vertices", 0);
   o.model_dir = a.get("--model", "");
-  o.threads = int(a.get_int("--threads", 0));
+  o.threads = a.get_int32("--threads", 0);
   o.quiet = a.flag("--quiet");
   a.finish();
   auto r = mg::data::synthesize(o);

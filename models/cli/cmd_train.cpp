@@ -27,7 +27,7 @@ int run(int argc, char** argv) {
   o.out = a.required("--out");
   o.stage = a.get("--stage", "all");
   o.resume = a.flag("--resume");
-  o.threads = int(a.get_int("--threads", 0));
+  o.threads = a.get_int32("--threads", 0);
   if (a.has("--seed")) {
     long s = a.get_int("--seed", 0);
     if (s < 0) throw mg::UsageError(mg::msg("meshgrad train: --seed must be >= 0, got ", s));
