@@ -1,5 +1,6 @@
 #pragma once
 // Matrix products (Eigen GEMM on maps of the tensors' storage) and the broadcast bias add.
+#include "autograd/gemm.hpp"
 #include "autograd/ops_elementwise.hpp"
 
 namespace mg::ag {
@@ -10,22 +11,6 @@ using CMap = Eigen::Map<const RowMatrix<T>>;
 template <typename T>
 using MMap = Eigen::Map<RowMatrix<T>>;
 
-// Eigen's GEMM starts OpenMP threads from ~1e5 multiply-adds on; for the small products of an MLP
-// that costs more than the product (27 ms instead of 2 ms per toy step on a loaded 2-core box).
-// Below this much work the coefficient-based product runs serially instead.
-inline constexpr double kGemmThreadedWork = double(1 << 21);
-
-// dst (+)= a * b
-template <typename D, typename A, typename B>
-void product(D&& dst, const A& a, const B& b, bool accumulate) {
-  if (double(a.rows()) * double(a.cols()) * double(b.cols()) < kGemmThreadedWork) {
-    if (accumulate) dst.noalias() += a.lazyProduct(b);
-    else dst.noalias() = a.lazyProduct(b);
-  } else {
-    if (accumulate) dst.noalias() += a * b;
-    else dst.noalias() = a * b;
-  }
-}
 }  // namespace detail
 
 // [M,K] x [K,N] -> [M,N].  Backward: gA += gC B^T, gB += A^T gC.
@@ -38,11 +23,11 @@ Var<T> matmul(const Var<T>& a, const Var<T>& b) {
     throw Error(msg("matmul: shapes ", shape_str(sa), " and ", shape_str(sb), " do not chain ([M,K] x [K,N])"));
   const int64_t M = sa[0], N = sb[1];
   Tensor<T> c({M, N});
-  detail::product(c.mat(), a.value().mat(), b.value().mat(), false);
+  gemm(c.mat(), a.value().mat(), b.value().mat(), false);
   return make_result("matmul", std::move(c), {a, b}, [](Node<T>& n) {
     auto g = n.grad.mat();
-    if (Tensor<T>* ga = n.grad_in(0)) detail::product(ga->mat(), g, n.in(1).mat().transpose(), true);
-    if (Tensor<T>* gb = n.grad_in(1)) detail::product(gb->mat(), n.in(0).mat().transpose(), g, true);
+    if (Tensor<T>* ga = n.grad_in(0)) gemm(ga->mat(), g, n.in(1).mat().transpose(), true);
+    if (Tensor<T>* gb = n.grad_in(1)) gemm(gb->mat(), n.in(0).mat().transpose(), g, true);
   });
 }
 
@@ -61,10 +46,10 @@ Var<T> bmm(const Var<T>& a, const Var<T>& b) {
   Tensor<T> c({B, M, N});
   const T *ap = a.value().data(), *bp = b.value().data();
   if (shared) {
-    detail::product(c.mat(B * M, N), detail::CMap<T>(ap, B * M, K), detail::CMap<T>(bp, K, N), false);
+    gemm(c.mat(B * M, N), detail::CMap<T>(ap, B * M, K), detail::CMap<T>(bp, K, N), false);
   } else {
     for (int64_t i = 0; i < B; ++i)
-      detail::product(detail::MMap<T>(c.data() + i * M * N, M, N), detail::CMap<T>(ap + i * M * K, M, K),
+      gemm(detail::MMap<T>(c.data() + i * M * N, M, N), detail::CMap<T>(ap + i * M * K, M, K),
                       detail::CMap<T>(bp + i * K * N, K, N), false);
   }
   return make_result("bmm", std::move(c), {a, b}, [=](Node<T>& n) {
@@ -72,17 +57,17 @@ Var<T> bmm(const Var<T>& a, const Var<T>& b) {
     Tensor<T>*ga = n.grad_in(0), *gb = n.grad_in(1);
     if (shared) {
       detail::CMap<T> G(g, B * M, N);
-      if (ga) detail::product(ga->mat(B * M, K), G, detail::CMap<T>(bp, K, N).transpose(), true);
-      if (gb) detail::product(gb->mat(K, N), detail::CMap<T>(ap, B * M, K).transpose(), G, true);
+      if (ga) gemm(ga->mat(B * M, K), G, detail::CMap<T>(bp, K, N).transpose(), true);
+      if (gb) gemm(gb->mat(K, N), detail::CMap<T>(ap, B * M, K).transpose(), G, true);
       return;
     }
     for (int64_t i = 0; i < B; ++i) {
       detail::CMap<T> G(g + i * M * N, M, N);
       if (ga)
-        detail::product(detail::MMap<T>(ga->data() + i * M * K, M, K), G,
+        gemm(detail::MMap<T>(ga->data() + i * M * K, M, K), G,
                         detail::CMap<T>(bp + i * K * N, K, N).transpose(), true);
       if (gb)
-        detail::product(detail::MMap<T>(gb->data() + i * K * N, K, N),
+        gemm(detail::MMap<T>(gb->data() + i * K * N, K, N),
                         detail::CMap<T>(ap + i * M * K, M, K).transpose(), G, true);
     }
   });

@@ -56,7 +56,7 @@ Var<T> cheb_conv(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>&
   auto th = theta.value().mat();
   for (int64_t b = 0; b < B; ++b) {
     detail::ConstStridedMap<T> Tb(tcat->data() + b * KF, V, KF, Eigen::OuterStride<>(B * KF));
-    y.mat(B * V, Fout).middleRows(b * V, V).noalias() = Tb * th;
+    ag::gemm(y.mat(B * V, Fout).middleRows(b * V, V), Tb, th, false);
   }
   if (kind == BiasKind::PerChannel) {
     y.mat(B * V, Fout).rowwise() += bias.value().mat(1, Fout).row(0);
@@ -78,7 +78,7 @@ Var<T> cheb_conv(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>&
       auto gt = gth->mat(KF, Fout);
       for (int64_t b = 0; b < B; ++b) {
         detail::ConstStridedMap<T> Tb(tcat->data() + b * KF, V, KF, Eigen::OuterStride<>(B * KF));
-        gt.noalias() += Tb.transpose() * G.middleRows(b * V, V);
+        ag::gemm(gt, Tb.transpose(), G.middleRows(b * V, V), true);
       }
     }
     if (kind == BiasKind::PerChannel && gin[2]) {
@@ -98,7 +98,7 @@ Var<T> cheb_conv(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>&
       auto th = theta.value().mat();
       for (int64_t b = 0; b < B; ++b) {
         detail::StridedMap<T> Gb(gt.data() + b * KF, V, KF, Eigen::OuterStride<>(B * KF));
-        Gb.noalias() = G.middleRows(b * V, V) * th.transpose();
+        ag::gemm(Gb, G.middleRows(b * V, V), th.transpose(), false);
       }
       cheb_backward(*graph, gt.data(), B, K, Fin);
       cheb_unpack_add(gt.data(), gx->data(), B, V, K, Fin);

@@ -1,0 +1,64 @@
+// ag::gemm, the engine's one dense product: its thread split against a plain triple loop, for
+// the shapes this network has (thin batch rows, wide decoder outputs, transposed operands).
+#include <doctest/doctest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <tuple>
+
+#include "autograd/autograd.hpp"
+
+using namespace mg::ag;
+
+namespace {
+using Mat = RowMatrix<float>;
+
+Mat random_mat(int64_t r, int64_t c, uint64_t seed) {
+  Rng rng(seed);
+  Mat m(r, c);
+  for (int64_t i = 0; i < r; ++i)
+    for (int64_t j = 0; j < c; ++j) m(i, j) = float(rng.uniform(-1.0, 1.0));
+  return m;
+}
+
+// max |x - y| relative to the largest reference magnitude
+double rel_diff(const Mat& x, const Eigen::MatrixXd& ref) {
+  return (x.cast<double>() - ref).cwiseAbs().maxCoeff() / std::max(1.0, ref.cwiseAbs().maxCoeff());
+}
+}  // namespace
+
+TEST_CASE("gemm: the per-thread split agrees with a plain product for thin and wide and transposed shapes") {
+  const int saved = omp_get_max_threads();
+  // rows, inner, cols: a batch of 16 through wide layers, a ChebConv-like tall product, odd sizes
+  for (auto [m, k, n] : {std::tuple<int64_t, int64_t, int64_t>{16, 2000, 300}, {16, 300, 5000}, {3001, 81, 70},
+                         {37, 129, 1031}}) {
+    const Mat a = random_mat(m, k, 1), b = random_mat(k, n, 2), g = random_mat(m, n, 3);
+    const Eigen::MatrixXd ad = a.cast<double>(), bd = b.cast<double>(), gd = g.cast<double>();
+    for (int threads : {1, 2}) {
+      omp_set_num_threads(threads);
+      Mat c(m, n);
+      gemm(c, a, b, false);  // forward
+      CHECK(rel_diff(c, ad * bd) < 1e-5);
+      Mat da = Mat::Ones(m, k);
+      gemm(da, g, b.transpose(), true);  // dA += G B^T, accumulating
+      CHECK(rel_diff(da, Eigen::MatrixXd::Ones(m, k) + gd * bd.transpose()) < 1e-5);
+      Mat db = Mat::Zero(k, n);
+      gemm(db, a.transpose(), g, true);  // dB += A^T G
+      CHECK(rel_diff(db, ad.transpose() * gd) < 1e-5);
+      // a block of a larger matrix as the destination (ChebConv writes one mesh's rows)
+      Mat big = Mat::Zero(2 * m, n);
+      gemm(big.middleRows(m, m), a, b, false);
+      CHECK(big.topRows(m).cwiseAbs().maxCoeff() == 0.0f);
+      CHECK(rel_diff(big.bottomRows(m), ad * bd) < 1e-5);
+    }
+  }
+  omp_set_num_threads(saved);
+}
+
+TEST_CASE("gemm: the same thread count gives bit-identical results on every call") {
+  const Mat a = random_mat(16, 3000, 4), b = random_mat(3000, 400, 5);
+  Mat c1(16, 400), c2(16, 400);
+  gemm(c1, a, b, false);
+  gemm(c2, a, b, false);
+  CHECK((c1.array() == c2.array()).all());
+}
