@@ -120,12 +120,21 @@ void cheb_backward_step(const Csr<T>& Lt, const T* g_k, T* g_lower, T* g_lower2,
   }
 }
 
+// The meshes of a batch go through the recurrence a few at a time (cheb_chunk), so that the
+// neighbour rows one pass gathers stay in cache: a vertex's neighbours are up to ~1000 rows away
+// in the ICT ordering, and at B = 16, F = 128 a whole slot (77 MB) is far larger than the cache.
+// Each value is still computed by the same row product, so chunking changes no result.
 template <typename T>
 void cheb_forward(const ChebGraph<T>& g, T* tcat, int64_t B, int64_t K, int64_t F) {
-  const ChebLayout lay = ChebLayout::tcat(B, K, F);
-  for (int64_t k = 1; k < K; ++k) {
-    const T* prev = k >= 2 ? tcat + (k - 2) * F : nullptr;
-    cheb_forward_step(*g.op, tcat + (k - 1) * F, prev, tcat + k * F, T(k == 1 ? 1 : 2), lay);
+  const int64_t chunk = cheb_chunk(B, F);
+  for (int64_t b0 = 0; b0 < B; b0 += chunk) {
+    ChebLayout lay = ChebLayout::tcat(B, K, F);
+    lay.batch = std::min(chunk, B - b0);
+    T* base = tcat + b0 * lay.run_stride;
+    for (int64_t k = 1; k < K; ++k) {
+      const T* prev = k >= 2 ? base + (k - 2) * F : nullptr;
+      cheb_forward_step(*g.op, base + (k - 1) * F, prev, base + k * F, T(k == 1 ? 1 : 2), lay);
+    }
   }
 }
 
@@ -133,10 +142,15 @@ void cheb_forward(const ChebGraph<T>& g, T* tcat, int64_t B, int64_t K, int64_t 
 // G_(k-1) += a_k L^T G_k and G_(k-2) -= G_k, from the highest order down.
 template <typename T>
 void cheb_backward(const ChebGraph<T>& g, T* gtcat, int64_t B, int64_t K, int64_t F) {
-  const ChebLayout lay = ChebLayout::tcat(B, K, F);
-  for (int64_t k = K - 1; k >= 1; --k) {
-    T* lower2 = k >= 2 ? gtcat + (k - 2) * F : nullptr;
-    cheb_backward_step(*g.transpose, gtcat + k * F, gtcat + (k - 1) * F, lower2, T(k == 1 ? 1 : 2), lay);
+  const int64_t chunk = cheb_chunk(B, F);
+  for (int64_t b0 = 0; b0 < B; b0 += chunk) {
+    ChebLayout lay = ChebLayout::tcat(B, K, F);
+    lay.batch = std::min(chunk, B - b0);
+    T* base = gtcat + b0 * lay.run_stride;
+    for (int64_t k = K - 1; k >= 1; --k) {
+      T* lower2 = k >= 2 ? base + (k - 2) * F : nullptr;
+      cheb_backward_step(*g.transpose, base + k * F, base + (k - 1) * F, lower2, T(k == 1 ? 1 : 2), lay);
+    }
   }
 }
 

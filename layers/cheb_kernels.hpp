@@ -25,6 +25,14 @@ namespace mg::nn {
 // Either path computes every row identically, so the results do not depend on it.
 inline constexpr int64_t kChebParallelMin = 16384;
 
+// How many meshes of a batch one pass of the recurrence handles (cheb_kernels.cpp says why):
+// about kChebChunkValues values per vertex row.
+inline constexpr int64_t kChebChunkValues = 512;
+inline int64_t cheb_chunk(int64_t B, int64_t F) {
+  const int64_t c = F > 0 ? kChebChunkValues / F : B;
+  return c < 1 ? 1 : (c > B ? B : c);
+}
+
 // Where the rows of one Chebyshev slot live inside a [V][B][K][F]-style buffer: row v of mesh b is
 // `width` contiguous values at base + v * row_stride + b * run_stride.
 struct ChebLayout {

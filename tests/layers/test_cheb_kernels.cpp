@@ -2,6 +2,7 @@
 #include <doctest/doctest.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -89,6 +90,38 @@ TEST_CASE("cheb kernels: bit-identical across repeated runs and across 1 vs 2 th
     CHECK(max_rel_diff(two.dx, nn::reference::backward(L, grad, B, K, F)) < 1e-5);
     CHECK(bit_identical(two.tcat, two_again.tcat));
     CHECK(bit_identical(two.dx, two_again.dx));
+  }
+}
+
+TEST_CASE("cheb kernels: a batch split into chunks gives each mesh exactly its single-mesh result") {
+  Csr<float> L = test::small_mesh_graph(61, 40, 5).cast<float>();
+  nn::ChebGraph<float> g(L);
+  const int64_t V = 61, F = 200, K = 3, B = 5;
+  REQUIRE(nn::cheb_chunk(B, F) == 2);  // chunks of 2, 2, 1 meshes
+  CHECK(nn::cheb_chunk(16, 8) == 16);
+  CHECK(nn::cheb_chunk(3, 4096) == 1);
+  auto x = test::random_values<float>(size_t(B * V * F), 31);
+  auto grad = test::random_values<float>(size_t(V * B * K * F), 32);
+  for (int threads : {1, 2}) {
+    CAPTURE(threads);
+    KernelRun all = run_kernels(g, x, grad, B, K, F, threads);
+    CHECK(max_rel_diff(all.tcat, nn::reference::forward(L, x, B, K, F)) < 1e-5);
+    CHECK(max_rel_diff(all.dx, nn::reference::backward(L, grad, B, K, F)) < 1e-5);
+    for (int64_t b = 0; b < B; ++b) {
+      CAPTURE(b);
+      std::vector<float> xb(x.begin() + b * V * F, x.begin() + (b + 1) * V * F);
+      std::vector<float> gb(size_t(V * K * F));
+      for (int64_t v = 0; v < V; ++v)
+        std::copy_n(grad.begin() + (v * B + b) * K * F, K * F, gb.begin() + v * K * F);
+      KernelRun one = run_kernels(g, xb, gb, 1, K, F, threads);
+      bool same_t = true, same_dx = true;
+      for (int64_t v = 0; v < V; ++v)
+        same_t = same_t && std::memcmp(one.tcat.data() + v * K * F, all.tcat.data() + (v * B + b) * K * F,
+                                       size_t(K * F) * sizeof(float)) == 0;
+      same_dx = std::memcmp(one.dx.data(), all.dx.data() + b * V * F, size_t(V * F) * sizeof(float)) == 0;
+      CHECK(same_t);
+      CHECK(same_dx);
+    }
   }
 }
 
