@@ -76,9 +76,7 @@ Graph load_graph(int target) {
   mesh::Mesh m = mesh::read_mesh(std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face/neutral.obj");
   Graph g;
   if (target > 0 && target < m.V.rows()) {
-    mesh::DecimateOptions opt;
-    opt.boundary_stride = 4;  // the ICT face has long boundary loops; locking all of them stops near 4000
-    mesh::Decimation d = mesh::decimate(m.V, m.F, target, opt);
+    mesh::Decimation d = mesh::decimate_to_target(m.V, m.F, target);
     g.cheb = model::make_cheb_graph<float>(int(d.kept.size()), d.F);
   } else {
     g.cheb = model::make_cheb_graph<float>(int(m.V.rows()), m.F);

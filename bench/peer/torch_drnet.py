@@ -362,7 +362,8 @@ def blas_info():
                    if "blas" in line.lower() or "lapack" in line.lower() or "jemalloc" in line.lower()})
     info = {"blas_libs": libs, "torch": torch.__version__, "threads": torch.get_num_threads(),
             "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
-            "OPENBLAS_L2_SIZE": os.environ.get("OPENBLAS_L2_SIZE"), "LD_PRELOAD": os.environ.get("LD_PRELOAD")}
+            "OPENBLAS_L2_SIZE": os.environ.get("OPENBLAS_L2_SIZE"), "LD_PRELOAD": os.environ.get("LD_PRELOAD"),
+            "MALLOC_CONF": os.environ.get("MALLOC_CONF")}
     for lib in [p for p in libs if "blas" in p]:
         try:
             so = ctypes.CDLL(lib)

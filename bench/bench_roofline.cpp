@@ -1,0 +1,162 @@
+// Roofline context for issue 8: what this machine can do, and how close our kernels get.
+//   - STREAM-style triad a = b + s c over 512 MiB double arrays (1 and 2 threads; best of reps,
+//     as STREAM reports; bytes = 3 arrays, no write-allocate counted)
+//   - Eigen FP32 GEMM rate: 2048^3 and the ChebConv 128 -> 128 shape (V x 384 · 384 x 128, V = 9409),
+//     plus the strided per-mesh GEMM exactly as layers/cheb_conv.hpp issues it (B = 16)
+//   - our sparse Chebyshev kernels (cheb_forward + cheb_backward, K = 3) on the ICT face graph:
+//     effective bandwidth = bytes they must move / time, as a fraction of the 2-thread triad.
+//     Bytes: 5 slot passes forward (read T0, write T1; read T1, T0, write T2) + 8 backward
+//     (G1 += 2 L^T G2: read G2, read/write G1; G0 -= G2: read/write G0; G0 += L^T G1: read G1,
+//     read/write G0), a slot = V*B*F floats, neighbour gathers counted once; + the CSR per step.
+// Writes the "roofline" section of bench/RESULTS.md.
+//   build-bench/bench/bench_roofline [--reps N] [--no-write]
+#include <omp.h>
+
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "autograd/tensor.hpp"
+#include "bench_util.hpp"
+#include "layers/cheb_conv.hpp"
+#include "mesh/graph.hpp"
+#include "mesh/io.hpp"
+#include "results_md.hpp"
+
+using namespace mg;
+
+namespace {
+
+// Best GB/s of the triad on `threads` threads. Arrays are first touched by the same static
+// partition that runs the triad, so each thread's pages are its own.
+double triad_gbs(int threads, int reps, int64_t n, double* a, double* b, double* c) {
+  const double s = 3.0;
+  omp_set_num_threads(threads);
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < n; ++i) a[i] = 0.0, b[i] = 1.0, c[i] = 2.0;
+  double best = 1e30;
+  for (int r = 0; r < reps + 1; ++r) {  // the first run is warm-up
+    auto t0 = bench::Clock::now();
+    double* __restrict pa = a;
+    const double* __restrict pb = b;
+    const double* __restrict pc = c;
+#pragma omp parallel for simd schedule(static)
+    for (int64_t i = 0; i < n; ++i) pa[i] = pb[i] + s * pc[i];
+    const double t = bench::seconds_since(t0);
+    if (r > 0) best = std::min(best, t);
+  }
+  if (a[n / 2] != 7.0) std::fprintf(stderr, "triad check failed\n");
+  return 3.0 * double(n) * sizeof(double) / best / 1e9;
+}
+
+using Mat = ag::RowMatrix<float>;
+
+// Median GFLOP/s of C = A B with A m x k, B k x n.
+double gemm_gflops(int threads, int reps, int64_t m, int64_t k, int64_t n) {
+  omp_set_num_threads(threads);
+  Eigen::setNbThreads(threads);
+  Mat A = Mat::Random(m, k), B = Mat::Random(k, n), C(m, n);
+  auto t = bench::time_runs(1, reps, [&] { C.noalias() = A * B; });
+  return 2.0 * double(m * k * n) / bench::median(t) / 1e9;
+}
+
+// The ChebConv forward GEMMs as cheb_conv issues them: per mesh b, Tcat_b (V x KF, outer stride
+// B*KF) times theta [KF, Fout].
+double cheb_gemm_gflops(int reps, int64_t V, int64_t B, int64_t KF, int64_t Fout) {
+  Mat tcat = Mat::Random(V, B * KF), th = Mat::Random(KF, Fout), Y(B * V, Fout);
+  auto t = bench::time_runs(1, reps, [&] {
+    for (int64_t b = 0; b < B; ++b) {
+      nn::detail::ConstStridedMap<float> Tb(tcat.data() + b * KF, V, KF, Eigen::OuterStride<>(B * KF));
+      Y.middleRows(b * V, V).noalias() = Tb * th;
+    }
+  });
+  return 2.0 * double(B * V * KF * Fout) / bench::median(t) / 1e9;
+}
+
+std::string fmt(const char* f, double a, double b = 0, double c = 0, double d = 0, double e = 0) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, f, a, b, c, d, e);
+  return buf;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int reps = 5;
+  bool write = true;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--reps" && i + 1 < argc) reps = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--no-write") write = false;
+    else {
+      std::fprintf(stderr, "usage: bench_roofline [--reps N] [--no-write]\n");
+      return 2;
+    }
+  }
+  const double spin = bench::spin_check_ratio();
+  std::printf("spin check (2T/1T rate): %.2f\n", spin);
+
+  const int64_t n = int64_t(512) * 1024 * 1024 / int64_t(sizeof(double));
+  double triad[3] = {0, 0, 0};
+  {
+    // Uninitialised (new[]), so that the first touch is triad_gbs's parallel one.
+    std::unique_ptr<double[]> a(new double[size_t(n)]), b(new double[size_t(n)]), c(new double[size_t(n)]);
+    for (int th : {1, 2}) {
+      triad[th] = triad_gbs(th, reps, n, a.get(), b.get(), c.get());
+      std::printf("triad %d thread(s): %.1f GB/s\n", th, triad[th]);
+    }
+  }
+
+  struct G { const char* what; int64_t m, k, n; };
+  const G gemms[] = {{"2048 x 2048 · 2048 x 2048", 2048, 2048, 2048},
+                     {"ChebConv 128->128, B = 1: 9409 x 384 · 384 x 128", 9409, 384, 128}};
+  double gemm[2][3] = {};
+  for (int g = 0; g < 2; ++g)
+    for (int th : {1, 2}) {
+      gemm[g][th] = gemm_gflops(th, reps, gemms[g].m, gemms[g].k, gemms[g].n);
+      std::printf("GEMM %s, %d thread(s): %.1f GFLOP/s\n", gemms[g].what, th, gemm[g][th]);
+    }
+  omp_set_num_threads(2);
+  Eigen::setNbThreads(2);
+  const double strided16 = cheb_gemm_gflops(reps, 9409, 16, 384, 128);
+  std::printf("cheb_conv strided GEMMs B = 16, 128->128, 2 threads: %.1f GFLOP/s\n", strided16);
+
+  mesh::Mesh m = mesh::read_mesh(std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face/neutral.obj");
+  Csr<double> L = mesh::normalized_laplacian(mesh::adjacency(int(m.V.rows()), m.F));
+  nn::ChebGraph<float> g(mesh::scaled_laplacian(L, mesh::lambda_max(L)).cast<float>());
+  const int64_t V = g.vertices(), nnz = g.op->nnz(), K = 3;
+  const double csr = double(nnz) * (sizeof(int32_t) + sizeof(float)) + double(V + 1) * sizeof(int64_t);
+
+  std::string md = "Measured by `bench_roofline --reps " + std::to_string(reps) + "` on " +
+                   bench::machine_description() + "; 1- vs 2-thread FMA spin check before the run: " +
+                   fmt("%.2f", spin) + " (about 2 = both cores free).\n\n" +
+                   "| machine limit | 1 thread | 2 threads |\n|---|---|---|\n" +
+                   fmt("| STREAM-style triad, 512 MiB double arrays (best of %g) | %.1f GB/s | %.1f GB/s |\n", reps,
+                       triad[1], triad[2]);
+  for (int k = 0; k < 2; ++k)
+    md += std::string("| Eigen FP32 GEMM ") + gemms[k].what + fmt(" | %.1f GFLOP/s | %.1f GFLOP/s |\n", gemm[k][1], gemm[k][2]);
+  md += fmt("| cheb_conv's strided per-mesh GEMMs, B = 16, 128->128 | | %.1f GFLOP/s (%.0f %% of GEMM 2048^3) |\n",
+            strided16, 100.0 * strided16 / gemm[0][2]);
+  md += "\nOur sparse Chebyshev kernels (cheb_forward + cheb_backward, K = 3), ICT face graph V = " + std::to_string(V) +
+        " (nnz " + std::to_string(nnz) + "), 2 threads, median of " + std::to_string(reps) +
+        "; effective bandwidth = 13 slot passes + 4 CSR reads / time (see the file header):\n\n"
+        "| F | B | fwd+bwd ms | effective GB/s | fraction of the 2-thread triad |\n|---|---|---|---|---|\n";
+  for (int64_t F : {64, 128})
+    for (int64_t B : {1, 16}) {
+      std::vector<float> tcat(size_t(V * B * K * F), 0.5f), gt(tcat.size(), 0.25f);
+      auto t = bench::time_runs(1, reps, [&] {
+        nn::cheb_forward(g, tcat.data(), B, K, F);
+        nn::cheb_backward(g, gt.data(), B, K, F);
+      });
+      const double sec = bench::median(t), slot = double(V * B * F) * sizeof(float);
+      const double gbs = (13.0 * slot + 4.0 * csr) / sec / 1e9;
+      std::printf("cheb F %lld B %lld: %.3f ms, %.1f GB/s (%.0f %% of triad)\n", (long long)F, (long long)B, 1e3 * sec,
+                  gbs, 100.0 * gbs / triad[2]);
+      md += fmt("| %g | %g | %.3f | %.1f | %.0f %% |\n", double(F), double(B), 1e3 * sec, gbs, 100.0 * gbs / triad[2]);
+    }
+  md += "\nWhen the working set fits in L2/L3 (B = 1) the kernels can exceed the DRAM triad; the fraction is then "
+        "a cache effect, not a DRAM figure.\n";
+  if (write) bench::update_results_section(std::string(MESHGRAD_SOURCE_DIR) + "/bench/RESULTS.md", "roofline", md);
+  return 0;
+}

@@ -1,0 +1,109 @@
+#!/usr/bin/env bash
+# Side by side: our DrNet training step (bench_step) against the PyTorch peer
+# (bench/peer/torch_drnet.py) on the same graph, alternating A B A B, and the table in the
+# "compare" section of bench/RESULTS.md. See bench/README.md.
+#
+#   bench/compare.sh [--install] [--reps N] [--cases "id exp fusion e2e cheb"] [--vertices "0 2000"]
+#                    [--batches "1 16"] [--threads 2] [--warmup W] [--steps S] [--no-memory]
+#                    [--roofline] [--no-write] [--out DIR]
+# --vertices: 0 = the ICT face graph (9409), N = decimated to about N vertices.
+# --install: scripts/install-deps.sh --bench first. Without torch the peer is skipped (said so).
+set -euo pipefail
+
+root=$(cd "$(dirname "$0")/.." && pwd)
+cmd="bench/compare.sh $*"
+install=0 reps=3 cases="id exp fusion e2e cheb" vertices="0 2000" batches="1 16" threads=2
+warmup=2 steps=5 memory=1 roofline=0 write=1 out=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --install) install=1 ;;
+    --reps) reps=$2; shift ;;
+    --cases) cases=$2; shift ;;
+    --vertices) vertices=$2; shift ;;
+    --batches) batches=$2; shift ;;
+    --threads) threads=$2; shift ;;
+    --warmup) warmup=$2; shift ;;
+    --steps) steps=$2; shift ;;
+    --no-memory) memory=0 ;;
+    --roofline) roofline=1 ;;
+    --no-write) write=0 ;;
+    --out) out=$2; shift ;;
+    -h|--help) sed -n '2,11p' "$0"; exit 0 ;;
+    *) echo "compare.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
+  esac
+  shift
+done
+
+[ $install = 1 ] && "$root/scripts/install-deps.sh" --bench
+
+build="$root/build-bench"
+cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DMESHGRAD_BUILD_BENCH=ON >/dev/null
+targets="bench_step"
+[ $roofline = 1 ] && targets="$targets bench_roofline"
+nice cmake --build "$build" -j2 --target $targets >/dev/null
+ours="$build/bench/bench_step"
+
+# The peer runs on Debian's python3 (python3-torch), whatever python3 a shell's PATH prefers.
+py=${PEER_PYTHON:-/usr/bin/python3}
+peer=1
+if ! "$py" -c "import torch, numpy" 2>/dev/null; then
+  peer=0
+  echo "compare.sh: PyTorch is not installed for $py (python3-torch); skipping the peer and running ours only." >&2
+  echo "compare.sh: run with --install (or scripts/install-deps.sh --bench) for the comparison." >&2
+fi
+jemalloc=/usr/lib/x86_64-linux-gnu/libjemalloc.so.2
+[ -e "$jemalloc" ] || { echo "compare.sh: $jemalloc missing: the peer would measure glibc's page faults (PERF-NOTES); install libjemalloc2" >&2; [ $peer = 0 ] || exit 1; }
+# PERF-NOTES "fair peer": OpenBLAS's own kernel choice (the environment pins it to Haswell), jemalloc.
+# jemalloc 5.3's defaults still purge freed large blocks (the >= 8 MiB oversize arena), so torch kept
+# paying first-touch page faults every step (torch.zeros of 14 MB: 31 ms, 0.34 ms with no decay);
+# MALLOC_CONF keeps freed pages for reuse (PEER_MALLOC_CONF="" restores the defaults).
+malloc_conf=${PEER_MALLOC_CONF-dirty_decay_ms:-1,muzzy_decay_ms:-1}
+run_peer() { env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE LD_PRELOAD="$jemalloc" MALLOC_CONF="$malloc_conf" OMP_NUM_THREADS="$threads" \
+  "$py" "$root/bench/peer/torch_drnet.py" --threads "$threads" "$@"; }
+run_ours() { OMP_NUM_THREADS="$threads" "$ours" --threads "$threads" "$@"; }
+
+work=${out:-$(mktemp -d /tmp/meshgrad-compare.XXXXXX)}
+mkdir -p "$work"
+log="$work/results.jsonl"
+: >"$log"
+echo "compare.sh: JSON lines in $log" >&2
+echo "{\"command\": \"$cmd\", \"date\": \"$(date -u +%Y-%m-%dT%H:%MZ)\", \"cpu\": \"$(lscpu | sed -n 's/^Model name: *//p' | head -1)\", \"threads\": $threads, \"reps\": $reps, \"warmup\": $warmup, \"steps\": $steps}" >>"$log"
+if [ $peer = 1 ]; then
+  run_peer --blas | tee -a "$log" >&2
+fi
+
+for v in $vertices; do
+  graph="$work/graph_$v.safetensors"
+  gline=$(run_ours --vertices "$v" --export-graph "$graph")
+  echo "$gline" | tee -a "$log" >&2
+  V=$(echo "$gline" | sed -n 's/.*"V":\([0-9]*\).*/\1/p')
+  for c in $cases; do
+    for b in $batches; do
+      run_ours --spin | sed "s/}$/, \"before\": \"$c V$V B$b\"}/" | tee -a "$log" >&2
+      for r in $(seq 1 "$reps"); do
+        run_ours --vertices "$v" --case "$c" --batch "$b" --warmup "$warmup" --steps "$steps" | sed "s/}$/, \"rep\": $r}/" | tee -a "$log" >&2
+        if [ $peer = 1 ]; then
+          run_peer --graph "$graph" --case "$c" --batch "$b" --warmup "$warmup" --steps "$steps" | sed "s/}$/, \"rep\": $r}/" | tee -a "$log" >&2
+        fi
+      done
+    done
+  done
+done
+
+if [ $memory = 1 ]; then  # peak RSS of an end-to-end step at the full face graph, each in a fresh process
+  mem_v=${MEMORY_VERTICES:-0}
+  graph="$work/graph_$mem_v.safetensors"
+  [ -e "$graph" ] || run_ours --vertices "$mem_v" --export-graph "$graph" >&2
+  for b in $batches; do
+    run_ours --vertices "$mem_v" --case e2e --batch "$b" --warmup 1 --steps 2 --memory | sed 's/}$/, "memory": true}/' | tee -a "$log" >&2
+    if [ $peer = 1 ]; then
+      run_peer --graph "$graph" --case e2e --batch "$b" --warmup 1 --steps 2 --memory | sed 's/}$/, "memory": true}/' | tee -a "$log" >&2
+    fi
+  done
+fi
+
+if [ $roofline = 1 ]; then
+  "$build/bench/bench_roofline" $([ $write = 1 ] || echo --no-write)
+fi
+
+"$py" "$root/bench/compare_table.py" "$log" "$root/bench/RESULTS.md" $([ $write = 1 ] || echo --no-write)

@@ -1,0 +1,134 @@
+#!/usr/bin/env python3
+"""The table of bench/compare.sh: reads its JSON lines (bench_step and torch_drnet.py output),
+prints the table and writes it as the "compare" section of bench/RESULTS.md (the section
+convention of bench/results_md.hpp), atomically.
+
+  compare_table.py RESULTS.jsonl bench/RESULTS.md [--no-write]
+
+Per case: ours and torch = the median over repetitions of each run's median s/step; the ratio
+is the median over repetitions of the PAIRED ratio torch_r / ours_r (runs r alternate A B A B).
+"""
+import json
+import os
+import statistics
+import sys
+from collections import defaultdict
+
+SPIN_OK = 1.6  # a 2-thread/1-thread spin rate below this means the second core was busy
+
+
+def load(path):
+    head, blas, spins, runs, mem = {}, {}, {}, defaultdict(dict), []
+    for line in open(path):
+        line = line.strip()
+        if not line.startswith("{"):
+            continue
+        j = json.loads(line)
+        if "command" in j:
+            head = j
+        elif "blas_libs" in j:
+            blas = j
+        elif "spin_check" in j:
+            spins.setdefault(j["before"], []).append(j["spin_check"])
+        elif j.get("memory"):
+            mem.append(j)
+        elif "median_s" in j:
+            runs[(j["case"], j["V"], j["B"])].setdefault(j["impl"], {})[j["rep"]] = j["median_s"]
+    return head, blas, spins, runs, mem
+
+
+def sec(x):
+    return "—" if x is None else f"{x:.4g}"
+
+
+def gb(x):
+    return f"{x / 1e9:.2f}"
+
+
+def table(head, blas, spins, runs, mem):
+    order = {"id": 0, "exp": 1, "fusion": 2, "e2e": 3, "cheb": 4}
+    names = {"id": "identity branch", "exp": "expression branch", "fusion": "fusion network (branches frozen)",
+             "e2e": "end to end (all terms of L_total)", "cheb": "ChebConv 128->128 fwd+bwd"}
+    lines = [
+        f"Run {head.get('date', '?')} on {head.get('cpu', '?')}, {head.get('threads', '?')} threads, "
+        f"{head.get('reps', '?')} alternating repetitions (ours, torch, ours, torch, ...) of "
+        f"{head.get('warmup', '?')} warm-up + {head.get('steps', '?')} timed steps each.",
+        f"Command: `{head.get('command', '?')}`.",
+    ]
+    if blas:
+        lines.append(f"Peer: PyTorch {blas.get('torch')} (Debian python3-torch), OpenBLAS core "
+                     f"{blas.get('openblas_get_corename', '?')} ({blas.get('openblas_get_config', 'config unknown')}), "
+                     f"LD_PRELOAD {blas.get('LD_PRELOAD')} with MALLOC_CONF {blas.get('MALLOC_CONF')}, OPENBLAS_CORETYPE/OPENBLAS_L2_SIZE unset for the peer; "
+                     f"torch.sparse COO, Chebyshev recurrence (T_2 not materialised).")
+    else:
+        lines.append("**Peer skipped: PyTorch is not installed** (bench/compare.sh --install).")
+    lines += ["", "Step = zero grad + forward (stage losses) + backward + Adam step; median seconds per step. "
+              "Spin = 2-thread/1-thread FMA rate just before the case (about 2 = both cores free; below "
+              f"{SPIN_OK} the row is marked noisy and should be rerun).", "",
+              "| case | V | B | ours s/step | torch s/step | torch / ours | spin |", "|---|---|---|---|---|---|---|"]
+    headline = []
+    for key in sorted(runs, key=lambda k: (-k[1], order.get(k[0], 9), k[2])):
+        c, V, B = key
+        o, t = runs[key].get("meshgrad", {}), runs[key].get("torch", {})
+        om = statistics.median(o.values()) if o else None
+        tm = statistics.median(t.values()) if t else None
+        pairs = [t[r] / o[r] for r in o if r in t and o[r] > 0]
+        ratio = statistics.median(pairs) if pairs else None
+        spin = spins.get(f"{c} V{V} B{B}", [])
+        spin_s = ", ".join(f"{s:.2f}" for s in spin) if spin else "?"
+        noisy = any(s < SPIN_OK for s in spin)
+        rs = "—" if ratio is None else f"{ratio:.2f}" + (f" ({min(pairs):.2f}–{max(pairs):.2f})" if len(pairs) > 1 else "")
+        lines.append(f"| {names.get(c, c)} | {V} | {B} | {sec(om)} | {sec(tm)} | {rs} | "
+                     f"{spin_s}{' noisy' if noisy else ''} |")
+        if c == "e2e" and ratio is not None:
+            headline.append(f"V {V} B {B}: {ratio:.2f}x")
+    if headline:
+        lines += ["", "Headline (end to end, torch / ours): " + "; ".join(headline) + "."]
+    if mem:
+        lines += ["", "Peak resident memory of an end-to-end training step (fresh process; VmHWM reset after setup, "
+                  "so it is the peak of the steps; floor = parameters + gradients + Adam m, v + the activations "
+                  "the tape keeps for backward (node values and ChebConv Tcat buffers) + the batch):", "",
+                  "| impl | V | B | parameters | peak RSS GB | floor GB (state + activations) | peak / floor |",
+                  "|---|---|---|---|---|---|---|"]
+        for m in sorted(mem, key=lambda m: (m["impl"], m["B"])):
+            if m["impl"] == "meshgrad":
+                fl = m["floor_bytes"]
+                lines.append(f"| ours | {m['V']} | {m['B']} | {m['parameters']} | {gb(m['peak_rss_bytes'])} | "
+                             f"{gb(fl)} ({gb(m['floor_state_bytes'])} + {gb(m['floor_activation_bytes'])}) | "
+                             f"{m['peak_rss_bytes'] / fl:.2f} |")
+            else:
+                lines.append(f"| torch | {m['V']} | {m['B']} | {m.get('parameters', '?')} | "
+                             f"{gb(m['peak_rss_bytes'])} | | |")
+    return "\n".join(lines) + "\n"
+
+
+def write_section(path, name, body):
+    begin, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
+    try:
+        old = open(path).read()
+    except FileNotFoundError:
+        old = "# Benchmark results\n\nEach section is written by the benchmark named in it; see bench/README.md.\n"
+    block = f"{begin}\n{body}{end}"
+    b, e = old.find(begin), old.find(end)
+    new = old[:b] + block + old[e + len(end):] if 0 <= b < e else old + ("\n" if old.endswith("\n") else "\n\n") + block + "\n"
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(new)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def main():
+    if len(sys.argv) < 3:
+        print(__doc__, file=sys.stderr)
+        return 2
+    body = table(*load(sys.argv[1]))
+    print(body)
+    if "--no-write" not in sys.argv[3:]:
+        write_section(sys.argv[2], "compare", body)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
