@@ -78,6 +78,10 @@ void write_run_assets(const std::string& run, const nlohmann::json& resolved, co
   const std::vector<int64_t> shape{src.vertices(), src.dim()};
   write_npy<double>(run + "/norm_min.npy", shape, n.min.data());
   write_npy<double>(run + "/norm_max.npy", shape, n.max.data());
+  // Which prepared data the run was trained on, so `meshgrad eval --run RUN` needs no --prep.
+  const nlohmann::json info{{"prep", fs::absolute(src.prep().dir()).lexically_normal().string()},
+                            {"threads", omp_get_max_threads()}};
+  write_file_atomic(run + "/run.json", info.dump(2) + "\n");
 }
 
 struct Resumable {

@@ -10,6 +10,7 @@
 #include "mesh/io.hpp"
 #include "mesh/metrics.hpp"
 #include "models/cheb_graph.hpp"
+#include "models/evaluate.hpp"
 #include "models/train.hpp"
 #include "models/trained_model.hpp"
 #include "tests/models/train_fixture.hpp"
@@ -58,6 +59,8 @@ TEST_CASE("models: all four stages train and every loss term falls and the run d
   const std::string run = trained_run();
   for (const char* f : {"config.json", "reference.obj", "norm_min.npy", "norm_max.npy", "final.safetensors"})
     CHECK_MESSAGE(fs::exists(run + "/" + f), f);
+  // run.json records the prepared data, so eval needs no --prep.
+  CHECK(fs::equivalent(eval::recorded_prep(run), test::tiny_prep()));
   // The term each stage trains, first epoch vs last (training mean over the epoch).
   const std::vector<std::pair<std::string, std::vector<std::string>>> falls = {
       {"id", {"L_id", "L_total"}}, {"exp", {"L_exp", "L_total"}}, {"fusion", {"L_rec"}},
