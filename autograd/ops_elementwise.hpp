@@ -30,11 +30,11 @@ Var<T> unary(const char* op, const Var<T>& x, F f, D dfdx) {
   auto y = Tensor<T>::uninit(xv.shape());
   const T* xp = xv.data();
   T* yp = y.data();
-  for_each_index(xv.numel(), [&](int64_t i) { yp[i] = f(xp[i]); });
+  for_each_index(xv.numel(), [=](int64_t i) { yp[i] = f(xp[i]); });
   return make_result(op, std::move(y), {x}, [dfdx](Node<T>& n) {
     const T *xp = n.in(0).data(), *yp = n.value.data(), *g = n.grad.data();
     T* gx = n.grad_in(0)->data();
-    for_each_index(n.value.numel(), [&](int64_t i) { gx[i] += g[i] * dfdx(xp[i], yp[i]); });
+    for_each_index(n.value.numel(), [=](int64_t i) { gx[i] += g[i] * dfdx(xp[i], yp[i]); });
   });
 }
 
@@ -45,17 +45,17 @@ Var<T> binary(const char* op, const Var<T>& a, const Var<T>& b, F f, DA dfda, DB
   const T *ap = a.value().data(), *bp = b.value().data();
   auto y = Tensor<T>::uninit(a.shape());
   T* yp = y.data();
-  for_each_index(y.numel(), [&](int64_t i) { yp[i] = f(ap[i], bp[i]); });
+  for_each_index(y.numel(), [=](int64_t i) { yp[i] = f(ap[i], bp[i]); });
   return make_result(op, std::move(y), {a, b}, [dfda, dfdb](Node<T>& n) {
     const T *ap = n.in(0).data(), *bp = n.in(1).data(), *g = n.grad.data();
     const int64_t count = n.value.numel();
     if (Tensor<T>* ga = n.grad_in(0)) {
       T* d = ga->data();
-      for_each_index(count, [&](int64_t i) { d[i] += g[i] * dfda(ap[i], bp[i]); });
+      for_each_index(count, [=](int64_t i) { d[i] += g[i] * dfda(ap[i], bp[i]); });
     }
     if (Tensor<T>* gb = n.grad_in(1)) {
       T* d = gb->data();
-      for_each_index(count, [&](int64_t i) { d[i] += g[i] * dfdb(ap[i], bp[i]); });
+      for_each_index(count, [=](int64_t i) { d[i] += g[i] * dfdb(ap[i], bp[i]); });
     }
   });
 }

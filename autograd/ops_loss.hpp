@@ -26,11 +26,11 @@ template <typename T>
 Var<T> sum(const Var<T>& x) {
   detail::check_defined("sum", x);
   const T* xp = x.value().data();
-  double s = reduce_sum(x.value().numel(), [&](int64_t i) { return xp[i]; });
+  double s = reduce_sum(x.value().numel(), [=](int64_t i) { return xp[i]; });
   return make_result("sum", detail::scalar<T>(s), {x}, [](Node<T>& n) {
     const T g = n.grad[0];
     T* gx = n.grad_in(0)->data();
-    for_each_index(n.in(0).numel(), [&](int64_t i) { gx[i] += g; });
+    for_each_index(n.in(0).numel(), [=](int64_t i) { gx[i] += g; });
   });
 }
 
@@ -40,11 +40,11 @@ Var<T> mean(const Var<T>& x) {
   detail::check_defined("mean", x);
   const int64_t count = detail::nonempty("mean", x);
   const T* xp = x.value().data();
-  double s = reduce_sum(count, [&](int64_t i) { return xp[i]; });
+  double s = reduce_sum(count, [=](int64_t i) { return xp[i]; });
   return make_result("mean", detail::scalar<T>(s / double(count)), {x}, [count](Node<T>& n) {
     const T g = T(double(n.grad[0]) / double(count));
     T* gx = n.grad_in(0)->data();
-    for_each_index(count, [&](int64_t i) { gx[i] += g; });
+    for_each_index(count, [=](int64_t i) { gx[i] += g; });
   });
 }
 
@@ -60,7 +60,7 @@ Var<T> l1_loss(const Var<T>& pred, const Var<T>& target, const Tensor<T>& scale)
                     " do not match (scale [C] for pred [..., C])"));
   const T *p = pred.value().data(), *t = target.value().data();
   const T* w = scale.numel() ? scale.data() : nullptr;
-  double s = reduce_sum(count, [&](int64_t i) {
+  double s = reduce_sum(count, [=](int64_t i) {
     double d = std::abs(double(p[i]) - double(t[i]));
     return w ? d * double(w[i % C]) : d;
   });
@@ -70,7 +70,7 @@ Var<T> l1_loss(const Var<T>& pred, const Var<T>& target, const Tensor<T>& scale)
                        const T *p = n.in(0).data(), *t = n.in(1).data();
                        const T* w = scale.numel() ? scale.data() : nullptr;
                        Tensor<T>*gp = n.grad_in(0), *gt = n.grad_in(1);
-                       for_each_index(count, [&](int64_t i) {
+                       for_each_index(count, [=](int64_t i) {
                          T d = g * detail::sign(p[i] - t[i]) * (w ? w[i % C] : T(1));
                          if (gp) (*gp)[i] += d;
                          if (gt) (*gt)[i] -= d;
@@ -92,7 +92,7 @@ Var<T> kl_normal(const Var<T>& mu, const Var<T>& logvar) {
   if (mu.shape().empty()) throw Error("kl_normal: shapes [] and []: need at least one dim (the latent)");
   const int64_t batch = count / mu.shape().back();
   const T *m = mu.value().data(), *lv = logvar.value().data();
-  double s = reduce_sum(count, [&](int64_t i) {
+  double s = reduce_sum(count, [=](int64_t i) {
     double l = double(lv[i]), u = double(m[i]);
     return 1.0 + l - u * u - std::exp(l);
   });
@@ -101,7 +101,7 @@ Var<T> kl_normal(const Var<T>& mu, const Var<T>& logvar) {
                        const T g = T(double(n.grad[0]) / double(batch));
                        const T *m = n.in(0).data(), *lv = n.in(1).data();
                        Tensor<T>*gm = n.grad_in(0), *gl = n.grad_in(1);
-                       for_each_index(count, [&](int64_t i) {
+                       for_each_index(count, [=](int64_t i) {
                          if (gm) (*gm)[i] += g * m[i];
                          if (gl) (*gl)[i] += g * T(0.5) * (std::exp(lv[i]) - T(1));
                        });
@@ -117,13 +117,15 @@ Var<T> reparameterize(const Var<T>& mu, const Var<T>& logvar, Rng& rng) {
   Tensor<T> eps = randn<T>(mu.shape(), rng);
   auto z = Tensor<T>::uninit(mu.shape());
   const T *m = mu.value().data(), *lv = logvar.value().data();
-  for_each_index(z.numel(), [&](int64_t i) { z[i] = m[i] + std::exp(lv[i] * T(0.5)) * eps[i]; });
+  T* zp = z.data();
+  const T* ep = eps.data();
+  for_each_index(z.numel(), [=](int64_t i) { zp[i] = m[i] + std::exp(lv[i] * T(0.5)) * ep[i]; });
   return make_result("reparameterize", std::move(z), {mu, logvar}, [eps](Node<T>& n) {
-    const T *g = n.grad.data(), *lv = n.in(1).data();
+    const T *g = n.grad.data(), *lv = n.in(1).data(), *ep = eps.data();
     Tensor<T>*gm = n.grad_in(0), *gl = n.grad_in(1);
-    for_each_index(n.value.numel(), [&](int64_t i) {
+    for_each_index(n.value.numel(), [=](int64_t i) {
       if (gm) (*gm)[i] += g[i];
-      if (gl) (*gl)[i] += g[i] * eps[i] * T(0.5) * std::exp(lv[i] * T(0.5));
+      if (gl) (*gl)[i] += g[i] * ep[i] * T(0.5) * std::exp(lv[i] * T(0.5));
     });
   });
 }

@@ -47,7 +47,7 @@ Var<T> reshape(const Var<T>& x, Shape shape) {
   return make_result("reshape", std::move(y), {x}, [](Node<T>& n) {
     const T* g = n.grad.data();
     T* gx = n.grad_in(0)->data();
-    for_each_index(n.value.numel(), [&](int64_t i) { gx[i] += g[i]; });
+    for_each_index(n.value.numel(), [=](int64_t i) { gx[i] += g[i]; });
   });
 }
 

@@ -14,18 +14,27 @@ inline constexpr int64_t kReduceBlock = 4096;   // elements per partial sum
 template <typename F>
 inline void for_each_index(int64_t n, F&& f) {
   if (n < kParallelMin) {
-    for (int64_t i = 0; i < n; ++i) f(i);
+    auto body = f;
+    for (int64_t i = 0; i < n; ++i) body(i);
     return;
   }
-#pragma omp parallel for simd schedule(static)
-  for (int64_t i = 0; i < n; ++i) f(i);
+#pragma omp parallel
+  {
+    // Each thread runs a private copy of the closure. Through the shared one (and with captures
+    // by reference) every iteration reloads the captured pointers, since the stores might alias
+    // them, and nothing vectorises: leaky_relu on 600k floats took 1.8 ms instead of 0.04 ms.
+    // Callers therefore capture by value ([=]).
+    auto body = f;
+#pragma omp for simd schedule(static)
+    for (int64_t i = 0; i < n; ++i) body(i);
+  }
 }
 
 // sum_i f(i) in double, in a thread-count independent order.
 template <typename F>
 inline double reduce_sum(int64_t n, F&& f) {
   const int64_t blocks = (n + kReduceBlock - 1) / kReduceBlock;
-  auto block_sum = [&](int64_t b) {
+  auto block_sum = [=](int64_t b) {
     double s = 0;
     const int64_t end = (b + 1) * kReduceBlock < n ? (b + 1) * kReduceBlock : n;
     for (int64_t i = b * kReduceBlock; i < end; ++i) s += double(f(i));
@@ -37,8 +46,12 @@ inline double reduce_sum(int64_t n, F&& f) {
     return s;
   }
   std::vector<double> partial(size_t(blocks), 0.0);
-#pragma omp parallel for schedule(static)
-  for (int64_t b = 0; b < blocks; ++b) partial[size_t(b)] = block_sum(b);
+#pragma omp parallel
+  {
+    auto sum_block = block_sum;  // a private copy, as in for_each_index
+#pragma omp for schedule(static)
+    for (int64_t b = 0; b < blocks; ++b) partial[size_t(b)] = sum_block(b);
+  }
   double s = 0;
   for (double p : partial) s += p;
   return s;

@@ -78,7 +78,8 @@ int main(int argc, char** argv) {
   for (int64_t F : {64, 128})
     for (int64_t B : {1, 16}) {
       const double speedup = two_thread_speedup();
-      std::vector<float> tcat(size_t(V * B * K * F), 0.5f), gt(tcat.size(), 0.25f);
+      // Tensors, as the layer uses: large ones come from the block cache (huge pages).
+      ag::Tensor<float> tcat({V, B, K * F}, 0.5f), gt({V, B, K * F}, 0.25f);
       const double t_sparse = median_seconds(reps, [&] {
         nn::cheb_forward(*g, tcat.data(), B, K, F);
         nn::cheb_backward(*g, gt.data(), B, K, F);

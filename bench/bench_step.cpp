@@ -6,12 +6,14 @@
 //   bench_step --case e2e --memory ...     peak RSS of the steps (VmHWM after a reset) and the floor
 //   bench_step --export-graph FILE [--vertices N]             graph + network sizes for the peer
 //   bench_step --check FILE [--vertices N] [--batch B]       + parameters, a batch, first-step values
+//   bench_step --case ... --profile                             + one step split by op (stderr)
 //   bench_step --spin                                          the 1- vs 2-thread FMA check
 // --vertices 0 (default) is the ICT face graph (9409); another N decimates it to about N vertices.
 // A step is what models/train.cpp does: zero_grad, the stage's losses, backward, Adam step
 // (trainable prefix of the stage; the fusion stage's branches run frozen under NoGrad).
 #include <omp.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -38,7 +40,7 @@ namespace {
 struct Options {
   std::string kase, export_graph, check;
   int vertices = 0, batch = 1, warmup = 2, steps = 5, threads = 2;
-  bool memory = false, spin = false;
+  bool memory = false, spin = false, profile = false;
 };
 
 Options parse(int argc, char** argv) {
@@ -59,6 +61,7 @@ Options parse(int argc, char** argv) {
     else if (a == "--check") o.check = value();
     else if (a == "--memory") o.memory = true;
     else if (a == "--spin") o.spin = true;
+    else if (a == "--profile") o.profile = true;
     else throw UsageError(msg("bench_step: unknown option '", a, "'"));
   }
   if (o.batch < 1 || o.steps < 1 || o.warmup < 0 || o.threads < 1)
@@ -184,6 +187,27 @@ json run_stage(const Options& o, const Graph& g) {
   const bool reset = o.memory && bench::reset_peak_rss();
   const int64_t rss_before = bench::proc_status_bytes("VmRSS");
   auto t = bench::time_runs(o.warmup, o.steps, step);
+  if (o.profile) {  // one more step, split into its parts and the tape's ops (stderr)
+    using C = std::chrono::steady_clock;
+    auto secs = [](C::time_point a) { return std::chrono::duration<double>(C::now() - a).count(); };
+    const auto cache0 = ag::BlockCache::instance().stats();
+    auto a = C::now();
+    store.zero_grad();
+    const double t_zero = secs(a);
+    ag::OpProfile::start();
+    model::Losses<float> L = s.net->losses(stage, s.batch, s.mean);
+    ag::backward(L.L_total);
+    ag::OpProfile::stop();
+    a = C::now();
+    adam.step();
+    const double t_adam = secs(a);
+    const auto cache1 = ag::BlockCache::instance().stats();
+    std::fprintf(stderr,
+                 "profile %s V=%lld B=%lld: zero_grad %.4f s, adam %.4f s; block cache this step: %zu hits, %zu new "
+                 "mappings, %.0f MB mapped; tape:\n%s",
+                 o.kase.c_str(), (long long)g.V, (long long)o.batch, t_zero, t_adam, cache1.hits - cache0.hits,
+                 cache1.misses - cache0.misses, double(cache1.mapped_bytes) / 1e6, ag::OpProfile::table().c_str());
+  }
   json j{{"impl", "meshgrad"}, {"case", o.kase}, {"V", g.V}, {"B", o.batch}, {"threads", o.threads},
          {"warmup", o.warmup}, {"steps", o.steps}, {"median_s", bench::median(t)}, {"times", t}};
   if (o.memory) {
