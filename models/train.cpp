@@ -190,6 +190,7 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
   double stage_seconds = 0;
   int64_t stage_steps = 0;
 
+  const int first_epoch = r.epoch;  // r.epoch advances every epoch; the ETA counts from here
   for (int epoch = r.epoch; epoch < sc.epochs; ++epoch) {
     const auto t_epoch = Clock::now();
     adam.set_lr(decay.lr(epoch));
@@ -234,7 +235,8 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
         if (v->defined()) sums[tname] += double(v->value()[0]) * double(n);
       weight += double(n);
       step_seconds += since(t_step);
-      progress.update((double(epoch - r.epoch) + double(s + 1) / double(steps_per_epoch)) / double(sc.epochs - r.epoch),
+      progress.update((double(epoch - first_epoch) + double(s + 1) / double(steps_per_epoch)) /
+                          double(sc.epochs - first_epoch),
                       msg("epoch ", epoch + 1, "/", sc.epochs, "  step ", s + 1, "/", steps_per_epoch, "  loss ",
                           L.L_total.value()[0]));
     }
