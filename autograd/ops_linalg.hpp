@@ -1,5 +1,5 @@
 #pragma once
-// Matrix products (Eigen GEMM on maps of the tensors' storage) and the broadcast bias add.
+// Matrix products (ag::gemm on maps of the tensors' storage) and the broadcast bias add.
 #include "autograd/gemm.hpp"
 #include "autograd/ops_elementwise.hpp"
 
@@ -50,7 +50,7 @@ Var<T> bmm(const Var<T>& a, const Var<T>& b) {
   } else {
     for (int64_t i = 0; i < B; ++i)
       gemm(detail::MMap<T>(c.data() + i * M * N, M, N), detail::CMap<T>(ap + i * M * K, M, K),
-                      detail::CMap<T>(bp + i * K * N, K, N), false);
+           detail::CMap<T>(bp + i * K * N, K, N), false);
   }
   return make_result("bmm", std::move(c), {a, b}, [=](Node<T>& n) {
     const T *ap = n.in(0).data(), *bp = n.in(1).data(), *g = n.grad.data();
@@ -64,11 +64,11 @@ Var<T> bmm(const Var<T>& a, const Var<T>& b) {
     for (int64_t i = 0; i < B; ++i) {
       detail::CMap<T> G(g + i * M * N, M, N);
       if (ga)
-        gemm(detail::MMap<T>(ga->data() + i * M * K, M, K), G,
-                        detail::CMap<T>(bp + i * K * N, K, N).transpose(), true);
+        gemm(detail::MMap<T>(ga->data() + i * M * K, M, K), G, detail::CMap<T>(bp + i * K * N, K, N).transpose(),
+             true);
       if (gb)
-        gemm(detail::MMap<T>(gb->data() + i * K * N, K, N),
-                        detail::CMap<T>(ap + i * M * K, M, K).transpose(), G, true);
+        gemm(detail::MMap<T>(gb->data() + i * K * N, K, N), detail::CMap<T>(ap + i * M * K, M, K).transpose(), G,
+             true);
     }
   });
 }

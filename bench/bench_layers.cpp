@@ -15,41 +15,17 @@
 #include "layers/linear.hpp"
 #include "mesh/graph.hpp"
 #include "mesh/io.hpp"
+#include "bench_util.hpp"
 #include "results_md.hpp"
 
 using namespace mg;
-using Clock = std::chrono::steady_clock;
 
 namespace {
 
+// One warm-up run (first touch, caches), then the median of `reps` timed runs.
 template <typename F>
 double median_seconds(int reps, F&& f) {
-  f();  // warm-up (first touch, caches)
-  std::vector<double> t;
-  for (int r = 0; r < reps; ++r) {
-    auto a = Clock::now();
-    f();
-    t.push_back(std::chrono::duration<double>(Clock::now() - a).count());
-  }
-  std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
-}
-
-// PERF-NOTES "noise": a fixed FMA loop on 1 and 2 threads; a ratio near 1 means the second core is gone.
-double two_thread_speedup() {
-  auto run = [](int threads) {
-    auto a = Clock::now();
-    double sink = 0;
-#pragma omp parallel num_threads(threads) reduction(+ : sink)
-    {
-      double x = 1.0 + omp_get_thread_num() * 1e-9;
-      for (long i = 0; i < 40000000L / threads; ++i) x = x * 0.9999999 + 1e-9;
-      sink += x;
-    }
-    if (sink == 42) std::puts("");
-    return std::chrono::duration<double>(Clock::now() - a).count();
-  };
-  return run(1) / run(2);
+  return bench::median(bench::time_runs(1, reps, f));
 }
 
 }  // namespace
@@ -77,7 +53,7 @@ int main(int argc, char** argv) {
                    "|---|---|---|---|---|---|\n";
   for (int64_t F : {64, 128})
     for (int64_t B : {1, 16}) {
-      const double speedup = two_thread_speedup();
+      const double speedup = bench::spin_check_ratio();
       // Tensors, as the layer uses: large ones come from the block cache (huge pages).
       ag::Tensor<float> tcat({V, B, K * F}, 0.5f), gt({V, B, K * F}, 0.25f);
       const double t_sparse = median_seconds(reps, [&] {
