@@ -1,7 +1,6 @@
 #include "mesh/ply_header.hpp"
 
 #include <algorithm>
-#include <cstdio>
 #include <cctype>
 #include <cerrno>
 #include <cstring>
@@ -45,22 +44,6 @@ bool ply_name_ok(const std::string& s) {
   return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) {
     return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
   });
-}
-
-// A token as it can be shown in a message: at most 40 characters, control bytes as \xNN.
-std::string shown(const std::string& t) {
-  std::string out;
-  for (size_t i = 0; i < t.size() && i < 40; ++i) {
-    const unsigned char c = static_cast<unsigned char>(t[i]);
-    if (c >= 32 && c < 127) {
-      out += char(c);
-    } else {
-      char b[8];
-      std::snprintf(b, sizeof b, "\\x%02x", c);
-      out += b;
-    }
-  }
-  return t.size() > 40 ? out + "..." : out;
 }
 
 }  // namespace
@@ -115,7 +98,7 @@ PlyCounts check_ply_header(const std::string& path) {
         if (el.name == t[1]) throw bad(msg("element '", t[1], "' declared twice (first on line ", el.line, ")"));
       const std::string& c = t[2];
       if (c.size() > 10 || !std::all_of(c.begin(), c.end(), [](char ch) { return ch >= '0' && ch <= '9'; }))
-        throw bad(msg("element ", t[1], ": count '", shown(c), "' is not an integer in [0, 2147483647]"));
+        throw bad(msg("element ", t[1], ": count '", printable(c), "' is not an integer in [0, 2147483647]"));
       PlyElement el;
       el.name = t[1];
       el.count = std::stoll(c);
@@ -131,21 +114,21 @@ PlyCounts check_ply_header(const std::string& path) {
         p.name = t[4];
         if (p.count_size == 0 || p.size == 0 || t[2] == "float" || t[2] == "double" || t[2] == "float32" ||
             t[2] == "float64")
-          throw bad(msg("property list ", t[4], ": expected an integer length type and a known item type, got '", t[2],
-                        "' and '", t[3], "'"));
+          throw bad(msg("property list ", printable(t[4]), ": expected an integer length type and a known item type, got '",
+                        printable(t[2]), "' and '", printable(t[3]), "'"));
       } else if (t.size() == 3) {
         p.size = ply_type_size(t[1]);
         p.name = t[2];
-        if (p.size == 0) throw bad(msg("property ", t[2], ": unknown type '", t[1], "'"));
+        if (p.size == 0) throw bad(msg("property ", printable(t[2]), ": unknown type '", printable(t[1]), "'"));
       } else {
         throw bad("expected 'property TYPE NAME' or 'property list COUNT_TYPE ITEM_TYPE NAME'");
       }
-      if (!ply_name_ok(p.name)) throw bad(msg("property name '", shown(p.name), "' is not a plain name"));
+      if (!ply_name_ok(p.name)) throw bad(msg("property name '", printable(p.name), "' is not a plain name"));
       for (auto& q : elements.back().props)
         if (q.name == p.name) throw bad(msg("property ", p.name, " declared twice in element ", elements.back().name));
       elements.back().props.push_back(p);
     } else {
-      throw bad(msg("unknown keyword '", shown(k), "' (expected format, comment, obj_info, element, property or end_header)"));
+      throw bad(msg("unknown keyword '", printable(k), "' (expected format, comment, obj_info, element, property or end_header)"));
     }
   }
   if (header_bytes < 0)
