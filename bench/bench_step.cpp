@@ -155,8 +155,9 @@ nn::Adam<float> make_adam(Setup& s, model::Stage stage) {
   return adam;
 }
 
-// Bytes the tape keeps for backward right now: every node value once, plus each cheb_conv node's
-// Tcat [V][B][K][Fin] (captured by its closure, not a node value: K*Fin = theta rows).
+// Bytes the tape keeps for backward right now: every node value once, plus each expand-first
+// cheb_conv node's Tcat [V][B][K][Fin] (captured by its closure, not a node value: K*Fin = theta
+// rows); a theta-first node keeps nothing of its own (layers/cheb_conv_nodes.hpp).
 int64_t tape_activation_bytes() {
   std::set<const float*> seen;
   int64_t bytes = 0;
@@ -165,7 +166,8 @@ int64_t tape_activation_bytes() {
     if (std::string(n->op) == "cheb_conv") {
       const auto& x = n->inputs.at(0)->value;  // [B, V, Fin]
       const auto& th = n->inputs.at(1)->value;  // [K*Fin, Fout]
-      bytes += x.size(0) * x.size(1) * th.size(0) * int64_t(sizeof(float));
+      if (!nn::cheb_theta_first(x.size(2), th.size(1)))
+        bytes += x.size(0) * x.size(1) * th.size(0) * int64_t(sizeof(float));
     }
   }
   return bytes;

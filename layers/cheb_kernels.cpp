@@ -66,58 +66,68 @@ inline void row_product(const Csr<T>& L, int64_t v, const T* __restrict src, T* 
   }
 }
 
-}  // namespace
-
-template <typename T>
-void cheb_forward_step(const Csr<T>& L, const T* in, const T* prev, T* out, T a, const ChebLayout& lay) {
+// Every row v (OpenMP, static partition) forms its products once, then `emit(off, acc)` writes
+// mesh b's F sums, off being where row v of mesh b lives in the buffers of `lay`.
+template <typename T, typename Emit>
+void sweep_rows(const Csr<T>& L, const T* in, const ChebLayout& lay, Emit emit) {
   const int64_t V = L.rows, B = lay.batch, F = lay.width;
 #pragma omp parallel if (V * B * F >= kChebParallelMin)
   {
     std::vector<T> acc(size_t(B * F));
+    const Emit e = emit;  // a private copy per thread: its captures are read every row
 #pragma omp for schedule(static)
     for (int64_t v = 0; v < V; ++v) {
       row_product(L, v, in, acc.data(), lay);
-      for (int64_t b = 0; b < B; ++b) {
-        T* __restrict o = out + v * lay.row_stride + b * lay.run_stride;
-        const T* __restrict ac = acc.data() + b * F;
-        if (prev) {
-          const T* __restrict p = prev + v * lay.row_stride + b * lay.run_stride;
-#pragma omp simd
-          for (int64_t f = 0; f < F; ++f) o[f] = a * ac[f] - p[f];
-        } else {
-#pragma omp simd
-          for (int64_t f = 0; f < F; ++f) o[f] = a * ac[f];
-        }
-      }
+      for (int64_t b = 0; b < B; ++b) e(v * lay.row_stride + b * lay.run_stride, acc.data() + b * F);
     }
   }
 }
 
+}  // namespace
+
+template <typename T>
+void cheb_clenshaw_step(const Csr<T>& L, const T* in, const T* add, const T* sub, T* out, T a, const ChebLayout& lay) {
+  const int64_t F = lay.width;
+  sweep_rows(L, in, lay, [=](int64_t off, const T* __restrict ac) {
+    T* o = out + off;  // may alias add: element f is read, then written
+    const T* ad = add ? add + off : nullptr;
+    const T* __restrict sb = sub ? sub + off : nullptr;
+    if (ad && sb) {
+#pragma omp simd
+      for (int64_t f = 0; f < F; ++f) o[f] = a * ac[f] + ad[f] - sb[f];
+    } else if (ad) {
+#pragma omp simd
+      for (int64_t f = 0; f < F; ++f) o[f] = a * ac[f] + ad[f];
+    } else if (sb) {
+#pragma omp simd
+      for (int64_t f = 0; f < F; ++f) o[f] = a * ac[f] - sb[f];
+    } else {
+#pragma omp simd
+      for (int64_t f = 0; f < F; ++f) o[f] = a * ac[f];
+    }
+  });
+}
+
+template <typename T>
+void cheb_forward_step(const Csr<T>& L, const T* in, const T* prev, T* out, T a, const ChebLayout& lay) {
+  cheb_clenshaw_step(L, in, static_cast<const T*>(nullptr), prev, out, a, lay);
+}
+
 template <typename T>
 void cheb_backward_step(const Csr<T>& Lt, const T* g_k, T* g_lower, T* g_lower2, T a, const ChebLayout& lay) {
-  const int64_t V = Lt.rows, B = lay.batch, F = lay.width;
-#pragma omp parallel if (V * B * F >= kChebParallelMin)
-  {
-    std::vector<T> acc(size_t(B * F));
-#pragma omp for schedule(static)
-    for (int64_t v = 0; v < V; ++v) {
-      row_product(Lt, v, g_k, acc.data(), lay);
-      for (int64_t b = 0; b < B; ++b) {
-        const int64_t off = v * lay.row_stride + b * lay.run_stride;
-        T* __restrict lo = g_lower + off;
-        const T* __restrict ac = acc.data() + b * F;
+  const int64_t F = lay.width;
+  sweep_rows(Lt, g_k, lay, [=](int64_t off, const T* __restrict ac) {
+    T* __restrict lo = g_lower + off;
 #pragma omp simd
-        for (int64_t f = 0; f < F; ++f) lo[f] += a * ac[f];
-        if (g_lower2) {
-          // Row v of g_k is only read here and by neighbours' gathers, never written: no race.
-          T* __restrict lo2 = g_lower2 + off;
-          const T* __restrict gk = g_k + off;
+    for (int64_t f = 0; f < F; ++f) lo[f] += a * ac[f];
+    if (g_lower2) {
+      // Row v of g_k is only read here and by neighbours' gathers, never written: no race.
+      T* __restrict lo2 = g_lower2 + off;
+      const T* __restrict gk = g_k + off;
 #pragma omp simd
-          for (int64_t f = 0; f < F; ++f) lo2[f] -= gk[f];
-        }
-      }
+      for (int64_t f = 0; f < F; ++f) lo2[f] -= gk[f];
     }
-  }
+  });
 }
 
 // The meshes of a batch go through the recurrence a few at a time (cheb_chunk), so that the
@@ -154,6 +164,39 @@ void cheb_backward(const ChebGraph<T>& g, T* gtcat, int64_t B, int64_t K, int64_
   }
 }
 
+// Slot-major buffers hold each mesh contiguously, so a chunk of meshes is an offset and a count.
+template <typename T>
+void cheb_clenshaw(const ChebGraph<T>& g, T* u, T* y, int64_t B, int64_t K, int64_t F) {
+  const int64_t V = g.vertices(), slot = B * V * F;
+  if (K == 1) {
+    std::copy(u, u + slot, y);
+    return;
+  }
+  const int64_t chunk = cheb_chunk(B, F);
+  for (int64_t b0 = 0; b0 < B; b0 += chunk) {
+    ChebLayout lay = ChebLayout::slots(std::min(chunk, B - b0), V, F);
+    T* U = u + b0 * V * F;
+    auto s = [&](int64_t k) { return U + k * slot; };
+    for (int64_t k = K - 2; k >= 1; --k)  // b_k = U_k + 2 L b_(k+1) - b_(k+2), in slot k
+      cheb_clenshaw_step(*g.op, s(k + 1), s(k), k + 2 <= K - 1 ? s(k + 2) : nullptr, s(k), T(2), lay);
+    cheb_clenshaw_step(*g.op, s(1), s(0), K >= 3 ? s(2) : nullptr, y + b0 * V * F, T(1), lay);
+  }
+}
+
+template <typename T>
+void cheb_transposed_slots(const ChebGraph<T>& g, const T* g0, T* out, int64_t B, int64_t K, int64_t F) {
+  const int64_t V = g.vertices(), slot = B * V * F;
+  const int64_t chunk = cheb_chunk(B, F);
+  for (int64_t b0 = 0; b0 < B; b0 += chunk) {
+    ChebLayout lay = ChebLayout::slots(std::min(chunk, B - b0), V, F);
+    auto s = [&](int64_t k) -> T* { return out + (k - 1) * slot + b0 * V * F; };  // T_k(L~^T) g0, k >= 1
+    const T* G0 = g0 + b0 * V * F;
+    for (int64_t k = 1; k < K; ++k)
+      cheb_forward_step(*g.transpose, k == 1 ? G0 : s(k - 1), k == 1 ? nullptr : (k == 2 ? G0 : s(k - 2)), s(k),
+                        T(k == 1 ? 1 : 2), lay);
+  }
+}
+
 template <typename T>
 void cheb_pack(const T* x, T* tcat, int64_t B, int64_t V, int64_t K, int64_t F) {
 #pragma omp parallel for schedule(static) if (V * B * F >= kChebParallelMin)
@@ -179,6 +222,9 @@ void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int
   template bool csr_is_symmetric(const Csr<T>&);                                                                \
   template void cheb_forward_step(const Csr<T>&, const T*, const T*, T*, T, const ChebLayout&);                 \
   template void cheb_backward_step(const Csr<T>&, const T*, T*, T*, T, const ChebLayout&);                      \
+  template void cheb_clenshaw_step(const Csr<T>&, const T*, const T*, const T*, T*, T, const ChebLayout&);      \
+  template void cheb_clenshaw(const ChebGraph<T>&, T*, T*, int64_t, int64_t, int64_t);                          \
+  template void cheb_transposed_slots(const ChebGraph<T>&, const T*, T*, int64_t, int64_t, int64_t);            \
   template void cheb_forward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                               \
   template void cheb_backward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                              \
   template void cheb_pack(const T*, T*, int64_t, int64_t, int64_t, int64_t);                                    \

@@ -10,6 +10,10 @@
 // within one contiguous B*K*F block), and the dense part of ChebConv is then, per mesh b, ONE GEMM of
 // the V x (K*F) matrix (outer stride B*K*F) with Theta [K*F, Fout], with no repacking in between.
 //
+// The theta-first evaluation (cheb_clenshaw, cheb_transposed_slots) works on slot-major buffers
+// [K][B][V][F] instead: each slot is a plain [B][V][F] tensor, so the GEMMs around it are single
+// products over all B*V rows and the output can be the layer's y itself.
+//
 // Determinism: OpenMP over rows with a static partition; each output row is computed by one thread,
 // summing its non-zeros in CSR order. No atomics, no cross-row reduction, so results are
 // bit-identical across runs and across thread counts.
@@ -43,6 +47,9 @@ struct ChebLayout {
 
   // The layout of slot k of a Tcat buffer [V][B][K][F] (the slot offset is k * F).
   static ChebLayout tcat(int64_t B, int64_t K, int64_t F) { return {B, F, B * K * F, K * F}; }
+  // The layout of one slot of a slot-major buffer [K][B][V][F] (the slot offset is k * B * V * F),
+  // which is also the layout of a plain [B][V][F] tensor.
+  static ChebLayout slots(int64_t B, int64_t V, int64_t F) { return {B, F, F, V * F}; }
 };
 
 // The scaled Laplacian L~ and its transpose, checked once. For our graphs L~ is symmetric and
@@ -76,6 +83,23 @@ void cheb_forward_step(const Csr<T>& L, const T* in, const T* prev, T* out, T a,
 // Pass Lt = L^T. g_k must not alias the other two.
 template <typename T>
 void cheb_backward_step(const Csr<T>& Lt, const T* g_k, T* g_lower, T* g_lower2, T a, const ChebLayout& lay);
+
+// One Clenshaw step (the theta-first evaluation), for every row v and mesh b:
+//   out = a * (L in) + add - sub      (sub == nullptr: no subtraction).
+// `out` may alias `add` (a row reads its add value before writing); neither may alias `in`.
+template <typename T>
+void cheb_clenshaw_step(const Csr<T>& L, const T* in, const T* add, const T* sub, T* out, T a, const ChebLayout& lay);
+
+// Theta first (Clenshaw's recurrence), on a slot-major buffer u [K][B][V][F] holding U_k = x Theta_k:
+//   y = sum_k T_k(L~) U_k   ([B][V][F]),   via b_(K-1) = U_(K-1),  b_k = U_k + 2 L~ b_(k+1) - b_(k+2),
+//   y = U_0 + L~ b_1 - b_2. Slots 1..K-2 of u are overwritten with the b_k.
+template <typename T>
+void cheb_clenshaw(const ChebGraph<T>& g, T* u, T* y, int64_t B, int64_t K, int64_t F);
+
+// The recurrence with L~^T on slot-major buffers: given g0 ([B][V][F]), fills out ([K-1][B][V][F])
+// with T_1(L~^T) g0 .. T_(K-1)(L~^T) g0 -- the adjoint of cheb_clenshaw: dU_k = T_k(L~)^T dy.
+template <typename T>
+void cheb_transposed_slots(const ChebGraph<T>& g, const T* g0, T* out, int64_t B, int64_t K, int64_t F);
 
 // Fills slots 1..K-1 of tcat ([V][B][K][F], slot 0 already holding x) by the recurrence.
 template <typename T>

@@ -160,3 +160,71 @@ TEST_CASE("cheb kernels: csr_transpose is exact and ChebGraph rejects a non-squa
   CHECK(t.val == std::vector<double>{1.0, 3.0, 2.0});
   CHECK_THROWS_WITH_AS(nn::ChebGraph<double>{A}, doctest::Contains("must be square"), mg::Error);
 }
+
+namespace {
+
+// Slot-major U [K][B][V][F] -> y [B][V][F] = sum_k T_k U_k, and g0 [B][V][F] -> [K-1][B][V][F] with
+// slot k-1 = T_k^T g0, through the dense polynomials.
+void reference_slots(const Csr<double>& L, const std::vector<double>& u, const std::vector<double>& g0, int64_t B,
+                     int64_t K, int64_t F, std::vector<double>& y, std::vector<double>& gs) {
+  const int64_t V = L.rows;
+  auto P = nn::reference::chebyshev_polynomials(L, K);
+  y.assign(size_t(B * V * F), 0.0);
+  gs.assign(size_t(std::max<int64_t>(K - 1, 0) * B * V * F), 0.0);
+  using M = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  for (int64_t b = 0; b < B; ++b) {
+    Eigen::Map<M> yb(y.data() + b * V * F, V, F);
+    Eigen::Map<const M> gb(g0.data() + b * V * F, V, F);
+    for (int64_t k = 0; k < K; ++k) {
+      yb += P[size_t(k)] * Eigen::Map<const M>(u.data() + (k * B + b) * V * F, V, F);
+      if (k > 0) Eigen::Map<M>(gs.data() + ((k - 1) * B + b) * V * F, V, F) = P[size_t(k)].transpose() * gb;
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("cheb kernels: Clenshaw (theta first) and its transposed recurrence match the dense reference") {
+  Csr<double> L = test::small_mesh_graph(301, 200, 9);
+  // A non-symmetric operator too, so that the transposed recurrence must use L^T.
+  Csr<double> Ln = L;
+  for (int64_t r = 0; r < Ln.rows; ++r)
+    for (int64_t k = Ln.row_ptr[size_t(r)]; k < Ln.row_ptr[size_t(r + 1)]; ++k) Ln.val[size_t(k)] *= 1.0 + 0.03 * double(r % 7);
+  const int64_t V = 301;
+  for (const Csr<double>* op : {&L, &Ln}) {
+    nn::ChebGraph<double> g(*op);
+    for (int64_t K : {1, 2, 3, 5})
+      for (int64_t F : {3, 64, 200})  // 200: chunks of 2 meshes, 64: the threaded path
+        for (int64_t B : {1, 5}) {
+          CAPTURE(g.symmetric);
+          CAPTURE(K);
+          CAPTURE(F);
+          CAPTURE(B);
+          auto u = test::random_values<double>(size_t(K * B * V * F), 41);
+          auto g0 = test::random_values<double>(size_t(B * V * F), 42);
+          std::vector<double> y_ref, gs_ref;
+          reference_slots(*op, u, g0, B, K, F, y_ref, gs_ref);
+          std::vector<double> first_y, first_gs;
+          for (int threads : {1, 2}) {
+            int saved = omp_get_max_threads();
+            omp_set_num_threads(threads);
+            std::vector<double> uu = u, y(size_t(B * V * F)), gs(size_t(std::max<int64_t>(K - 1, 1) * B * V * F));
+            nn::cheb_clenshaw(g, uu.data(), y.data(), B, K, F);
+            nn::cheb_transposed_slots(g, g0.data(), gs.data(), B, K, F);
+            omp_set_num_threads(saved);
+            gs.resize(gs_ref.size());
+            double ey = 0, eg = 0;
+            for (size_t i = 0; i < y.size(); ++i) ey = std::max(ey, std::abs(y[i] - y_ref[i]) / (1 + std::abs(y_ref[i])));
+            for (size_t i = 0; i < gs.size(); ++i) eg = std::max(eg, std::abs(gs[i] - gs_ref[i]) / (1 + std::abs(gs_ref[i])));
+            CHECK(ey < 1e-12);
+            CHECK(eg < 1e-12);
+            if (threads == 1) {
+              first_y = y, first_gs = gs;
+            } else {
+              CHECK(first_y == y);  // bit-identical across thread counts
+              CHECK(first_gs == gs);
+            }
+          }
+        }
+  }
+}
