@@ -1,16 +1,20 @@
 #include "mesh/dr_decode.hpp"
 
+#include <cmath>
 #include <vector>
 
 #include "autograd/error.hpp"
 
 namespace mg::mesh {
 
-DrDecoder::DrDecoder(const DrReference& ref)
-    : V_(ref.V), ring_ptr_(ref.ring_ptr), ring_(ref.ring), weight_(ref.weight) {
+DrDecoder::DrDecoder(const DrReference& ref) : ref_(ref) {
   const int n = ref.n_vertices();
   if (n < 2) throw Error("DrDecoder: the reference needs at least 2 vertices");
-  centroid_ = V_.colwise().mean();
+  centroid_ = ref.V.colwise().mean();
+  diameter_ = (ref.V.colwise().maxCoeff() - ref.V.colwise().minCoeff()).norm();
+  const std::vector<int64_t>& ring_ptr = ref_.ring_ptr;
+  const std::vector<int>& ring = ref_.ring;
+  const std::vector<double>& weight = ref_.weight;
   // The positive weights must connect the mesh, or L has a null space beyond the constants.
   std::vector<char> seen(size_t(n), 0);
   std::vector<int> stack = {0};
@@ -18,9 +22,9 @@ DrDecoder::DrDecoder(const DrReference& ref)
   while (!stack.empty()) {
     int i = stack.back();
     stack.pop_back();
-    for (int64_t k = ring_ptr_[size_t(i)]; k < ring_ptr_[size_t(i) + 1]; ++k) {
-      int j = ring_[size_t(k)];
-      if (weight_[size_t(k)] > 0 && !seen[size_t(j)]) seen[size_t(j)] = 1, stack.push_back(j);
+    for (int64_t k = ring_ptr[size_t(i)]; k < ring_ptr[size_t(i) + 1]; ++k) {
+      int j = ring[size_t(k)];
+      if (weight[size_t(k)] > 0 && !seen[size_t(j)]) seen[size_t(j)] = 1, stack.push_back(j);
     }
   }
   for (int i = 0; i < n; ++i)
@@ -31,13 +35,13 @@ DrDecoder::DrDecoder(const DrReference& ref)
   // same minimiser up to that translation, because the dropped equation is implied (sum_i b_i = 0);
   // the solution is then shifted to the reference centroid. Exact, and L stays sparse and SPD.
   std::vector<Eigen::Triplet<double>> t;
-  t.reserve(ring_.size() + size_t(n));
+  t.reserve(ring.size() + size_t(n));
   for (int i = 1; i < n; ++i) {
     double d = 0;
-    for (int64_t k = ring_ptr_[size_t(i)]; k < ring_ptr_[size_t(i) + 1]; ++k) {
-      int j = ring_[size_t(k)];
-      d += weight_[size_t(k)];
-      if (j > 0) t.emplace_back(i - 1, j - 1, -weight_[size_t(k)]);
+    for (int64_t k = ring_ptr[size_t(i)]; k < ring_ptr[size_t(i) + 1]; ++k) {
+      int j = ring[size_t(k)];
+      d += weight[size_t(k)];
+      if (j > 0) t.emplace_back(i - 1, j - 1, -weight[size_t(k)]);
     }
     t.emplace_back(i - 1, i - 1, d);
   }
@@ -47,40 +51,114 @@ DrDecoder::DrDecoder(const DrReference& ref)
   if (ldlt_.info() != Eigen::Success)
     throw Error(msg("DrDecoder: Cholesky factorisation of the reference cotangent Laplacian failed (",
                     ldlt_.info() == Eigen::NumericalIssue ? "numerical issue" : "invalid input", ")"));
-  if ((ldlt_.vectorD().array() <= 0).any())
+  d_ = ldlt_.vectorD();
+  if ((d_.array() <= 0).any())
     throw Error("DrDecoder: the reference cotangent Laplacian is not positive definite after fixing vertex 0");
+  // solve() relies on Eigen's layout of the factor: compressed, strictly lower part only.
+  const Eigen::SparseMatrix<double>& Lf = ldlt_.matrixL().nestedExpression();
+  bool strict = Lf.isCompressed();
+  for (int j = 0; strict && j < n - 1; ++j)
+    for (int k = Lf.outerIndexPtr()[j]; k < Lf.outerIndexPtr()[j + 1]; ++k) strict = strict && Lf.innerIndexPtr()[k] > j;
+  if (!strict) throw Error("DrDecoder: unexpected layout of Eigen's LDLT factor (not compressed strictly lower)");
 }
 
-Vertices DrDecoder::decode(const Features& features) const {
+DrDecoder::Rhs DrDecoder::right_hand_side(const std::vector<Eigen::Matrix3d>& T) const {
+  const int n = n_vertices();
+  Rhs b(n - 1, 3);
+#pragma omp parallel for schedule(static)
+  for (int i = 1; i < n; ++i) {
+    Eigen::Vector3d s = Eigen::Vector3d::Zero();
+    const Eigen::Matrix3d& Ti = T[size_t(i)];
+    for (int64_t k = ref_.ring_ptr[size_t(i)]; k < ref_.ring_ptr[size_t(i) + 1]; ++k) {
+      int j = ref_.ring[size_t(k)];
+      Eigen::Vector3d e = (ref_.V.row(i) - ref_.V.row(j)).transpose();
+      s.noalias() += (0.5 * ref_.weight[size_t(k)]) * ((Ti + T[size_t(j)]) * e);
+    }
+    b.row(i - 1) = s.transpose();
+  }
+  return b;
+}
+
+namespace {
+
+// The LDL^T back-solve for W of the coordinate columns, stored interleaved in x (#V-1 by W,
+// row-major, already permuted). Eigen's sparse triangular solve sweeps the factor once per
+// column; here one sweep serves all W, which is what the solve costs (the factor is ~MBs, x fits
+// in L2). L is unit lower with only the strictly lower part stored (checked in the constructor).
+template <int W>
+void ldlt_sweeps(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& d, double* x) {
+  const int n = int(L.cols());
+  const int* outer = L.outerIndexPtr();
+  const int* inner = L.innerIndexPtr();
+  const double* val = L.valuePtr();
+  for (int j = 0; j < n; ++j) {  // L y = P b
+    const double* xj = x + int64_t(W) * j;
+    for (int k = outer[j]; k < outer[j + 1]; ++k)
+      for (int w = 0; w < W; ++w) x[int64_t(W) * inner[k] + w] -= val[k] * xj[w];
+  }
+  for (int j = 0; j < n; ++j)
+    for (int w = 0; w < W; ++w) x[int64_t(W) * j + w] /= d[j];
+  for (int j = n - 1; j >= 0; --j) {  // L^T z = D^-1 y
+    double s[W];
+    for (int w = 0; w < W; ++w) s[w] = x[int64_t(W) * j + w];
+    for (int k = outer[j]; k < outer[j + 1]; ++k)
+      for (int w = 0; w < W; ++w) s[w] -= val[k] * x[int64_t(W) * inner[k] + w];
+    for (int w = 0; w < W; ++w) x[int64_t(W) * j + w] = s[w];
+  }
+}
+
+}  // namespace
+
+Vertices DrDecoder::solve(const Rhs& b) const {
+  const int n = n_vertices(), m = n - 1;
+  const auto& perm = ldlt_.permutationP().indices();
+  const Eigen::SparseMatrix<double>& L = ldlt_.matrixL().nestedExpression();
+  Vertices P(n, 3);
+  P.row(0).setZero();
+  // Two independent parts (x, y together; z alone) in separate buffers, one per thread; the
+  // arithmetic per column is the same whichever thread runs it, so the result is thread-independent.
+#pragma omp parallel for schedule(static)
+  for (int part = 0; part < 2; ++part) {
+    const int c0 = 2 * part, W = 2 - part;
+    std::vector<double> x(size_t(m) * size_t(W));
+    for (int i = 0; i < m; ++i)
+      for (int w = 0; w < W; ++w) x[size_t(W) * size_t(perm[i]) + size_t(w)] = b(i, c0 + w);
+    if (W == 2)
+      ldlt_sweeps<2>(L, d_, x.data());
+    else
+      ldlt_sweeps<1>(L, d_, x.data());
+    for (int i = 0; i < m; ++i)
+      for (int w = 0; w < W; ++w) P(i + 1, c0 + w) = x[size_t(W) * size_t(perm[i]) + size_t(w)];
+  }
+  return P;
+}
+
+Vertices DrDecoder::decode(const Features& features, const DecodeOptions& opt, DecodeReport* report) const {
   const int n = n_vertices();
   if (features.rows() != n || features.cols() != kDrDims)
     throw Error(msg("DrDecoder::decode: features are ", features.rows(), " x ", features.cols(), ", expected ", n,
                     " x ", kDrDims));
   if (!features.allFinite()) throw Error("DrDecoder::decode: features contain NaN or Inf");
+  if (opt.iterations < 0) throw Error(msg("DrDecoder::decode: iterations is ", opt.iterations, ", expected >= 0"));
+  if (!(opt.tolerance >= 0) || !std::isfinite(opt.tolerance))
+    throw Error(msg("DrDecoder::decode: tolerance is ", opt.tolerance, ", expected a finite value >= 0"));
   std::vector<Eigen::Matrix3d> T{size_t(n)};
 #pragma omp parallel for schedule(static)
-  for (int i = 0; i < n; ++i) T[size_t(i)] = dr_transform(features.row(i).data());
-  // b_i = sum_j c_ij 1/2 (T_i + T_j)(p_i - p_j): the right-hand side of L p' = b (SPEC §3).
-  Eigen::Matrix<double, Eigen::Dynamic, 3> b(n - 1, 3);
-#pragma omp parallel for schedule(static)
-  for (int i = 1; i < n; ++i) {
-    Eigen::Vector3d s = Eigen::Vector3d::Zero();
-    for (int64_t k = ring_ptr_[size_t(i)]; k < ring_ptr_[size_t(i) + 1]; ++k) {
-      int j = ring_[size_t(k)];
-      Eigen::Vector3d e = (V_.row(i) - V_.row(j)).transpose();
-      s += weight_[size_t(k)] * 0.5 * ((T[size_t(i)] + T[size_t(j)]) * e);
-    }
-    b.row(i - 1) = s.transpose();
+  for (int i = 0; i < n; ++i) T[size_t(i)] = dr_transform(features.row(i).data());  // T*_i = exp(theta w) S_i
+  const Rhs b_star = right_hand_side(T);
+  Vertices P = solve(b_star);  // p_0 = D(T*), the plain solve of SPEC §3
+  P.rowwise() += centroid_ - P.colwise().mean();
+  DecodeReport rep;
+  for (int k = 0; k < opt.iterations; ++k) {
+    // D is linear in T: D(T* - E_T(p)) = solve(b* - b(E_T(p))). The update is centred (E_T ignores translation).
+    Vertices dP = solve(b_star - right_hand_side(deformation_gradients(ref_, P)));
+    dP.rowwise() -= dP.colwise().mean();
+    P += dP;
+    rep.iterations = k + 1;
+    rep.last_update = dP.rowwise().norm().mean() / diameter_;
+    if (rep.last_update < opt.tolerance) break;
   }
-  Vertices P(n, 3);
-  P.row(0).setZero();
-#pragma omp parallel for schedule(static)
-  for (int c = 0; c < 3; ++c) {
-    Eigen::VectorXd x = ldlt_.solve(b.col(c));
-    P.col(c).tail(n - 1) = x;
-  }
-  Eigen::RowVector3d shift = centroid_ - P.colwise().mean();
-  P.rowwise() += shift;
+  if (report) *report = rep;
   return P;
 }
 

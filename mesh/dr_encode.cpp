@@ -21,17 +21,20 @@ Vec3 row3(const Vertices& V, int i) { return V.row(i).transpose(); }
 }  // namespace
 
 Vertices scaled_vertex_normals(const DrReference& ref, const Vertices& V) {
-  const int n = ref.n_vertices();
+  const int n = ref.n_vertices(), nf = int(ref.F.rows());
+  // Area weighting: |(b - a) x (c - a)| is twice the face area. One cross product per face, then
+  // summed per vertex in its face order (deterministic).
+  Vertices C(nf, 3);
+#pragma omp parallel for schedule(static)
+  for (int f = 0; f < nf; ++f) {
+    Vec3 a = row3(V, ref.F(f, 0));
+    C.row(f) = (row3(V, ref.F(f, 1)) - a).cross(row3(V, ref.F(f, 2)) - a).transpose();
+  }
   Vertices N(n, 3);
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) {
-    // Area weighting: |(b - a) x (c - a)| is twice the face area; summed in face order (deterministic).
     Vec3 s = Vec3::Zero();
-    for (int64_t k = ref.vf_ptr[size_t(i)]; k < ref.vf_ptr[size_t(i) + 1]; ++k) {
-      int f = ref.vf[size_t(k)];
-      Vec3 a = row3(V, ref.F(f, 0)), b = row3(V, ref.F(f, 1)), c = row3(V, ref.F(f, 2));
-      s += (b - a).cross(c - a);
-    }
+    for (int64_t k = ref.vf_ptr[size_t(i)]; k < ref.vf_ptr[size_t(i) + 1]; ++k) s += row3(C, ref.vf[size_t(k)]);
     double len = 0;
     const int64_t r0 = ref.ring_ptr[size_t(i)], r1 = ref.ring_ptr[size_t(i) + 1];
     for (int64_t k = r0; k < r1; ++k) len += (V.row(i) - V.row(ref.ring[size_t(k)])).norm();
@@ -203,32 +206,46 @@ void fix_axis_signs(const DrReference& ref, Features& out) {
 
 }  // namespace
 
+std::vector<Mat3> deformation_gradients(const DrReference& ref, const Vertices& Vd) {
+  const int n = ref.n_vertices();
+  if (Vd.rows() != n) throw Error(msg("deformation_gradients: mesh has ", Vd.rows(), " vertices, the reference ", n));
+  Vertices Nd = ref.opt.normal_term ? scaled_vertex_normals(ref, Vd) : Vertices::Zero(n, 3);
+  std::vector<Mat3> T(static_cast<size_t>(n));
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < n; ++i) {
+    // T_i = B_i A_i^-1 written as I + D_i A_i^-1 with D_i = B_i - A_i built from differences: exact
+    // identity for the reference itself and no cancellation for small deformations.
+    const Vec3 pi = row3(ref.V, i), qi = row3(Vd, i);
+    Mat3 D = Mat3::Zero();
+    for (int64_t k = ref.ring_ptr[size_t(i)]; k < ref.ring_ptr[size_t(i) + 1]; ++k) {
+      int j = ref.ring[size_t(k)];
+      Vec3 e = pi - row3(ref.V, j);
+      Vec3 de = (qi - row3(Vd, j)) - e;  // e'_ij - e_ij
+      D.noalias() += (ref.weight[size_t(k)] * de) * e.transpose();
+    }
+    const Vec3 n0 = row3(ref.normal, i);
+    D.noalias() += (ref.cbar[size_t(i)] * (row3(Nd, i) - n0)) * n0.transpose();
+    T[size_t(i)] = Mat3::Identity();
+    if (!D.isZero(0)) T[size_t(i)].noalias() += D * ref.A_inv[size_t(i)];
+  }
+  return T;
+}
+
 Features dr_encode(const DrReference& ref, const Vertices& Vd) {
   const int n = ref.n_vertices();
   if (Vd.rows() != n) throw Error(msg("dr_encode: mesh has ", Vd.rows(), " vertices, the reference ", n));
   for (int i = 0; i < n; ++i)
     if (!Vd.row(i).allFinite()) throw Error(msg("dr_encode: vertex ", i, " has a non-finite coordinate"));
-  Vertices Nd = ref.opt.normal_term ? scaled_vertex_normals(ref, Vd) : Vertices::Zero(n, 3);
+  const std::vector<Mat3> T = deformation_gradients(ref, Vd);
   Features out(n, kDrDims);
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) {
-    // T_i = B_i A_i^-1 written as I + D_i A_i^-1 with D_i = B_i - A_i built from differences: exact
-    // identity for the reference itself and no cancellation for small deformations.
-    Mat3 D = Mat3::Zero();
-    for (int64_t k = ref.ring_ptr[size_t(i)]; k < ref.ring_ptr[size_t(i) + 1]; ++k) {
-      int j = ref.ring[size_t(k)];
-      Vec3 e = row3(ref.V, i) - row3(ref.V, j);
-      Vec3 de = (row3(Vd, i) - row3(Vd, j)) - e;  // e'_ij - e_ij
-      D += ref.weight[size_t(k)] * de * e.transpose();
-    }
-    D += ref.cbar[size_t(i)] * (row3(Nd, i) - row3(ref.normal, i)) * row3(ref.normal, i).transpose();
-    if (D.isZero(0)) {
+    if (T[size_t(i)] == Mat3::Identity()) {  // the reference's own 1-ring: exactly 0
       out.row(i).setZero();
       continue;
     }
-    Mat3 T = Mat3::Identity() + D * ref.A_inv[size_t(i)];
     Mat3 R, S;
-    polar_decomposition(T, R, S);
+    polar_decomposition(T[size_t(i)], R, S);
     Vec3 r = rotation_log(R);  // theta_i * w_i
     out.row(i) << S(0, 0) - 1, S(0, 1), S(0, 2), S(1, 1) - 1, S(1, 2), S(2, 2) - 1, r(0), r(1), r(2);
   }

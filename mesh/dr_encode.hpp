@@ -45,6 +45,13 @@ DrReference make_dr_reference(const Vertices& V, const Faces& F, const DrOptions
 // Parallel over vertices (OpenMP, static schedule); bit-identical for the same input and threads.
 Features dr_encode(const DrReference& ref, const Vertices& V_def);
 
+// E_T: the per-vertex deformation gradients T_i of SPEC §3 before the polar decomposition,
+// T_i = (sum_j c_ij e'_ij e_ij^T + c̄_i n'_i n_i^T) A_i^-1 (the normal term only if ref.opt has it).
+// V_def: #V by 3 (not checked for finiteness). Returns #V matrices; T_i is exactly I where the
+// 1-ring is the reference's. Shared by dr_encode and the refinement of DrDecoder::decode.
+// Parallel over vertices (OpenMP, static schedule), deterministic.
+std::vector<Eigen::Matrix3d> deformation_gradients(const DrReference& ref, const Vertices& V_def);
+
 // Rotation log with theta in [0, pi]: returns theta * w. Exact 0 for the identity.
 Eigen::Vector3d rotation_log(const Eigen::Matrix3d& R);
 // Rodrigues: exp of the rotation vector r = theta * w.

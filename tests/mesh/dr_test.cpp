@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <vector>
 
 #include "autograd/error.hpp"
 #include "autograd/npy.hpp"
@@ -82,9 +83,16 @@ TEST_CASE("dr: a rigid motion gives S = I and the same rotation vector everywher
   MESSAGE("rigid: max |S - I| = " << s_err << ", max |r - theta w| = " << r_err);
   CHECK(s_err < 1e-10);
   CHECK(r_err < 1e-10);
-  double err = avd_up_to_translation(d.decoder.decode(f), M) / d.diameter;
-  MESSAGE("rigid round trip E_avd / diameter = " << err);
-  CHECK(err < 1e-8);
+  double t_err = 0;
+  for (const Eigen::Matrix3d& T : deformation_gradients(d.ref, M)) t_err = std::max(t_err, (T - R).norm());
+  CHECK(t_err < 1e-10);  // E_T, before the polar decomposition
+  for (int it : {0, 2}) {
+    DecodeOptions o;
+    o.iterations = it;
+    double err = avd_up_to_translation(d.decoder.decode(f, o), M) / d.diameter;
+    MESSAGE("rigid round trip, " << it << " refinement steps: E_avd / diameter = " << err);
+    CHECK(err < 1e-8);
+  }
 }
 
 TEST_CASE("dr: uniform scaling by s gives S = sI and zero rotation; round trip exact") {
@@ -94,9 +102,13 @@ TEST_CASE("dr: uniform scaling by s gives S = sI and zero rotation; round trip e
     Features f = dr_encode(d.ref, M);
     for (int c : {0, 3, 5}) CHECK((f.col(c).array() - (s - 1)).abs().maxCoeff() < 1e-10);
     for (int c : {1, 2, 4, 6, 7, 8}) CHECK(f.col(c).cwiseAbs().maxCoeff() < 1e-10);
-    double err = avd_up_to_translation(d.decoder.decode(f), M) / d.diameter;
-    MESSAGE("scaling " << s << " round trip E_avd / diameter = " << err);
-    CHECK(err < 1e-8);
+    for (int it : {0, 2}) {
+      DecodeOptions o;
+      o.iterations = it;
+      double err = avd_up_to_translation(d.decoder.decode(f, o), M) / d.diameter;
+      MESSAGE("scaling " << s << ", " << it << " refinement steps: E_avd / diameter = " << err);
+      CHECK(err < 1e-8);
+    }
   }
 }
 
@@ -133,38 +145,99 @@ TEST_CASE("dr: rotation log and exp are inverse, theta in [0, pi]") {
   CHECK(rotation_log(Eigen::Matrix3d::Identity()).norm() == 0.0);
 }
 
-// SPEC §3 asks for 1e-4 x diameter per mesh. Measured here (bbox diagonal 38 cm): 50 of the 53
-// full-weight ICT expressions and their mean are below it, the jaw-open family (26, 28, 42; up to
-// 4.2 cm displacement) reaches 2.5e-4, random N(0,1) identities 1.6-2.2e-4 (see docs/dr.md).
-// The test holds the mean to the SPEC bound and every mesh to 3e-4, so a regression still fails.
+// The ICT meshes of the issue-3 "Done when": 53 full-weight expressions and 10 identities with
+// N(0,1) weights on all 100 modes (seeded), each with its DR.
+struct IctSet {
+  std::vector<Vertices> mesh;
+  std::vector<Features> dr;
+  int n_expr = 53;
+};
+
+const IctSet& ict_set() {
+  static const IctSet s = [] {
+    IctSet r;
+    auto expr = mg::read_npy<float>(kIct + "expression.npy", {53, 9409, 3});
+    auto ident = mg::read_npy<float>(kIct + "identity.npy", {100, 9409, 3});
+    for (int e = 0; e < 53; ++e) r.mesh.push_back(offset_mesh(expr, e, 1.0));
+    std::mt19937 gen(2019);
+    std::normal_distribution<double> normal(0, 1);
+    for (int s = 0; s < 10; ++s) {
+      Vertices M = ict().neutral.V;
+      for (int k = 0; k < 100; ++k) M += offset_mesh(ident, k, normal(gen)) - ict().neutral.V;
+      r.mesh.push_back(M);
+    }
+    for (const Vertices& M : r.mesh) r.dr.push_back(dr_encode(ict().ref, M));
+    return r;
+  }();
+  return s;
+}
+
+// SPEC §3 / issue 3: every mesh within 1e-4 x diameter with the default (refined) decode. The
+// plain solve (iterations = 0) misses it on the jaw-open expressions (26, 28, 42: 2.5e-4) and on
+// the random identities (1.6-2.2e-4); each refinement step must lower every mesh's error.
 TEST_CASE("dr: round trip of every ICT expression and 10 random identities") {
   const auto& d = ict();
-  auto expr = mg::read_npy<float>(kIct + "expression.npy", {53, 9409, 3});
-  auto ident = mg::read_npy<float>(kIct + "identity.npy", {100, 9409, 3});
-  double worst_expr = 0, worst_id = 0, sum_expr = 0, sum_id = 0;
-  int over = 0;
-  for (int e = 0; e < 53; ++e) {
-    Vertices M = offset_mesh(expr, e, 1.0);
-    double err = avd_up_to_translation(d.decoder.decode(dr_encode(d.ref, M)), M) / d.diameter;
-    worst_expr = std::max(worst_expr, err);
-    sum_expr += err;
-    over += err >= 1e-4;
-    CHECK_MESSAGE(err < 3e-4, "expression ", e, ": E_avd / diameter = ", err);
+  const auto& set = ict_set();
+  double worst[3] = {0, 0, 0}, sum[3] = {0, 0, 0};
+  int plain_over = 0;
+  for (size_t m = 0; m < set.mesh.size(); ++m) {
+    const std::string kind = int(m) < set.n_expr ? "expression " : "identity sample ";
+    const int idx = int(m) < set.n_expr ? int(m) : int(m) - set.n_expr;
+    DecodeOptions plain, one;
+    plain.iterations = 0;
+    one.iterations = 1;
+    double err[3] = {avd_up_to_translation(d.decoder.decode(set.dr[m], plain), set.mesh[m]) / d.diameter,
+                     avd_up_to_translation(d.decoder.decode(set.dr[m], one), set.mesh[m]) / d.diameter,
+                     avd_up_to_translation(d.decoder.decode(set.dr[m]), set.mesh[m]) / d.diameter};
+    for (int k = 0; k < 3; ++k) worst[k] = std::max(worst[k], err[k]), sum[k] += err[k];
+    plain_over += err[0] >= 1e-4;
+    CHECK_MESSAGE(err[2] < 1e-4, kind, idx, ": E_avd / diameter = ", err[2]);
+    CHECK_MESSAGE(err[1] < err[0], kind, idx, ": one refinement step ", err[1], " vs plain ", err[0]);
+    CHECK_MESSAGE(err[2] < err[1], kind, idx, ": default ", err[2], " vs one step ", err[1]);
   }
-  std::mt19937 gen(2019);
-  std::normal_distribution<double> normal(0, 1);
-  for (int s = 0; s < 10; ++s) {
-    Vertices M = ict().neutral.V;
-    for (int k = 0; k < 100; ++k) M += offset_mesh(ident, k, normal(gen)) - ict().neutral.V;
-    double err = avd_up_to_translation(d.decoder.decode(dr_encode(d.ref, M)), M) / d.diameter;
-    worst_id = std::max(worst_id, err);
-    sum_id += err;
-    CHECK_MESSAGE(err < 3e-4, "identity sample ", s, ": E_avd / diameter = ", err);
-  }
-  CHECK(sum_expr / 53 < 1e-4);
-  CHECK(over <= 3);
-  MESSAGE("ICT round trip E_avd / diameter: expressions mean " << sum_expr / 53 << " max " << worst_expr
-                                                               << "; identities mean " << sum_id / 10 << " max " << worst_id << "; expressions >= 1e-4: " << over);
+  CHECK(plain_over > 0);  // the test set does exercise what the plain solve cannot do
+  const std::string name[3] = {"plain", "1 step", "default"};
+  for (int k = 0; k < 3; ++k)
+    MESSAGE("ICT round trip E_avd / diameter, " << name[k] << ": mean " << sum[k] / double(set.mesh.size()) << " max "
+                                                << worst[k]);
+}
+
+TEST_CASE("dr: refined decode stops at the tolerance, keeps noisy fields stable, rejects bad options") {
+  const auto& d = ict();
+  const auto& set = ict_set();
+  // An exact (rigid) field: the first step's update is ~1e-16, below the default tolerance.
+  Vertices M = transformed(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).toRotationMatrix(), Eigen::RowVector3d(1, 0, 0));
+  DecodeReport rep;
+  Vertices back = d.decoder.decode(dr_encode(d.ref, M), {}, &rep);
+  CHECK(rep.iterations == 1);
+  CHECK(rep.last_update < 1e-12);
+  CHECK(avd_up_to_translation(back, M) / d.diameter < 1e-8);
+  // A field that is no mesh's DR (a network output): refinement still lowers the error and the updates shrink.
+  Features noisy = set.dr[26];
+  std::mt19937 gen(5);
+  std::normal_distribution<double> noise(0, 1e-2);
+  for (Eigen::Index i = 0; i < noisy.size(); ++i) noisy.data()[i] += noise(gen);
+  DecodeOptions plain, many;
+  plain.iterations = 0;
+  many.iterations = 4;
+  many.tolerance = 0;
+  DecodeReport r1, r4;
+  DecodeOptions one = many;
+  one.iterations = 1;
+  d.decoder.decode(noisy, one, &r1);
+  double e0 = avd_up_to_translation(d.decoder.decode(noisy, plain), set.mesh[26]) / d.diameter;
+  double e4 = avd_up_to_translation(d.decoder.decode(noisy, many, &r4), set.mesh[26]) / d.diameter;
+  MESSAGE("noisy field: E_avd / diameter plain " << e0 << ", 4 steps " << e4 << "; update " << r1.last_update << " -> "
+                                                  << r4.last_update);
+  CHECK(r4.iterations == 4);
+  CHECK(e4 < e0);
+  CHECK(r4.last_update < 0.5 * r1.last_update);
+  DecodeOptions bad;
+  bad.iterations = -1;
+  CHECK_THROWS_WITH_AS(d.decoder.decode(set.dr[0], bad), doctest::Contains("iterations is -1, expected >= 0"), mg::Error);
+  bad.iterations = 1;
+  bad.tolerance = std::nan("");
+  CHECK_THROWS_WITH_AS(d.decoder.decode(set.dr[0], bad), doctest::Contains("tolerance is nan"), mg::Error);
 }
 
 TEST_CASE("dr: encoding is deterministic and rejects a mesh of another size") {
