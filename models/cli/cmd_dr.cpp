@@ -14,11 +14,14 @@ namespace {
 
 const char* kUsage =
     "usage: meshgrad dr encode --ref R.obj --mesh M.obj --out M.npy [--no-normal-term]\n"
-    "       meshgrad dr decode --ref R.obj --dr M.npy --out M2.obj [--no-normal-term]\n"
+    "       meshgrad dr decode --ref R.obj --dr M.npy --out M2.obj [--iterations N] [--no-normal-term]\n"
     "\n"
     "encode: the DR of M relative to the reference R (same topology), a V x 9 float64 .npy:\n"
     "        [S00-1, S01, S02, S11-1, S12, S22-1, theta*wx, theta*wy, theta*wz] per vertex.\n"
     "decode: the mesh (R's faces) whose DR is the given V x 9 array, centroid at R's centroid.\n"
+    "        --iterations N: refinement steps after the least-squares solve (default 2, 0..100;\n"
+    "        0 is the plain solve of SPEC §3). Each step re-encodes the mesh and solves for the\n"
+    "        difference; on the ICT face, 2 steps bring decode(encode(M)) within 1e-4 x diameter.\n"
     "Meshes: .obj, .off or .ply. --no-normal-term drops the normal term of SPEC §3 (both sides must agree).\n";
 
 int run(int argc, char** argv) {
@@ -29,7 +32,7 @@ int run(int argc, char** argv) {
   if (argc < 2) throw mg::UsageError(mg::msg("meshgrad dr: expected 'encode' or 'decode'\n", kUsage));
   std::string sub = argv[1];
   if (sub != "encode" && sub != "decode")
-    throw mg::UsageError(mg::msg("meshgrad dr: unknown subcommand '", sub, "' (expected 'encode' or 'decode')\n", kUsage));
+    throw mg::UsageError(mg::msg("meshgrad dr: unknown subcommand '", mg::printable(sub), "' (expected 'encode' or 'decode')\n", kUsage));
   mg::cli::Args a(argc - 1, argv + 1, kUsage);
   if (a.help()) return 0;
   std::string ref_path = a.required("--ref");
@@ -37,6 +40,12 @@ int run(int argc, char** argv) {
   std::string out_path = a.required("--out");
   mg::mesh::DrOptions opt;
   opt.normal_term = !a.flag("--no-normal-term");
+  mg::mesh::DecodeOptions dec;
+  if (sub == "decode") {
+    dec.iterations = a.get_int32("--iterations", dec.iterations);
+    if (dec.iterations < 0 || dec.iterations > 100)
+      throw mg::UsageError(mg::msg("meshgrad dr decode: --iterations ", dec.iterations, " is out of range (expected 0..100)"));
+  }
   a.finish();
 
   mg::mesh::Mesh ref = mg::mesh::read_mesh(ref_path);
@@ -50,7 +59,7 @@ int run(int argc, char** argv) {
     auto f = mg::read_npy<double>(in_path, {ref.V.rows(), mg::mesh::kDrDims});
     mg::mesh::Features feat = Eigen::Map<const mg::mesh::Features>(f.data.data(), ref.V.rows(), mg::mesh::kDrDims);
     mg::mesh::Mesh out;
-    out.V = mg::mesh::DrDecoder(dr).decode(feat);
+    out.V = mg::mesh::DrDecoder(dr).decode(feat, dec);
     out.F = ref.F;
     mg::mesh::write_mesh(out_path, out);
   }

@@ -36,28 +36,46 @@ std::string tmp(const std::string& name) { return "/tmp/meshgrad-drcli-" + std::
 
 }  // namespace
 
+// Expression 26 (jaw open) is one the plain least-squares decode (--iterations 0) cannot bring within
+// the bound (2.5e-4); the default refined decode does.
 TEST_CASE("cli dr: encode then decode an ICT expression round-trips within 1e-4 x diameter") {
   using namespace mg::mesh;
   Mesh ref = read_mesh(kRef);
   auto expr = mg::read_npy<float>(MESHGRAD_SOURCE_DIR "/data/ict-face/expression.npy");
   Mesh m = ref;
-  for (Eigen::Index i = 0; i < m.V.size(); ++i) m.V.data()[i] += expr.data[size_t(7 * m.V.size() + i)];
+  for (Eigen::Index i = 0; i < m.V.size(); ++i) m.V.data()[i] += expr.data[size_t(26 * m.V.size() + i)];
   std::string mesh = tmp("m.obj"), dr = tmp("m.npy"), back = tmp("back.obj");
   write_mesh(mesh, m);
   Run e = run("dr encode --ref " + kRef + " --mesh " + mesh + " --out " + dr);
   REQUIRE_MESSAGE(e.code == 0, e.out);
   auto f = mg::read_npy<double>(dr);
   CHECK(f.shape == std::vector<int64_t>{9409, 9});
-  Run d = run("dr decode --ref " + kRef + " --dr " + dr + " --out " + back);
-  REQUIRE_MESSAGE(d.code == 0, d.out);
-  Mesh b = read_mesh(back);
-  CHECK(b.F == ref.F);
-  Eigen::RowVector3d t = m.V.colwise().mean() - b.V.colwise().mean();
   double diam = (ref.V.colwise().maxCoeff() - ref.V.colwise().minCoeff()).norm();
-  double err = ((b.V.rowwise() + t) - m.V).rowwise().norm().mean() / diam;
-  MESSAGE("CLI round trip E_avd / diameter = " << err);
-  CHECK(err < 1e-4);
+  for (const char* iters : {"", " --iterations 0"}) {
+    Run d = run("dr decode --ref " + kRef + " --dr " + dr + " --out " + back + iters);
+    REQUIRE_MESSAGE(d.code == 0, d.out);
+    Mesh b = read_mesh(back);
+    CHECK(b.F == ref.F);
+    Eigen::RowVector3d t = m.V.colwise().mean() - b.V.colwise().mean();
+    double err = ((b.V.rowwise() + t) - m.V).rowwise().norm().mean() / diam;
+    MESSAGE("CLI round trip" << iters << ": E_avd / diameter = " << err);
+    if (*iters)
+      CHECK(err > 1e-4);
+    else
+      CHECK(err < 1e-4);
+  }
   for (auto& p : {mesh, dr, back}) std::remove(p.c_str());
+}
+
+TEST_CASE("cli dr: --iterations out of range or not an integer exits 2; encode does not take it") {
+  const std::string base = "dr decode --ref " + kRef + " --dr " + tmp("none.npy") + " --out " + tmp("b.obj");
+  for (const char* bad : {"-1", "101", "two", "1.5", ""}) {
+    Run r = run(base + " --iterations " + bad);
+    CHECK_MESSAGE(r.code == 2, "--iterations '", bad, "': ", r.out);
+  }
+  CHECK(run(base + " --iterations -1").out.find("--iterations -1 is out of range (expected 0..100)") != std::string::npos);
+  CHECK(run("dr encode --ref " + kRef + " --mesh m.obj --out x.npy --iterations 2").code == 2);
+  CHECK(run("dr --help").out.find("--iterations N") != std::string::npos);
 }
 
 TEST_CASE("cli dr: topology mismatch exits 1 naming both files; usage errors exit 2") {
