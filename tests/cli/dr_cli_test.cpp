@@ -58,7 +58,7 @@ TEST_CASE("cli dr: encode then decode an ICT expression round-trips within 1e-4 
     CHECK(b.F == ref.F);
     Eigen::RowVector3d t = m.V.colwise().mean() - b.V.colwise().mean();
     double err = ((b.V.rowwise() + t) - m.V).rowwise().norm().mean() / diam;
-    MESSAGE("CLI round trip" << iters << ": E_avd / diameter = " << err);
+    MESSAGE("CLI round trip" << std::string(iters) << ": E_avd / diameter = " << err);
     if (*iters)
       CHECK(err > 1e-4);
     else
