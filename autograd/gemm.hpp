@@ -15,6 +15,8 @@
 #include <algorithm>
 #include <cstdint>
 
+#include "autograd/profile.hpp"
+
 namespace mg::ag {
 
 namespace detail {
@@ -50,6 +52,7 @@ template <typename D, typename A, typename B>
 void gemm(D&& dst, const A& a, const B& b, bool accumulate) {
   const int64_t R = dst.rows(), C = dst.cols();
   const double work = double(R) * double(C) * double(a.cols());
+  OpProfile::add_flops(2 * work);
   const int threads = omp_in_parallel() ? 1 : omp_get_max_threads();
   if (threads <= 1 || work < kGemmThreadedWork || std::max(R, C) < 32) {
     gemm_serial(dst, a, b, accumulate);

@@ -9,6 +9,10 @@
 // last backward), because ops compute their value before handing it to the tape. Code between
 // ops that is not an op (batch loading, the optimiser) therefore lands on the next op; time it
 // outside the profile. Off by default; when off it costs one branch per op. Per thread.
+//
+// Dense FLOPs: ag::gemm reports each product (2 m n k) through add_flops; they are attributed like
+// the time (forward: to the next op made; backward: to the node whose closure ran), so the table
+// shows each op's GEMM rate against the machine's (bench/RESULTS.md, roofline).
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
@@ -24,7 +28,7 @@ class OpProfile {
   using Clock = std::chrono::steady_clock;
   struct Stat {
     int64_t calls = 0;
-    double forward_s = 0, backward_s = 0, output_mb = 0;
+    double forward_s = 0, backward_s = 0, output_mb = 0, gflop = 0;
   };
 
   static void start() {
@@ -32,6 +36,7 @@ class OpProfile {
     p.on_ = true;
     p.stats_.clear();
     p.mark_ = Clock::now();
+    p.pending_flops_ = 0;
   }
   static void stop() { self().on_ = false; }
   static bool on() { return self().on_; }
@@ -46,18 +51,31 @@ class OpProfile {
     ++s.calls;
     s.forward_s += seconds(p.mark_, now);
     s.output_mb += output_bytes / 1e6;
+    s.gflop += p.pending_flops_ / 1e9;
+    p.pending_flops_ = 0;
     p.mark_ = now;
+  }
+  static void add_flops(double flops) {
+    auto& p = self();
+    if (p.on_) p.pending_flops_ += flops;
   }
   static void backward_done(const char* op, Clock::time_point begun) {
     auto& p = self();
     if (!p.on_) return;
     const auto now = Clock::now();
-    p.stats_[op].backward_s += seconds(begun, now);
+    Stat& s = p.stats_[op];
+    s.backward_s += seconds(begun, now);
+    s.gflop += p.pending_flops_ / 1e9;
+    p.pending_flops_ = 0;
     p.mark_ = now;
   }
-  static void reset_mark() { self().mark_ = Clock::now(); }
+  static void reset_mark() {
+    self().mark_ = Clock::now();
+    self().pending_flops_ = 0;
+  }
 
-  // Markdown: op, calls, forward s, backward s, share of the total, MB of outputs; slowest first.
+  // Markdown: op, calls, forward s, backward s, share of the total, MB of outputs, GEMM GFLOP and
+  // GFLOP/s (over the op's whole time); slowest first.
   static std::string table() {
     std::vector<std::pair<std::string, Stat>> rows(stats().begin(), stats().end());
     std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) {
@@ -65,15 +83,21 @@ class OpProfile {
     });
     double total = 0;
     for (auto& r : rows) total += r.second.forward_s + r.second.backward_s;
-    std::string out = "| op | calls | forward s | backward s | share | output MB |\n|---|---|---|---|---|---|\n";
+    std::string out =
+        "| op | calls | forward s | backward s | share | output MB | GEMM GFLOP | GFLOP/s |\n"
+        "|---|---|---|---|---|---|---|---|\n";
     char line[256];
     for (auto& [name, s] : rows) {
-      std::snprintf(line, sizeof line, "| %s | %lld | %.4f | %.4f | %.1f %% | %.1f |\n", name.c_str(),
-                    static_cast<long long>(s.calls), s.forward_s, s.backward_s,
-                    total > 0 ? 100.0 * (s.forward_s + s.backward_s) / total : 0.0, s.output_mb);
+      const double t = s.forward_s + s.backward_s;
+      std::snprintf(line, sizeof line, "| %s | %lld | %.4f | %.4f | %.1f %% | %.1f | %.2f | %.1f |\n", name.c_str(),
+                    static_cast<long long>(s.calls), s.forward_s, s.backward_s, total > 0 ? 100.0 * t / total : 0.0,
+                    s.output_mb, s.gflop, t > 0 ? s.gflop / t : 0.0);
       out += line;
     }
-    std::snprintf(line, sizeof line, "| total | | | | %.4f s | |\n", total);
+    double gflop = 0;
+    for (auto& r : rows) gflop += r.second.gflop;
+    std::snprintf(line, sizeof line, "| total | | | | %.4f s | | %.2f | %.1f |\n", total, gflop,
+                  total > 0 ? gflop / total : 0.0);
     return out + line;
   }
 
@@ -86,6 +110,7 @@ class OpProfile {
 
   bool on_ = false;
   Clock::time_point mark_{};
+  double pending_flops_ = 0;
   std::map<std::string, Stat> stats_;
 };
 

@@ -108,7 +108,8 @@ size_t tape_size() {
 }
 template <typename T>
 void clear_tape() {
-  for (auto& n : tape<T>()) n->on_tape = false;
+  for (auto& n : tape<T>())
+    if (n) n->on_tape = false;
   tape<T>().clear();
 }
 
@@ -190,8 +191,9 @@ Var<T> record(const char* op_name, Tensor<T> value, std::vector<Var<T>> inputs, 
   return make_result(op_name, std::move(value), inputs, std::move(fn));
 }
 
-// Seeds d loss / d loss = 1, walks the tape in reverse, then clears it. Consumed nodes drop their
-// inputs and closures, so activations are freed as soon as the caller drops its handles.
+// Seeds d loss / d loss = 1, walks the tape in reverse, then clears it. Each node leaves the tape
+// as soon as its closure has run, so activations and their grads are freed during the walk
+// (unless the caller holds a handle).
 template <typename T>
 void backward(const Var<T>& loss) {
   Node<T>& root = loss.node();
@@ -213,6 +215,12 @@ void backward(const Var<T>& loss) {
       }
       n.backward = nullptr;
       n.inputs.clear();
+      // Every consumer of node k came later on the tape and is done, so nothing needs its value or
+      // grad any more: drop the tape's handle, and unless the caller holds a Var to it, both go
+      // back to the allocator now, ready for the grads of earlier nodes. Without this a step's
+      // peak held every activation AND every activation gradient until the end of backward.
+      n.on_tape = false;
+      nodes[k].reset();
     }
   } catch (...) {
     clear_tape<T>();

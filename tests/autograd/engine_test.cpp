@@ -164,6 +164,36 @@ TEST_CASE("engine: the tape is cleared after backward; 1000 train steps do not g
   CHECK(live_nodes() == live);
 }
 
+TEST_CASE("engine: backward frees each node's value and grad once its closure has run") {
+  clear_tape<double>();
+  auto x = parameter(Tensor<double>({1000}, 0.5));
+  // The first op's backward runs last; by then the 20 later nodes must be gone (not held by anyone).
+  size_t live_at_first = 0;
+  auto first = record<double>("probe", x.value().clone(), {x},
+                              [&live_at_first](const Tensor<double>& g, const std::vector<Tensor<double>*>& gin) {
+                                live_at_first = live_nodes();
+                                for (int64_t i = 0; i < g.numel(); ++i) (*gin[0])[i] += g[i];
+                              });
+  const size_t live_before_chain = live_nodes();  // x and the probe (and whatever other tests hold)
+  Var<double> h = first;
+  for (int i = 0; i < 20; ++i) h = tanh(h);
+  Var<double> kept = h;  // a handle the caller keeps: that node must survive, value and grad
+  auto loss = sum(h);
+  h = Var<double>();
+  CHECK(live_nodes() == live_before_chain + 21);
+  backward(loss);
+  // At the probe's backward: x, the probe itself, the kept node and the loss (held here) remain.
+  CHECK(live_at_first == live_before_chain + 2);
+  CHECK(kept.value().numel() == 1000);
+  CHECK(kept.grad()[0] == 1.0);
+  double expect = 1.0;
+  double v = 0.5;
+  std::vector<double> vals;
+  for (int i = 0; i < 20; ++i) vals.push_back(v = std::tanh(v));
+  for (int i = 19; i >= 0; --i) expect *= 1 - vals[size_t(i)] * vals[size_t(i)];
+  CHECK(x.grad()[0] == doctest::Approx(expect));
+}
+
 TEST_CASE("engine: parameters' grads accumulate across backward calls until zeroed") {
   auto w = parameter(Tensor<float>::from({2}, {1.f, 3.f}));
   backward(sum(mul(w, w)));

@@ -75,6 +75,9 @@ TEST_CASE("profile: every op of a forward and backward is counted and timed by n
   CHECK(s.at("tanh").calls == 3);
   CHECK(s.at("matmul").output_mb == doctest::Approx(3 * 4 * 8 / 1e6));
   CHECK(s.at("tanh").backward_s >= 0.0);
+  // GEMM FLOPs: forward x w is 2*2*3*2 = 24 per call; backward adds dx = g w^T and dw = x^T g (24 each).
+  CHECK(s.at("matmul").gflop == doctest::Approx(3 * 72 / 1e9));
+  CHECK(s.at("tanh").gflop == 0.0);
   const std::string table = OpProfile::table();
   CHECK(table.find("| matmul | 3 |") != std::string::npos);
   // Stopped: nothing more is recorded.
