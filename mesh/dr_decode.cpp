@@ -1,5 +1,7 @@
 #include "mesh/dr_decode.hpp"
 
+#include <omp.h>
+
 #include <cmath>
 #include <vector>
 
@@ -15,6 +17,13 @@ DrDecoder::DrDecoder(const DrReference& ref) : ref_(ref) {
   const std::vector<int64_t>& ring_ptr = ref_.ring_ptr;
   const std::vector<int>& ring = ref_.ring;
   const std::vector<double>& weight = ref_.weight;
+  weighted_edge_.resize(Eigen::Index(ring.size()), 3);
+  ring_edge_sum_ = Vertices::Zero(n, 3);
+  for (int i = 0; i < n; ++i)
+    for (int64_t k = ring_ptr[size_t(i)]; k < ring_ptr[size_t(i) + 1]; ++k) {
+      weighted_edge_.row(k) = weight[size_t(k)] * (ref.V.row(i) - ref.V.row(ring[size_t(k)]));  // c_ij e_ij
+      ring_edge_sum_.row(i) += weighted_edge_.row(k);
+    }
   // The positive weights must connect the mesh, or L has a null space beyond the constants.
   std::vector<char> seen(size_t(n), 0);
   std::vector<int> stack = {0};
@@ -65,16 +74,13 @@ DrDecoder::DrDecoder(const DrReference& ref) : ref_(ref) {
 DrDecoder::Rhs DrDecoder::right_hand_side(const std::vector<Eigen::Matrix3d>& T) const {
   const int n = n_vertices();
   Rhs b(n - 1, 3);
+  // sum_j c_ij 1/2 (T_i + T_j) e_ij = 1/2 (T_i sum_j c_ij e_ij + sum_j T_j c_ij e_ij).
 #pragma omp parallel for schedule(static)
   for (int i = 1; i < n; ++i) {
-    Eigen::Vector3d s = Eigen::Vector3d::Zero();
-    const Eigen::Matrix3d& Ti = T[size_t(i)];
-    for (int64_t k = ref_.ring_ptr[size_t(i)]; k < ref_.ring_ptr[size_t(i) + 1]; ++k) {
-      int j = ref_.ring[size_t(k)];
-      Eigen::Vector3d e = (ref_.V.row(i) - ref_.V.row(j)).transpose();
-      s.noalias() += (0.5 * ref_.weight[size_t(k)]) * ((Ti + T[size_t(j)]) * e);
-    }
-    b.row(i - 1) = s.transpose();
+    Eigen::Vector3d s = T[size_t(i)] * ring_edge_sum_.row(i).transpose();
+    for (int64_t k = ref_.ring_ptr[size_t(i)]; k < ref_.ring_ptr[size_t(i) + 1]; ++k)
+      s.noalias() += T[size_t(ref_.ring[size_t(k)])] * weighted_edge_.row(k).transpose();
+    b.row(i - 1) = 0.5 * s.transpose();
   }
   return b;
 }
@@ -99,11 +105,18 @@ void ldlt_sweeps(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& d,
   for (int j = 0; j < n; ++j)
     for (int w = 0; w < W; ++w) x[int64_t(W) * j + w] /= d[j];
   for (int j = n - 1; j >= 0; --j) {  // L^T z = D^-1 y
-    double s[W];
-    for (int w = 0; w < W; ++w) s[w] = x[int64_t(W) * j + w];
-    for (int k = outer[j]; k < outer[j + 1]; ++k)
-      for (int w = 0; w < W; ++w) s[w] -= val[k] * x[int64_t(W) * inner[k] + w];
-    for (int w = 0; w < W; ++w) x[int64_t(W) * j + w] = s[w];
+    // Two partial sums (even / odd entries) halve the dependency chain of this dot product.
+    double s0[W], s1[W];
+    for (int w = 0; w < W; ++w) s0[w] = x[int64_t(W) * j + w], s1[w] = 0;
+    int k = outer[j];
+    for (; k + 1 < outer[j + 1]; k += 2)
+      for (int w = 0; w < W; ++w) {
+        s0[w] -= val[k] * x[int64_t(W) * inner[k] + w];
+        s1[w] -= val[k + 1] * x[int64_t(W) * inner[k + 1] + w];
+      }
+    if (k < outer[j + 1])
+      for (int w = 0; w < W; ++w) s0[w] -= val[k] * x[int64_t(W) * inner[k] + w];
+    for (int w = 0; w < W; ++w) x[int64_t(W) * j + w] = s0[w] + s1[w];
   }
 }
 
@@ -115,15 +128,19 @@ Vertices DrDecoder::solve(const Rhs& b) const {
   const Eigen::SparseMatrix<double>& L = ldlt_.matrixL().nestedExpression();
   Vertices P(n, 3);
   P.row(0).setZero();
-  // Two independent parts (x, y together; z alone) in separate buffers, one per thread; the
-  // arithmetic per column is the same whichever thread runs it, so the result is thread-independent.
-#pragma omp parallel for schedule(static)
-  for (int part = 0; part < 2; ++part) {
-    const int c0 = 2 * part, W = 2 - part;
+  // With 2 threads: two parts (x, y together; z alone) in separate buffers, one per thread; alone
+  // (or inside an outer parallel region): one sweep for all three. Each column's arithmetic is the
+  // same in every split, so the result does not depend on the thread count.
+  const int parts = (omp_in_parallel() || omp_get_max_threads() < 2) ? 1 : 2;
+#pragma omp parallel for schedule(static) num_threads(parts)
+  for (int part = 0; part < parts; ++part) {
+    const int c0 = 2 * part, W = parts == 1 ? 3 : 2 - part;
     std::vector<double> x(size_t(m) * size_t(W));
     for (int i = 0; i < m; ++i)
       for (int w = 0; w < W; ++w) x[size_t(W) * size_t(perm[i]) + size_t(w)] = b(i, c0 + w);
-    if (W == 2)
+    if (W == 3)
+      ldlt_sweeps<3>(L, d_, x.data());
+    else if (W == 2)
       ldlt_sweeps<2>(L, d_, x.data());
     else
       ldlt_sweeps<1>(L, d_, x.data());

@@ -52,6 +52,8 @@ class DrDecoder {
   Vertices solve(const Rhs& b) const;
 
   DrReference ref_;
+  Vertices weighted_edge_;  // per ring entry (ref_.ring order): c_ij e_ij = c_ij (p_i - p_j)
+  Vertices ring_edge_sum_;  // #V by 3: sum_j c_ij e_ij
   Eigen::RowVector3d centroid_;
   double diameter_ = 0;  // bbox diagonal of the reference, the scale of DecodeOptions::tolerance
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;  // L without row/column 0

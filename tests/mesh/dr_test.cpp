@@ -2,6 +2,7 @@
 // for the identity, rigid motions, uniform scalings, rotations near pi, and the round trip of every
 // ICT expression and 10 random identities.
 #include <doctest/doctest.h>
+#include <omp.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -232,6 +233,14 @@ TEST_CASE("dr: refined decode stops at the tolerance, keeps noisy fields stable,
   CHECK(r4.iterations == 4);
   CHECK(e4 < e0);
   CHECK(r4.last_update < 0.5 * r1.last_update);
+  // Bit-identical on 1 and 2 threads (the back-solve splits the coordinates differently).
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  Vertices p1 = d.decoder.decode(noisy);
+  omp_set_num_threads(2);
+  Vertices p2 = d.decoder.decode(noisy);
+  omp_set_num_threads(threads);
+  CHECK((p1.array() == p2.array()).all());
   DecodeOptions bad;
   bad.iterations = -1;
   CHECK_THROWS_WITH_AS(d.decoder.decode(set.dr[0], bad), doctest::Contains("iterations is -1, expected >= 0"), mg::Error);
