@@ -1,7 +1,7 @@
 // DR encode and decode throughput on the ICT face (9409 vertices): meshes per second on 1 and 2
-// threads, median of 7 repetitions of all 53 expressions. Writes the "dr" section of bench/RESULTS.md.
-#include <algorithm>
-#include <chrono>
+// threads, median of 7 repetitions of all 53 expressions. Decode is timed as the default (refined,
+// DecodeOptions{}) and as the plain least-squares solve (iterations = 0). Writes the "dr" section
+// of bench/RESULTS.md.
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -10,38 +10,15 @@
 #include <omp.h>
 
 #include "autograd/npy.hpp"
+#include "bench_util.hpp"
 #include "mesh/dr_decode.hpp"
 #include "mesh/dr_encode.hpp"
 #include "mesh/io.hpp"
 #include "results_md.hpp"
 
 using namespace mg::mesh;
-
-namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
-// A 0.3 s FMA-ish loop; PERF-NOTES: if 2 threads are not faster than 1 the second core is missing.
-double spin_rate(int threads) {
-  omp_set_num_threads(threads);
-  auto t0 = Clock::now();
-  double total = 0;
-#pragma omp parallel reduction(+ : total)
-  {
-    double x = 1.0;
-    for (int i = 0; i < 30000000; ++i) x = x * 1.0000001 + 1e-9;
-    total += x;
-  }
-  double s = std::chrono::duration<double>(Clock::now() - t0).count();
-  return threads / s + 0 * total;
-}
-
-}  // namespace
+using mg::bench::Clock;
+using mg::bench::seconds_since;
 
 int main() {
   const std::string dir = std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face/";
@@ -55,28 +32,37 @@ int main() {
 
   auto t0 = Clock::now();
   DrReference ref = make_dr_reference(neutral.V, neutral.F);
-  double t_ref = std::chrono::duration<double>(Clock::now() - t0).count();
+  const double t_ref = seconds_since(t0);
   t0 = Clock::now();
   DrDecoder dec(ref);
-  double t_fact = std::chrono::duration<double>(Clock::now() - t0).count();
+  const double t_fact = seconds_since(t0);
+  const DecodeOptions refined;  // the default every caller gets
+  DecodeOptions plain;
+  plain.iterations = 0;
 
-  std::string table = "| threads | encode meshes/s | decode meshes/s | 2-thread spin check (rate 2T / 1T) |\n|---|---|---|---|\n";
+  std::string table =
+      "| threads | encode meshes/s | decode meshes/s (default, " + std::to_string(refined.iterations) +
+      " refinement steps) | decode meshes/s (plain solve) | 2-thread spin check (rate 2T / 1T) |\n|---|---|---|---|---|\n";
   std::vector<Features> feats(static_cast<size_t>(n));
   for (int threads : {1, 2}) {
-    double spin = spin_rate(2) / spin_rate(1);
+    const double spin = mg::bench::spin_check_ratio();
     omp_set_num_threads(threads);
-    std::vector<double> enc, decs;
+    std::vector<double> enc, dec_refined, dec_plain;
+    double sink = 0;
     for (int rep = 0; rep < 7; ++rep) {
       t0 = Clock::now();
       for (int e = 0; e < n; ++e) feats[size_t(e)] = dr_encode(ref, meshes[size_t(e)]);
-      enc.push_back(n / std::chrono::duration<double>(Clock::now() - t0).count());
+      enc.push_back(n / seconds_since(t0));
       t0 = Clock::now();
-      double sink = 0;
-      for (int e = 0; e < n; ++e) sink += dec.decode(feats[size_t(e)])(0, 0);
-      decs.push_back(n / std::chrono::duration<double>(Clock::now() - t0).count() + 0 * sink);
+      for (int e = 0; e < n; ++e) sink += dec.decode(feats[size_t(e)], refined)(0, 0);
+      dec_refined.push_back(n / seconds_since(t0));
+      t0 = Clock::now();
+      for (int e = 0; e < n; ++e) sink += dec.decode(feats[size_t(e)], plain)(0, 0);
+      dec_plain.push_back(n / seconds_since(t0));
     }
-    char row[160];
-    std::snprintf(row, sizeof row, "| %d | %.0f | %.0f | %.2f |\n", threads, median(enc), median(decs), spin);
+    char row[200];
+    std::snprintf(row, sizeof row, "| %d | %.0f | %.0f | %.0f | %.2f |\n", threads, mg::bench::median(enc),
+                  mg::bench::median(dec_refined), mg::bench::median(dec_plain), spin + 0 * sink);
     table += row;
     std::printf("%s", row);
   }
@@ -86,8 +72,9 @@ int main() {
                 1e3 * t_ref, 1e3 * t_fact);
   std::string body = "## DR encode / decode (ICT face, 9409 vertices, " + std::to_string(n) +
                      " expressions per repetition, median of 7)\n\n" + table + setup +
-                     "\nAim: decode >= 300 meshes/s, encode >= 150 meshes/s (2 threads).\n\nMachine: " +
-                     mg::bench::machine_description() +
+                     "\nAim: decode >= 300 meshes/s, encode >= 150 meshes/s (2 threads). The default decode is the\n"
+                     "plain solve plus refinement steps (docs/dr.md), each one E_T + right-hand side + back-solve.\n\n"
+                     "Machine: " + mg::bench::machine_description() +
                      "\n\nCommand: `cmake -B build -DMESHGRAD_BUILD_BENCH=ON && cmake --build build --target bench_dr && "
                      "build/bench/bench_dr`\n";
   std::string load;
