@@ -39,9 +39,9 @@ struct Header {
 size_t find_value(const std::string& path, const std::string& h, const std::string& key) {
   size_t k = h.find("'" + key + "'");
   if (k == std::string::npos) k = h.find("\"" + key + "\"");
-  if (k == std::string::npos) throw Error(msg(path, ": .npy header has no '", key, "' entry: ", h));
+  if (k == std::string::npos) throw Error(msg(path, ": .npy header has no '", key, "' entry: ", printable(h)));
   size_t c = h.find(':', k);
-  if (c == std::string::npos) throw Error(msg(path, ": .npy header entry '", key, "' has no value: ", h));
+  if (c == std::string::npos) throw Error(msg(path, ": .npy header entry '", key, "' has no value: ", printable(h)));
   ++c;
   while (c < h.size() && std::isspace(static_cast<unsigned char>(h[c]))) ++c;
   return c;
@@ -51,37 +51,37 @@ Header parse_header(const std::string& path, const std::string& h) {
   Header out;
   size_t p = find_value(path, h, "descr");
   if (p >= h.size() || (h[p] != '\'' && h[p] != '"'))
-    throw Error(msg(path, ": .npy 'descr' is not a simple dtype string (structured dtypes are not supported): ", h));
+    throw Error(msg(path, ": .npy 'descr' is not a simple dtype string (structured dtypes are not supported): ", printable(h)));
   size_t q = h.find(h[p], p + 1);
-  if (q == std::string::npos) throw Error(msg(path, ": .npy 'descr' string is not terminated: ", h));
+  if (q == std::string::npos) throw Error(msg(path, ": .npy 'descr' string is not terminated: ", printable(h)));
   std::string d = h.substr(p + 1, q - p - 1);
-  if (d.size() == 3 && d[0] == '>') throw Error(msg(path, ": big-endian dtype '", d, "' is not supported (expected '<f4', '<f8', '<i4' or '<i8')"));
+  if (d.size() == 3 && d[0] == '>') throw Error(msg(path, ": big-endian dtype '", printable(d), "' is not supported (expected '<f4', '<f8', '<i4' or '<i8')"));
   std::string base = d.size() == 3 && (d[0] == '<' || d[0] == '=' || d[0] == '|') ? d.substr(1) : d;
   if (base == "f4") out.dtype = Dtype::f4;
   else if (base == "f8") out.dtype = Dtype::f8;
   else if (base == "i4") out.dtype = Dtype::i4;
   else if (base == "i8") out.dtype = Dtype::i8;
-  else throw Error(msg(path, ": unsupported dtype '", d, "' (expected '<f4', '<f8', '<i4' or '<i8')"));
+  else throw Error(msg(path, ": unsupported dtype '", printable(d), "' (expected '<f4', '<f8', '<i4' or '<i8')"));
 
   p = find_value(path, h, "fortran_order");
   if (h.compare(p, 4, "True") == 0) out.fortran = true;
   else if (h.compare(p, 5, "False") == 0) out.fortran = false;
-  else throw Error(msg(path, ": .npy 'fortran_order' is neither True nor False: ", h));
+  else throw Error(msg(path, ": .npy 'fortran_order' is neither True nor False: ", printable(h)));
   if (out.fortran) throw Error(msg(path, ": fortran_order True is not supported (save with C order, np.ascontiguousarray)"));
 
   p = find_value(path, h, "shape");
-  if (p >= h.size() || h[p] != '(') throw Error(msg(path, ": .npy 'shape' is not a tuple: ", h));
+  if (p >= h.size() || h[p] != '(') throw Error(msg(path, ": .npy 'shape' is not a tuple: ", printable(h)));
   size_t e = h.find(')', p);
-  if (e == std::string::npos) throw Error(msg(path, ": .npy 'shape' tuple is not terminated: ", h));
+  if (e == std::string::npos) throw Error(msg(path, ": .npy 'shape' tuple is not terminated: ", printable(h)));
   for (size_t i = p + 1; i < e;) {
     while (i < e && (std::isspace(static_cast<unsigned char>(h[i])) || h[i] == ',')) ++i;
     if (i >= e) break;
     if (!std::isdigit(static_cast<unsigned char>(h[i])))
-      throw Error(msg(path, ": .npy 'shape' has a non-integer entry: ", h.substr(p, e - p + 1)));
+      throw Error(msg(path, ": .npy 'shape' has a non-integer entry: ", printable(h.substr(p, e - p + 1))));
     int64_t v = 0;
     while (i < e && std::isdigit(static_cast<unsigned char>(h[i]))) {
       if (v > (std::numeric_limits<int64_t>::max() - 9) / 10)
-        throw Error(msg(path, ": .npy 'shape' entry is absurdly large: ", h.substr(p, e - p + 1)));
+        throw Error(msg(path, ": .npy 'shape' entry is absurdly large: ", printable(h.substr(p, e - p + 1))));
       v = v * 10 + (h[i++] - '0');
     }
     out.shape.push_back(v);

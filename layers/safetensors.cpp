@@ -103,7 +103,7 @@ SafetensorsReader::SafetensorsReader(std::string path) : path_(std::move(path)) 
   try {
     header = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
-    throw Error(msg(path_, ": header is not valid JSON (", e.what(), ")"));
+    throw Error(msg(path_, ": header is not valid JSON (", printable(e.what(), 400), ")"));
   }
   if (!header.is_object()) throw Error(msg(path_, ": header must be a JSON object"));
   std::vector<std::pair<uint64_t, uint64_t>> ranges;
@@ -111,12 +111,12 @@ SafetensorsReader::SafetensorsReader(std::string path) : path_(std::move(path)) 
     if (name == "__metadata__") {
       if (!e.is_object()) throw Error(msg(path_, ": __metadata__ must be an object of strings"));
       for (auto& [k, v] : e.items()) {
-        if (!v.is_string()) throw Error(msg(path_, ": __metadata__ value '", k, "' must be a string"));
+        if (!v.is_string()) throw Error(msg(path_, ": __metadata__ value '", printable(k), "' must be a string"));
         metadata_[k] = v.get<std::string>();
       }
       continue;
     }
-    const std::string where = msg(path_, ": tensor '", name, "'");
+    const std::string where = msg(path_, ": tensor '", printable(name), "'");
     if (!e.is_object() || !e.contains("dtype") || !e.contains("shape") || !e.contains("data_offsets"))
       throw Error(where + ": entry needs dtype, shape and data_offsets");
     SafetensorsEntry ent;

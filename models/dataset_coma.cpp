@@ -36,7 +36,7 @@ FaceDataset read_coma(const std::string& root, const ComaOptions& coma, const Da
   if (d.identities.empty()) throw Error(msg(root, ": no subject folders (expected ROOT/subject/sequence/frame.ply)"));
   for (auto& [subject, _] : coma.neutral)
     if (std::find(d.identities.begin(), d.identities.end(), subject) == d.identities.end())
-      throw UsageError(msg(root, ": neutral frame given for unknown subject '", subject, "'"));
+      throw UsageError(msg(root, ": neutral frame given for unknown subject '", printable(subject), "'"));
 
   struct Entry { int identity; std::string sequence, file; bool neutral; };
   std::vector<Entry> entries;

@@ -31,7 +31,7 @@ nlohmann::json read_json(const std::string& path) {
   try {
     return nlohmann::json::parse(ss.str());
   } catch (const nlohmann::json::exception& e) {
-    throw Error(msg(path, ": not valid JSON (", e.what(), ")"));
+    throw Error(msg(path, ": not valid JSON (", printable(e.what(), 400), ")"));
   }
 }
 

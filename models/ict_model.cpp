@@ -54,7 +54,7 @@ std::vector<std::string> names(const nlohmann::json& meta, const std::string& pa
 int IctModel::expression_index(const std::string& name) const {
   for (size_t e = 0; e < expression_names.size(); ++e)
     if (expression_names[e] == name) return int(e);
-  throw Error(msg(dir, "/meta.json: no expression named '", name, "'"));
+  throw Error(msg(dir, "/meta.json: no expression named '", printable(name), "'"));
 }
 
 std::string default_ict_dir() {
@@ -89,7 +89,7 @@ IctModel load_ict_model(const std::string& dir) {
   try {
     meta = nlohmann::json::parse(in);
   } catch (const std::exception& e) {
-    throw Error(msg(meta_path, ": not valid JSON (", e.what(), ")"));
+    throw Error(msg(meta_path, ": not valid JSON (", printable(e.what(), 400), ")"));
   }
   if (meta.contains("vertex_count") && meta["vertex_count"] != V)
     throw Error(msg(meta_path, ": vertex_count ", meta["vertex_count"].dump(), " but neutral.obj has ", V, " vertices"));

@@ -56,7 +56,7 @@ class JsonFields {
       if (!seen_.count(it.key())) {
         std::string known;
         for (auto& k : seen_) known += (known.empty() ? "" : ", ") + k;
-        throw UsageError(msg(where(it.key()), ": unknown key (known keys here: ", known, ")"));
+        throw UsageError(msg(where(printable(it.key())), ": unknown key (known keys here: ", known, ")"));
       }
   }
 

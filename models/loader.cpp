@@ -99,7 +99,7 @@ PreparedData PreparedData::open(const std::string& dir) {
   try {
     m.j = json::parse(in);
   } catch (const std::exception& e) {
-    throw Error(msg(m.path, ": not valid JSON (", e.what(), ")"));
+    throw Error(msg(m.path, ": not valid JSON (", printable(e.what(), 400), ")"));
   }
   if (m.at(m.j, "format", "") != "meshgrad-prep") throw Error(msg(m.path, ": key 'format' is not \"meshgrad-prep\""));
   if (m.at(m.j, "version", "") != 1) throw Error(msg(m.path, ": key 'version' is ", m.j["version"].dump(), ", this build reads 1"));

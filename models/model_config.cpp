@@ -137,7 +137,7 @@ Config load_config(const std::string& path) {
   try {
     j = nlohmann::json::parse(ss.str());
   } catch (const nlohmann::json::exception& e) {
-    throw UsageError(msg(path, ": not valid JSON (", e.what(), ")"));
+    throw UsageError(msg(path, ": not valid JSON (", printable(e.what(), 400), ")"));
   }
   return parse_config(j, path);
 }

@@ -64,7 +64,7 @@ std::vector<int> test_split(int n, int k) {
 
 PrepareResult prepare(const PrepareOptions& o) {
   if (o.data.empty() || o.out.empty()) throw UsageError("prepare: --data and --out are required");
-  if (o.layout != "fwh" && o.layout != "coma") throw UsageError(msg("prepare: --layout must be fwh or coma, got '", o.layout, "'"));
+  if (o.layout != "fwh" && o.layout != "coma") throw UsageError(msg("prepare: --layout must be fwh or coma, got '", printable(o.layout), "'"));
   if (o.augment < 0) throw UsageError(msg("prepare: --augment must be >= 0, got ", o.augment));
   if (o.augment_m < 1) throw UsageError(msg("prepare: the augmentation m must be >= 1, got ", o.augment_m));
   if (o.vertices < 0 || (o.vertices > 0 && o.vertices < 100))

@@ -73,7 +73,7 @@ long Args::parse_int(const std::string& name, const std::string& v) const {
   errno = 0;
   long x = std::strtol(v.c_str(), &end, 10);
   if (v.empty() || *end != '\0' || errno == ERANGE)
-    throw UsageError(msg("meshgrad ", command_, ": option ", name, " expects an integer, got '", v, "'"));
+    throw UsageError(msg("meshgrad ", command_, ": option ", name, " expects an integer, got '", printable(v), "'"));
   return x;
 }
 
@@ -96,7 +96,7 @@ double Args::get_double(const std::string& name, double fallback) {
   char* end = nullptr;
   double x = std::strtod(v.c_str(), &end);
   if (*end != '\0')
-    throw UsageError(msg("meshgrad ", command_, ": option ", name, " expects a number, got '", v, "'"));
+    throw UsageError(msg("meshgrad ", command_, ": option ", name, " expects a number, got '", printable(v), "'"));
   return x;
 }
 
@@ -115,7 +115,7 @@ void Args::finish() const {
     if (!used_[i]) {
       bool option = tokens_[i].rfind("--", 0) == 0;
       throw UsageError(msg("meshgrad ", command_, ": ", option ? "unknown option '" : "unexpected argument '",
-                           tokens_[i], "'\n", usage_));
+                           printable(tokens_[i]), "'\n", usage_));
     }
 }
 

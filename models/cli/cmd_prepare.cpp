@@ -30,7 +30,7 @@ int run(int argc, char** argv) {
   o.layout = a.required("--layout");
   o.out = a.required("--out");
   if (o.layout != "fwh" && o.layout != "coma")
-    throw mg::UsageError(mg::msg("meshgrad prepare: --layout must be fwh or coma, got '", o.layout, "'"));
+    throw mg::UsageError(mg::msg("meshgrad prepare: --layout must be fwh or coma, got '", mg::printable(o.layout), "'"));
   o.test_identities = a.get_int32("--test-identities", -1);
   if (a.has("--test-identities") && o.test_identities < 1)
     throw mg::UsageError(mg::msg("meshgrad prepare: --test-identities must be >= 1, got ", o.test_identities));
@@ -44,7 +44,7 @@ int run(int argc, char** argv) {
   for (auto& v : a.get_all("--coma-neutral")) {
     auto eq = v.find('=');
     if (eq == std::string::npos || eq == 0 || eq + 1 == v.size())
-      throw mg::UsageError(mg::msg("meshgrad prepare: --coma-neutral expects SUBJECT=SEQUENCE/FRAME, got '", v, "'"));
+      throw mg::UsageError(mg::msg("meshgrad prepare: --coma-neutral expects SUBJECT=SEQUENCE/FRAME, got '", mg::printable(v), "'"));
     o.coma_neutral[v.substr(0, eq)] = v.substr(eq + 1);
   }
   o.coma_frame_step = a.get_int32("--coma-frame-step", 1);

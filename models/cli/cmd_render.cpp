@@ -27,7 +27,7 @@ const char* kUsage =
 std::pair<double, double> parse_pair(const std::string& option, const std::string& v, char sep) {
   auto at = v.find(sep);
   auto bad = [&] {
-    return mg::UsageError(mg::msg("meshgrad render: ", option, " expects two numbers as A", sep, "B, got '", v, "'"));
+    return mg::UsageError(mg::msg("meshgrad render: ", option, " expects two numbers as A", sep, "B, got '", mg::printable(v), "'"));
   };
   if (at == std::string::npos || at == 0 || at + 1 == v.size()) throw bad();
   std::string a = v.substr(0, at), b = v.substr(at + 1);

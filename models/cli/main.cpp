@@ -47,7 +47,7 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  std::fprintf(stderr, "meshgrad: unknown command '%s'\n\n", name.c_str());
+  std::fprintf(stderr, "meshgrad: unknown command '%s'\n\n", mg::printable(name).c_str());
   print_usage(stderr);
   return 2;
 }

@@ -5,12 +5,12 @@
 
 #include "autograd/error.hpp"
 
-TEST_CASE("autograd: printable: plain text and well-formed UTF-8 pass unchanged") {
+TEST_CASE("printable: plain text and well-formed UTF-8 pass unchanged") {
   CHECK(mg::printable("model.hidden") == "model.hidden");
   CHECK(mg::printable("Gesicht_\xc3\xa4\xe2\x82\xac\xf0\x9f\x98\x80") == "Gesicht_\xc3\xa4\xe2\x82\xac\xf0\x9f\x98\x80");
 }
 
-TEST_CASE("autograd: printable: control bytes, DEL, backslash and malformed UTF-8 are escaped") {
+TEST_CASE("printable: control bytes and DEL and backslash and malformed UTF-8 are escaped") {
   CHECK(mg::printable(std::string("a\0b\n\x7f", 5)) == "a\\x00b\\x0a\\x7f");
   CHECK(mg::printable("C:\\x") == "C:\\\\x");  // so a literal "\x41" cannot pass for an escaped byte
   CHECK(mg::printable("\xed") == "\\xed");                  // lone lead byte (the garbage.json finding)
@@ -24,7 +24,7 @@ TEST_CASE("autograd: printable: control bytes, DEL, backslash and malformed UTF-
   CHECK(mg::printable("\xff\xfe") == "\\xff\\xfe");
 }
 
-TEST_CASE("autograd: printable: long input is cut at max_bytes and marked") {
+TEST_CASE("printable: long input is cut at max_bytes and marked") {
   const std::string s(200, 'a');
   CHECK(mg::printable(s) == std::string(80, 'a') + "...");
   CHECK(mg::printable(s, 3) == "aaa...");

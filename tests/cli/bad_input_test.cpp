@@ -21,6 +21,7 @@
 #include "mesh/io.hpp"
 #include "models/dataset_fwh.hpp"
 #include "models/model_config.hpp"
+#include "tests/message_text.hpp"
 
 namespace fs = std::filesystem;
 
@@ -112,6 +113,7 @@ TEST_CASE("bad input: each reader refuses its file with a message naming the fil
     CHECK_MESSAGE(got.find(kBad + "/" + name) != std::string::npos, "message does not name the file: " << got);
     CHECK_MESSAGE(got.find(want.get<std::string>()) != std::string::npos,
                   "expected '" << want.get<std::string>() << "' in: " << got);
+    CHECK_MESSAGE(mg::test::is_message_text(got), "raw bytes in: " << mg::printable(got, got.size()));
   }
 }
 
@@ -124,11 +126,13 @@ TEST_CASE("bad input: the CLI exits 1 on a bad mesh and 2 on a bad config, with 
       Run r = run_cli("mesh info '" + path + "'");
       CHECK(r.code == 1);
       CHECK_MESSAGE(r.err.find(want.get<std::string>()) != std::string::npos, r.err);
+      CHECK_MESSAGE(mg::test::is_message_text(r.err), "raw bytes in: " << mg::printable(r.err, r.err.size()));
     } else if (ext == "json") {
       // The config is read before the prepared data, so a missing --prep does not mask it.
       Run r = run_cli("train --prep /nonexistent-prep --out /nonexistent-run --config '" + path + "' --quiet");
       CHECK(r.code == 2);
       CHECK_MESSAGE(r.err.find(want.get<std::string>()) != std::string::npos, r.err);
+      CHECK_MESSAGE(mg::test::is_message_text(r.err), "raw bytes in: " << mg::printable(r.err, r.err.size()));
     }
   }
 }
