@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -98,7 +99,7 @@ Scan scan_obj(const std::string& path, const std::string& text) {
         long i = std::strtol(p, &q, 10);
         if (q == p || i == 0)
           throw Error(msg(path, ": line ", line, ": face ", s.polys.size(), ": cannot parse vertex index '",
-                          std::string(p, std::find_if(p, end, [](char c) { return c == ' ' || c == '\t'; })), "'"));
+                          printable(std::string(p, std::find_if(p, end, [](char c) { return c == ' ' || c == '\t'; }))), "'"));
         poly.push_back(int(i > 0 ? i - 1 : nv + i));  // negative: relative to the vertices so far
         p = q;
         while (p < end && *p != ' ' && *p != '\t') ++p;  // skip /vt/vn
@@ -132,8 +133,10 @@ Scan scan_off(const std::string& path, const std::string& text) {
     }
     if (nv < 0) {
       double c[2];
-      if (!parse_doubles(p, end, c, 2) || c[0] < 0 || c[1] < 0)
-        throw Error(msg(path, ": line ", line, ": expected 'vertex_count face_count edge_count'"));
+      // Integers in int range: long(6.7e101) or long(nan) is undefined (fuzz_mesh crash-5fc901c7).
+      auto count = [](double v) { return v >= 0 && v <= 2147483647.0 && v == std::floor(v); };
+      if (!parse_doubles(p, end, c, 2) || !count(c[0]) || !count(c[1]))
+        throw Error(msg(path, ": line ", line, ": expected 'vertex_count face_count edge_count' (integers in [0, 2147483647])"));
       nv = long(c[0]);
       nf = long(c[1]);
       return;
@@ -282,7 +285,7 @@ Mesh read_mesh(const std::string& path, const ReadOptions& opt) {
   std::string ext = extension(path);
   if (ext == "obj" || ext == "off") return read_text_mesh(path, ext, opt);
   if (ext == "ply") return read_ply(path, opt);
-  throw Error(msg(path, ": unknown mesh format '.", ext, "' (expected .obj, .ply or .off)"));
+  throw Error(msg(path, ": unknown mesh format '.", printable(ext), "' (expected .obj, .ply or .off)"));
 }
 
 void write_mesh(const std::string& path, const Mesh& m) {
@@ -322,7 +325,7 @@ void write_mesh(const std::string& path, const Mesh& m) {
     if (!OpenMesh::IO::write_mesh(om, s, ".ply", o)) throw Error(msg(path, ": OpenMesh failed to write PLY"));
     out = s.str();
   } else {
-    throw Error(msg(path, ": unknown mesh format '.", ext, "' (expected .obj, .ply or .off)"));
+    throw Error(msg(path, ": unknown mesh format '.", printable(ext), "' (expected .obj, .ply or .off)"));
   }
   write_file_atomic(path, out);
 }

@@ -25,6 +25,7 @@ add_library(fuzz_readers STATIC
   ${ROOT}/autograd/npy.cpp
   ${ROOT}/layers/safetensors.cpp
   ${ROOT}/mesh/io.cpp
+  ${ROOT}/mesh/ply_header.cpp
   ${ROOT}/mesh/validate.cpp
   ${ROOT}/mesh/topology.cpp
   ${ROOT}/mesh/decimate.cpp
@@ -32,9 +33,6 @@ add_library(fuzz_readers STATIC
   ${ROOT}/models/dataset_fwh.cpp
   ${ROOT}/models/dataset_read.cpp)
 target_compile_options(fuzz_readers PRIVATE -fsanitize=fuzzer-no-link)
-# mesh/validate.cpp calls .cross() with only <Eigen/Core> included; in the full library another
-# file's instantiation hides that, here nothing does (reported to the mesh owner).
-set_source_files_properties(${ROOT}/mesh/validate.cpp PROPERTIES COMPILE_OPTIONS "-include;Eigen/Geometry")
 target_include_directories(fuzz_readers PUBLIC ${ROOT})
 target_link_libraries(fuzz_readers PUBLIC Eigen3::Eigen OpenMeshCore OpenMeshTools nlohmann_json::nlohmann_json
                       OpenMP::OpenMP_CXX)

@@ -24,7 +24,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     o.threads = 1;
     mg::data::FaceDataset d = mg::data::read_fwh(root, o);
     if (d.items.size() != 2 || d.V.size() != 2 || d.V[1].rows() != 4) __builtin_trap();
-  } catch (const mg::Error&) {
+  } catch (const mg::Error& e) {
+    fuzz::refused(e);
   }
   return 0;
 }

@@ -2,13 +2,17 @@
 // What every fuzz target shares: the readers take paths, so each input is written to a file in a
 // per-process scratch folder (under $TMPDIR, removed at exit). mg::Error is the readers' documented
 // way to refuse input; anything else escaping (std::bad_alloc, std::out_of_range, a crash, a
-// sanitizer report, an allocation above libFuzzer's -malloc_limit_mb) is a finding.
+// sanitizer report, an allocation above libFuzzer's -malloc_limit_mb) is a finding, and so is a
+// refusal whose message carries raw input bytes (refused()).
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <unistd.h>
+
+#include "autograd/error.hpp"
+#include "tests/message_text.hpp"
 
 namespace fuzz {
 
@@ -33,6 +37,11 @@ inline std::string write_input(const std::string& name, const uint8_t* data, siz
   if (size && std::fwrite(data, 1, size, f) != size) std::abort();
   std::fclose(f);
   return path;
+}
+
+// Every caught mg::Error goes through here: its message must be text (mg::printable at each quote).
+inline void refused(const mg::Error& e) {
+  if (!mg::test::is_message_text(e.what())) __builtin_trap();
 }
 
 }  // namespace fuzz

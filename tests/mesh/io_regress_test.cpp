@@ -176,3 +176,32 @@ TEST_CASE("mesh: io regression: the PLY header check names the line and what was
     }
   }
 }
+
+// fuzz_mesh crash-5fc901c7, kept as tests/data/bad/fuzz_off_count.off (written by make_bad.py): an OFF
+// vertex count of 6.7e101, converted with long(); out of range that is undefined behaviour (UBSan).
+// Counts must be integers in [0, 2^31 - 1]; NaN, fractions and huge values are refused by line.
+TEST_CASE("mesh: io regression: OFF counts that are not integers in int range are refused, not converted") {
+  const std::string path = std::string(MESHGRAD_SOURCE_DIR) + "/tests/data/bad/fuzz_off_count.off";
+  Outcome o = read_in_child(path);
+  REQUIRE_MESSAGE(o.finished, "read_mesh crashed on a huge OFF vertex count");
+  CHECK(o.error.find(path) != std::string::npos);
+  CHECK(o.error.find("line 2: expected 'vertex_count face_count edge_count' (integers in [0, 2147483647])") !=
+        std::string::npos);
+  const std::string tail = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  const std::pair<std::string, bool> cases[] = {
+      {"OFF\n3 1 0\n" + tail, true},           {"OFF\nnan 1 0\n" + tail, false},
+      {"OFF\n3 inf 0\n" + tail, false},        {"OFF\n2.5 1 0\n" + tail, false},
+      {"OFF\n2147483648 1 0\n" + tail, false}, {"OFF\n-1 1 0\n" + tail, false}};
+  int k = 0;
+  for (auto& [text, ok] : cases) {
+    CAPTURE(text);
+    TmpFile f("off-count-" + std::to_string(k++) + ".off", text);
+    Outcome r = read_in_child(f.path);
+    REQUIRE(r.finished);
+    if (ok) {
+      CHECK(r.error == "");
+    } else {
+      CHECK_MESSAGE(r.error.find("line 2: expected 'vertex_count face_count edge_count'") != std::string::npos, r.error);
+    }
+  }
+}

@@ -61,6 +61,16 @@ put("fuzz_oom_header.ply", bytes.fromhex(
     "7920666c6f6176207a0a656c656d656e74206661636520340a70726f7065727479206c69737420756368617220696e74"
     "207665727465785f696e64696365730a656e645f6865616465720a30203020300a31203020300a30203120300a302030"
     "20310a332030203220310a332030203120330a332031203220330a3320302033203d0a"))
+# fuzz_mesh crash-5fc901c7: an OFF vertex count of 6.7e101; long(6.7e101) is undefined behaviour (UBSan).
+put("fuzz_off_count.off", bytes.fromhex(
+    "4f46460a3636363636363636363636363636363636363636363636363636363636363636363636363636363636363636"
+    "363636363636363636363636363636363636363636363636363636363636363636363636363636363636363636363636"
+    "363636363636363636342034203420300000300a31203020300000000020303232323232323232323232323232323232"
+    "323232323232323232323232323232323232323232323232323232323232323232323232323232323232323232323232"
+    "323232323232323232323232323232323232323232323232320a30203030200e3300000046460a34203420300000300a"
+    "3120302030000a312030300a3120300000300a31203020300000000020300a30203020300e3300000046460a34203420"
+    "300000300a3120302030000a312030300a312030203000000000205c5c5c5c5c5c5c5c5c5cffffffff5cffff5cffffff"
+    "ff"))
 
 rng = random.Random(9)
 garbage = bytes(rng.randrange(256) for _ in range(512))
@@ -103,6 +113,16 @@ put("not_json.json", '{"model": {"latent_id": 8,}')
 put("int_overflow.json", json.dumps({"model": {"hidden": 2**32 + 300}}, indent=2))  # would wrap to 300
 put("huge_width.json", json.dumps({"model": {"enc_channels": [128, 1000000]}}, indent=2))
 put("huge_epochs.json", json.dumps({"train": {"stages": {"id": {"epochs": 2**31}}}}, indent=2))
+
+# User bytes quoted in a message come out as text (mg::printable): control bytes and malformed
+# UTF-8 as \xNN, whatever the file held.
+put("control_key.json", '{"model": {"\\u001b[31mlatent": 4}}')  # a terminal escape in a key name
+put("binary_token.obj", good.encode() + b"f 1 2 \xff\xfe\x01\n")
+put("binary_type.ply", ply_head.replace(b"property float x", b"property fl\xffoat x"))
+h = b"{'descr': '<\xff\x07', 'fortran_order': False, 'shape': (1,), }"
+h += b" " * ((64 - (10 + len(h) + 1) % 64) % 64) + b"\n"
+put("binary_dtype.npy", b"\x93NUMPY\x01\x00" + struct.pack("<H", len(h)) + h + b"\0" * 4)
+put("control_name.safetensors", st({"\u0007w\u00e4": {"dtype": "F32", "shape": [2], "data_offsets": [0, 80]}}, w))
 
 # Datasets in the FaceWareHouse layout (Tester_i/Blendshape/shape_j.obj).
 put("fwh_wrong_vertex_count/Tester_1/Blendshape/shape_0.obj", good)
