@@ -122,6 +122,31 @@ bool all_finite(const float* p, int64_t n) {
   return true;
 }
 
+// The tensor a non-finite loss term came from: the first input of the batch with a non-finite
+// value (and its prepared sample), or the network itself when the inputs are finite.
+std::string nonfinite_source(const Batch<float>& b, const std::vector<Sample>& train, const std::vector<size_t>& order,
+                             size_t first) {
+  const std::pair<const char*, const ag::Tensor<float>*> inputs[] = {{"G", &b.G}, {"G_id", &b.G_id}, {"G_exp", &b.G_exp}};
+  for (auto& [name, t] : inputs) {
+    if (t->numel() == 0) continue;
+    const int64_t row = t->numel() / t->shape()[0];
+    for (int64_t i = 0; i < t->numel(); ++i)
+      if (!std::isfinite(t->data()[i])) {
+        const Sample& smp = train[order[first + size_t(i / row)]];
+        return msg("input tensor ", name, " (", smp.augmented ? "augmented identity " : "prepared mesh ", smp.index,
+                   ", value ", i % row, ")");
+      }
+  }
+  return "the network's output (the input batch is finite)";
+}
+
+// The first parameter whose gradient holds a non-finite value.
+std::string nonfinite_gradient(const nn::ParamStore<float>& store) {
+  for (auto& e : store.entries())
+    if (!all_finite(store.grads() + e.offset, e.numel)) return e.name;
+  return "?";
+}
+
 // Shuffle of one epoch from its own generator (Fisher–Yates).
 void shuffle(std::vector<size_t>& v, ag::Rng& rng) {
   for (size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[size_t(rng.uniform() * double(i)) % i]);
@@ -217,9 +242,11 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
         if (v->defined() && !std::isfinite(v->value()[0]) && bad.empty()) bad = tname;
       if (bad.empty()) {
         ag::backward(L.L_total);
-        if (!all_finite(store.grads(), store.arena_size())) bad = "the gradient of L_total";
+        if (!all_finite(store.grads(), store.arena_size()))
+          bad = "gradient of L_total in tensor " + nonfinite_gradient(store);
       } else {
         ag::clear_tape<float>();
+        bad += " from " + nonfinite_source(batch, samples.train, order, first);
       }
       if (!bad.empty()) {
         if (!cfg_.train.skip_nonfinite)
@@ -303,7 +330,7 @@ std::vector<StageSummary> train(const TrainOptions& opt) {
     if (std::find(names.begin(), names.end(), opt.stage) == names.end()) {
       std::string known;
       for (auto& n : names) known += " " + n;
-      throw UsageError(msg("train: --stage '", opt.stage, "' is not a stage of this model (stages:", known, ", all)"));
+      throw UsageError(msg("train: --stage '", printable(opt.stage), "' is not a stage of this model (stages:", known, ", all)"));
     }
     todo = {opt.stage};
   }

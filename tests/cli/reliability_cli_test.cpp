@@ -1,18 +1,25 @@
 // Reliability through the binary: option and config integers that do not fit are refused by name,
 // sizes that would not fit in memory are refused before allocation, synth --vertices meets its
-// target, and RUN/final.safetensors is replaced atomically (a new inode, never rewritten in place).
+// target, RUN/final.safetensors is replaced atomically (a new inode, never rewritten in place), and
+// a NaN in the training data stops the stage by name (or is skipped and counted).
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
+#include <vector>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
+
+#include "autograd/npy.hpp"
 
 namespace {
 
@@ -136,4 +143,87 @@ TEST_CASE("reliability CLI: final.safetensors is replaced atomically (new inode)
   };
   CHECK(bytes(final_path) == bytes(run + "/ae/best.safetensors"));
   CHECK(bytes(link) == bytes(final_path));  // the old file was left whole
+}
+
+namespace {
+
+std::string file_bytes(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+std::string copy_prep(const std::string& name) {
+  const std::string out = root() + "/" + name;
+  fs::remove_all(out);
+  fs::copy(prep(), out, fs::copy_options::recursive);
+  return out;
+}
+
+// Puts a NaN at value 4 of each mesh in `meshes` (all meshes when empty) of DATA's DR features
+// (dr.npy, M x V x 9).
+void poison(const std::string& data, const std::vector<int>& meshes) {
+  auto dr = mg::read_npy<float>(data + "/dr.npy");
+  const int64_t M = dr.shape.at(0), row = dr.size() / M;
+  for (int64_t k = 0; k < M; ++k)
+    if (meshes.empty() || std::find(meshes.begin(), meshes.end(), int(k)) != meshes.end())
+      dr.data[size_t(k * row + 4)] = std::numeric_limits<float>::quiet_NaN();
+  mg::write_npy(data + "/dr.npy", dr);
+}
+
+nlohmann::json nan_config(int epochs, int batch, const char* on_nonfinite) {
+  return {{"model", {{"variant", "meshae"}, {"features", "dr"}, {"latent_ae", 4}, {"enc_channels", {8}}, {"hidden", 8}}},
+          {"train", {{"seed", 3}, {"on_nonfinite", on_nonfinite},
+                     {"stages", {{"ae", {{"epochs", epochs}, {"lr", 2e-3}, {"batch", batch}}}}}}}};
+}
+
+}  // namespace
+
+TEST_CASE("reliability CLI: a NaN in the data stops the stage naming step, loss term and tensor and keeps the last checkpoint") {
+  // One clean epoch, then the same PREP path with NaN features, resumed for two more epochs.
+  const std::string data = copy_prep("prep-nan-stop"), run = root() + "/run-nan-stop";
+  Run r = cli("train --prep " + data + " --config " + write_config("nan1.json", nan_config(1, 4, "stop")) + " --out " +
+              run + " --quiet --threads 1");
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  const std::string last = run + "/ae/last.safetensors", before = file_bytes(last);
+  REQUIRE(!before.empty());
+  poison(data, {});
+  r = cli("train --prep " + data + " --config " + write_config("nan3.json", nan_config(3, 4, "stop")) + " --out " + run +
+          " --resume --quiet --threads 1");
+  CHECK(r.code == 1);
+  CHECK_MESSAGE(r.err.find("stage ae: non-finite L_") != std::string::npos, r.err);
+  CHECK_MESSAGE(r.err.find(" from input tensor G (prepared mesh ") != std::string::npos, r.err);
+  CHECK_MESSAGE(r.err.find(", value 4) at epoch 1 step 0 (global step ") != std::string::npos, r.err);
+  CHECK_MESSAGE(r.err.find("the last good checkpoint " + last + " is kept") != std::string::npos, r.err);
+  CHECK(file_bytes(last) == before);  // neither rewritten nor torn
+}
+
+TEST_CASE("reliability CLI: on_nonfinite skip skips and counts each bad batch and finishes the stage") {
+  // The stop message names a training mesh; poison only that one (validation stays finite).
+  const std::string all = copy_prep("prep-nan-find"), run0 = root() + "/run-nan-find";
+  poison(all, {});
+  Run r = cli("train --prep " + all + " --config " + write_config("nanf.json", nan_config(1, 1, "stop")) + " --out " +
+              run0 + " --quiet --threads 1");
+  REQUIRE(r.code == 1);
+  const std::string key = "prepared mesh ";
+  const size_t at = r.err.find(key);
+  REQUIRE_MESSAGE(at != std::string::npos, r.err);
+  const int mesh = std::stoi(r.err.substr(at + key.size()));
+  const std::string one = copy_prep("prep-nan-skip"), run = root() + "/run-nan-skip";
+  poison(one, {mesh});
+  r = cli("train --prep " + one + " --config " + write_config("nans.json", nan_config(2, 1, "skip")) + " --out " + run +
+          " --quiet --threads 1");
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  std::ifstream log(run + "/ae/log.jsonl");
+  std::vector<nlohmann::json> lines;
+  for (std::string l; std::getline(log, l);) lines.push_back(nlohmann::json::parse(l));
+  REQUIRE(lines.size() == 2);
+  // Batch 1: the poisoned mesh's own batch (and, if it is a neutral, those using it as G_id) is
+  // skipped in every epoch, the others are applied; both counts are cumulative over the stage.
+  const int skipped = lines[0]["skipped"].get<int>(), steps = lines[0]["steps"].get<int>();
+  CHECK(skipped >= 1);
+  CHECK(steps >= 1);
+  CHECK(lines[1]["skipped"].get<int>() == 2 * skipped);
+  CHECK(lines[1]["steps"].get<int>() == 2 * steps);
+  CHECK(std::isfinite(lines[1]["val"]["objective"].get<double>()));
+  CHECK(fs::exists(run + "/final.safetensors"));
 }
