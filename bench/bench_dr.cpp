@@ -42,12 +42,13 @@ int main() {
 
   std::string table =
       "| threads | encode meshes/s | decode meshes/s (default, " + std::to_string(refined.iterations) +
-      " refinement steps) | decode meshes/s (plain solve) | 2-thread spin check (rate 2T / 1T) |\n|---|---|---|---|---|\n";
+      " refinement steps) | decode_batch meshes/s (default, one mesh per thread) | decode meshes/s (plain solve) | 2-thread "
+      "spin check (rate 2T / 1T) |\n|---|---|---|---|---|---|\n";
   std::vector<Features> feats(static_cast<size_t>(n));
   for (int threads : {1, 2}) {
     const double spin = mg::bench::spin_check_ratio();
     omp_set_num_threads(threads);
-    std::vector<double> enc, dec_refined, dec_plain;
+    std::vector<double> enc, dec_refined, dec_batch, dec_plain;
     double sink = 0;
     for (int rep = 0; rep < 7; ++rep) {
       t0 = Clock::now();
@@ -57,12 +58,16 @@ int main() {
       for (int e = 0; e < n; ++e) sink += dec.decode(feats[size_t(e)], refined)(0, 0);
       dec_refined.push_back(n / seconds_since(t0));
       t0 = Clock::now();
+      sink += dec.decode_batch(feats, refined).back()(0, 0);
+      dec_batch.push_back(n / seconds_since(t0));
+      t0 = Clock::now();
       for (int e = 0; e < n; ++e) sink += dec.decode(feats[size_t(e)], plain)(0, 0);
       dec_plain.push_back(n / seconds_since(t0));
     }
     char row[200];
-    std::snprintf(row, sizeof row, "| %d | %.0f | %.0f | %.0f | %.2f |\n", threads, mg::bench::median(enc),
-                  mg::bench::median(dec_refined), mg::bench::median(dec_plain), spin + 0 * sink);
+    std::snprintf(row, sizeof row, "| %d | %.0f | %.0f | %.0f | %.0f | %.2f |\n", threads, mg::bench::median(enc),
+                  mg::bench::median(dec_refined), mg::bench::median(dec_batch), mg::bench::median(dec_plain),
+                  spin + 0 * sink);
     table += row;
     std::printf("%s", row);
   }

@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "autograd/error.hpp"
@@ -177,6 +178,23 @@ Vertices DrDecoder::decode(const Features& features, const DecodeOptions& opt, D
   }
   if (report) *report = rep;
   return P;
+}
+
+std::vector<Vertices> DrDecoder::decode_batch(const std::vector<Features>& features, const DecodeOptions& opt) const {
+  const int64_t n = int64_t(features.size());
+  std::vector<Vertices> out(features.size());
+  std::vector<std::string> errors(features.size());
+#pragma omp parallel for schedule(dynamic)
+  for (int64_t i = 0; i < n; ++i) {
+    try {
+      out[size_t(i)] = decode(features[size_t(i)], opt);  // nested pragmas inside run on this thread
+    } catch (const std::exception& e) {
+      errors[size_t(i)] = e.what();
+    }
+  }
+  for (int64_t i = 0; i < n; ++i)
+    if (!errors[size_t(i)].empty()) throw Error(msg("DrDecoder::decode_batch: mesh ", i, ": ", errors[size_t(i)]));
+  return out;
 }
 
 }  // namespace mg::mesh

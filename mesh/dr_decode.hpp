@@ -42,6 +42,11 @@ class DrDecoder {
   // Thread-safe (const); parallel over vertices and the 3 coordinate solves; deterministic.
   Vertices decode(const Features& features, const DecodeOptions& opt = {}, DecodeReport* report = nullptr) const;
 
+  // Many meshes: one mesh per thread (OpenMP over the list, each decode serial inside), which keeps
+  // both cores busy where one decode's 3 coordinate solves cannot. Each result is bit-identical to
+  // decode(features[i], opt). Throws (after the loop) the first mesh's error, naming its index.
+  std::vector<Vertices> decode_batch(const std::vector<Features>& features, const DecodeOptions& opt = {}) const;
+
   int n_vertices() const { return ref_.n_vertices(); }
 
  private:

@@ -72,7 +72,7 @@ TEST_CASE("dr: the reference itself encodes to exactly zero and decodes to itsel
   CHECK((back.colwise().mean() - d.neutral.V.colwise().mean()).norm() < 1e-12 * d.diameter);
 }
 
-TEST_CASE("dr: a rigid motion gives S = I and the same rotation vector everywhere; round trip exact") {
+TEST_CASE("dr: a rigid motion gives S = I and the same rotation vector everywhere, round trip exact") {
   const auto& d = ict();
   Eigen::Vector3d axis = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
   const double angle = 1.1;
@@ -96,7 +96,7 @@ TEST_CASE("dr: a rigid motion gives S = I and the same rotation vector everywher
   }
 }
 
-TEST_CASE("dr: uniform scaling by s gives S = sI and zero rotation; round trip exact") {
+TEST_CASE("dr: uniform scaling by s gives S = sI and zero rotation, round trip exact") {
   const auto& d = ict();
   for (double s : {0.7, 1.3}) {
     Vertices M = transformed(s * Eigen::Matrix3d::Identity(), Eigen::RowVector3d(-2, 0.5, 1));
@@ -247,6 +247,21 @@ TEST_CASE("dr: refined decode stops at the tolerance, keeps noisy fields stable,
   bad.iterations = 1;
   bad.tolerance = std::nan("");
   CHECK_THROWS_WITH_AS(d.decoder.decode(set.dr[0], bad), doctest::Contains("tolerance is nan"), mg::Error);
+}
+
+TEST_CASE("dr: decode_batch gives each mesh exactly its single decode and names a bad mesh") {
+  const auto& d = ict();
+  const auto& set = ict_set();
+  std::vector<Features> feats{set.dr[26], set.dr[0], set.dr[42]};
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(2);
+  std::vector<Vertices> batch = d.decoder.decode_batch(feats);
+  omp_set_num_threads(threads);
+  REQUIRE(batch.size() == 3);
+  for (size_t i = 0; i < feats.size(); ++i) CHECK((batch[i].array() == d.decoder.decode(feats[i]).array()).all());
+  feats[1](5, 2) = std::nan("");
+  CHECK_THROWS_WITH_AS(d.decoder.decode_batch(feats), doctest::Contains("mesh 1: DrDecoder::decode: features contain NaN"),
+                       mg::Error);
 }
 
 TEST_CASE("dr: encoding is deterministic and rejects a mesh of another size") {
