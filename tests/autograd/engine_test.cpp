@@ -138,7 +138,7 @@ TEST_CASE("engine: backward twice on one loss is an error, not a silent zero") {
   CHECK_THROWS_WITH_AS(backward(loss), doctest::Contains("no longer on the tape"), mg::Error);
 }
 
-TEST_CASE("engine: the tape is cleared after backward; 1000 train steps do not grow memory") {
+TEST_CASE("engine: the tape is cleared after backward, 1000 train steps do not grow memory") {
   clear_tape<float>();
   test::Mlp<float> net(1, 16, 1, 7);
   Tensor<float> x, y;

@@ -65,7 +65,7 @@ TEST_CASE("autograd: npy regression: an out-of-range float read as an integer is
   CHECK(mg::read_npy<double>(f.path).data.size() == 3);
 }
 
-TEST_CASE("autograd: npy regression: NaN, infinity and 2^63 are refused as integers; in-range values convert") {
+TEST_CASE("autograd: npy regression: NaN, infinity and 2^63 are refused as integers, in-range values convert") {
   const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
   for (double bad : {nan, inf, -inf, 9223372036854775808.0, 4294967296.0 * 1e10}) {
     const double v[3] = {1.0, 2.5, bad};

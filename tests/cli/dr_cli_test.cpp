@@ -67,7 +67,7 @@ TEST_CASE("cli dr: encode then decode an ICT expression round-trips within 1e-4 
   for (auto& p : {mesh, dr, back}) std::remove(p.c_str());
 }
 
-TEST_CASE("cli dr: --iterations out of range or not an integer exits 2; encode does not take it") {
+TEST_CASE("cli dr: --iterations out of range or not an integer exits 2, encode does not take it") {
   const std::string base = "dr decode --ref " + kRef + " --dr " + tmp("none.npy") + " --out " + tmp("b.obj");
   for (const char* bad : {"-1", "101", "two", "1.5", ""}) {
     Run r = run(base + " --iterations " + bad);
@@ -78,7 +78,7 @@ TEST_CASE("cli dr: --iterations out of range or not an integer exits 2; encode d
   CHECK(run("dr --help").out.find("--iterations N") != std::string::npos);
 }
 
-TEST_CASE("cli dr: topology mismatch exits 1 naming both files; usage errors exit 2") {
+TEST_CASE("cli dr: topology mismatch exits 1 naming both files, usage errors exit 2") {
   std::string other = tmp("tri.obj");
   FILE* f = std::fopen(other.c_str(), "w");
   std::fputs("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", f);

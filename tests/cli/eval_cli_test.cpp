@@ -7,7 +7,7 @@
 #include "tests/models/eval_fixture.hpp"
 
 
-TEST_CASE("cli: eval writes metrics.json, report.md and figures; the table matches the metrics") {
+TEST_CASE("cli: eval writes metrics.json, report.md and figures, the table matches the metrics") {
   const std::string out = mg::test::models_tmp() + "/eval-cli";
   REQUIRE_MESSAGE(mg::test::run_cli("eval --run " + mg::test::tiny_run() + " --prep " + mg::test::tiny_prep() +
                                     " --baselines bilinear,linear --out " + out + " --figure-meshes 2 --quiet") == 0,
@@ -22,7 +22,7 @@ TEST_CASE("cli: eval writes metrics.json, report.md and figures; the table match
   }
 }
 
-TEST_CASE("cli: eval with a bad --run exits 1 naming the path; unknown option exits 2") {
+TEST_CASE("cli: eval with a bad --run exits 1 naming the path, unknown option exits 2") {
   const std::string bad = mg::test::models_tmp() + "/no-such-run";
   int rc = mg::test::run_cli("eval --run " + bad + " --prep " + bad);
   CHECK(WEXITSTATUS(rc) == 1);

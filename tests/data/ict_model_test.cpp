@@ -13,7 +13,7 @@ namespace {
 const std::string kIct = std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face";
 }
 
-TEST_CASE("ICT model: 9409 vertices, 100 identity modes, 53 blendshapes, named; every recipe resolves") {
+TEST_CASE("ICT model: 9409 vertices, 100 identity modes, 53 blendshapes, named, every recipe resolves") {
   auto m = data::load_ict_model(kIct);
   CHECK(m.neutral.V.rows() == 9409);
   CHECK(m.neutral.F.rows() == 18460);

@@ -59,7 +59,7 @@ TEST_CASE("adam: reproduces hand-computed steps on a 2-parameter quadratic") {
   CHECK(adam.v()[store.entries()[1].offset] == doctest::Approx(v[1]).epsilon(1e-12));
 }
 
-TEST_CASE("adam: frozen groups are neither updated nor counted; weight decay adds wd * p to the gradient") {
+TEST_CASE("adam: frozen groups are neither updated nor counted, weight decay adds wd * p to the gradient") {
   nn::ParamStore<double> store;
   store.add("q.a", Tensor<double>::from({1}, {1.0}));
   store.add("q.b", Tensor<double>::from({1}, {-2.0}));

@@ -205,7 +205,7 @@ TEST_CASE("render: heat map colours at the field's min and max are the colour ba
   }
 }
 
-TEST_CASE("render: the PNG decodes to the rendered pixels and size; output is deterministic") {
+TEST_CASE("render: the PNG decodes to the rendered pixels and size, output is deterministic") {
   Mesh s = icosphere(2);
   RenderOptions o;
   o.width = 97, o.height = 61, o.view = View::ThreeQuarter;
