@@ -12,8 +12,11 @@
 //
 // Dense FLOPs: ag::gemm reports each product (2 m n k) through add_flops; they are attributed like
 // the time (forward: to the next op made; backward: to the node whose closure ran), so the table
-// shows each op's GEMM rate against the machine's (bench/RESULTS.md, roofline).
+// shows each op's GEMM rate against the machine's (bench/RESULTS.md, roofline). The FLOP counter
+// is process-wide (gemm may run inside another op's parallel region, on a worker thread that has
+// no profile of its own), so profile one thread at a time when reading FLOPs.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -36,9 +39,14 @@ class OpProfile {
     p.on_ = true;
     p.stats_.clear();
     p.mark_ = Clock::now();
-    p.pending_flops_ = 0;
+    if (!p.counting_) ++counting_threads(), p.counting_ = true;
+    take_flops();
   }
-  static void stop() { self().on_ = false; }
+  static void stop() {
+    auto& p = self();
+    p.on_ = false;
+    if (p.counting_) --counting_threads(), p.counting_ = false;
+  }
   static bool on() { return self().on_; }
   static const std::map<std::string, Stat>& stats() { return self().stats_; }
 
@@ -51,13 +59,13 @@ class OpProfile {
     ++s.calls;
     s.forward_s += seconds(p.mark_, now);
     s.output_mb += output_bytes / 1e6;
-    s.gflop += p.pending_flops_ / 1e9;
-    p.pending_flops_ = 0;
+    s.gflop += take_flops() / 1e9;
     p.mark_ = now;
   }
+  // Any thread; one relaxed load when no profile is on.
   static void add_flops(double flops) {
-    auto& p = self();
-    if (p.on_) p.pending_flops_ += flops;
+    if (counting_threads().load(std::memory_order_relaxed) > 0)
+      flop_counter().fetch_add(int64_t(flops), std::memory_order_relaxed);
   }
   static void backward_done(const char* op, Clock::time_point begun) {
     auto& p = self();
@@ -65,13 +73,12 @@ class OpProfile {
     const auto now = Clock::now();
     Stat& s = p.stats_[op];
     s.backward_s += seconds(begun, now);
-    s.gflop += p.pending_flops_ / 1e9;
-    p.pending_flops_ = 0;
+    s.gflop += take_flops() / 1e9;
     p.mark_ = now;
   }
   static void reset_mark() {
     self().mark_ = Clock::now();
-    self().pending_flops_ = 0;
+    take_flops();
   }
 
   // Markdown: op, calls, forward s, backward s, share of the total, MB of outputs, GEMM GFLOP and
@@ -107,10 +114,19 @@ class OpProfile {
     return p;
   }
   static double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+  static std::atomic<int>& counting_threads() {
+    static std::atomic<int> n{0};
+    return n;
+  }
+  static std::atomic<int64_t>& flop_counter() {
+    static std::atomic<int64_t> n{0};
+    return n;
+  }
+  static double take_flops() { return double(flop_counter().exchange(0, std::memory_order_relaxed)); }
 
   bool on_ = false;
   Clock::time_point mark_{};
-  double pending_flops_ = 0;
+  bool counting_ = false;
   std::map<std::string, Stat> stats_;
 };
 
