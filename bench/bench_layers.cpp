@@ -15,6 +15,7 @@
 #include "layers/linear.hpp"
 #include "mesh/graph.hpp"
 #include "mesh/io.hpp"
+#include "bench_sparse.hpp"
 #include "bench_util.hpp"
 #include "results_md.hpp"
 
@@ -46,37 +47,37 @@ int main(int argc, char** argv) {
 
   std::string md = "ChebConv K = 3 (F -> F), ICT face graph V = " + std::to_string(V) + " (nnz " + std::to_string(nnz) +
                    "), float32, 2 threads, median of " + std::to_string(reps) + " runs.\n" +
-                   "Sparse part = cheb_forward + cheb_backward on preallocated buffers; effective bandwidth = the bytes "
-                   "it must move (13 passes over a V*B*F slot + 4 reads of the CSR arrays, neighbour gathers counted "
-                   "once) / time. Layer = the whole tape node forward + backward (GEMMs, bias, allocation).\n\n"
-                   "| F | B | sparse fwd+bwd ms | effective GB/s | layer fwd+bwd ms | 2-thread speedup check |\n"
-                   "|---|---|---|---|---|---|\n";
+                   "Sparse part = the kernels of one layer forward + backward on preallocated buffers, in each "
+                   "evaluation order (bench/bench_sparse.hpp); effective bandwidth = the bytes they must move (12 or 13 "
+                   "passes over a V*B*F slot + the CSR arrays per product, neighbour gathers counted once) / time. "
+                   "Layer = the whole tape node forward + backward (GEMMs, bias, allocation); F -> F layers run theta "
+                   "first by default.\n\n"
+                   "| F | B | sparse theta first ms (GB/s) | sparse expand first ms (GB/s) | layer theta first ms | layer "
+                   "expand first ms | 2-thread speedup check |\n|---|---|---|---|---|---|---|\n";
   for (int64_t F : {64, 128})
     for (int64_t B : {1, 16}) {
       const double speedup = bench::spin_check_ratio();
-      // Tensors, as the layer uses: large ones come from the block cache (huge pages).
-      ag::Tensor<float> tcat({V, B, K * F}, 0.5f), gt({V, B, K * F}, 0.25f);
-      const double t_sparse = median_seconds(reps, [&] {
-        nn::cheb_forward(*g, tcat.data(), B, K, F);
-        nn::cheb_backward(*g, gt.data(), B, K, F);
-      });
-      const double slot = double(V * B * F) * sizeof(float);
-      const double csr = double(nnz) * (sizeof(int32_t) + sizeof(float)) + double(V + 1) * sizeof(int64_t);
-      const double gbs = (13.0 * slot + 4.0 * csr) / t_sparse / 1e9;
-
+      const bench::SparseTiming st = bench::time_sparse(*g, B, F, true, reps);
+      const bench::SparseTiming se = bench::time_sparse(*g, B, F, false, reps);
       nn::ParamStore<float> store;
       ag::Rng rng(1);
       nn::ChebConv<float> conv(store, "bench.cheb", g, F, F, K, nn::BiasKind::PerChannel, rng);
       ag::Var<float> x = ag::parameter(ag::randn<float>({B, V, F}, rng));
       ag::Tensor<float> w = ag::randn<float>({B, V, F}, rng);
-      const double t_layer = median_seconds(reps, [&] {
-        ag::backward(ag::sum(ag::mul(conv(x), ag::constant(w))));
-      });
-      std::printf("F %3lld B %2lld: sparse %.3f ms (%.1f GB/s), layer %.3f ms, speedup check %.2f\n", (long long)F,
-                  (long long)B, 1e3 * t_sparse, gbs, 1e3 * t_layer, speedup);
-      char row[200];
-      std::snprintf(row, sizeof row, "| %lld | %lld | %.3f | %.1f | %.2f | %.2f |\n", (long long)F, (long long)B,
-                    1e3 * t_sparse, gbs, 1e3 * t_layer, speedup);
+      double t_layer[2];
+      for (nn::ChebOrder order : {nn::ChebOrder::ThetaFirst, nn::ChebOrder::ExpandFirst})
+        t_layer[order == nn::ChebOrder::ExpandFirst] = median_seconds(reps, [&] {
+          auto y = nn::cheb_conv(g, x, conv.theta().var(), conv.bias().var(), nn::BiasKind::PerChannel, order);
+          ag::backward(ag::sum(ag::mul(y, ag::constant(w))));
+        });
+      std::printf("F %3lld B %2lld: sparse theta first %.3f ms (%.1f GB/s), expand first %.3f ms (%.1f GB/s); layer %.3f / "
+                  "%.3f ms, speedup check %.2f\n",
+                  (long long)F, (long long)B, 1e3 * st.seconds, st.gbs(), 1e3 * se.seconds, se.gbs(), 1e3 * t_layer[0],
+                  1e3 * t_layer[1], speedup);
+      char row[240];
+      std::snprintf(row, sizeof row, "| %lld | %lld | %.3f (%.1f) | %.3f (%.1f) | %.2f | %.2f | %.2f |\n", (long long)F,
+                    (long long)B, 1e3 * st.seconds, st.gbs(), 1e3 * se.seconds, se.gbs(), 1e3 * t_layer[0],
+                    1e3 * t_layer[1], speedup);
       md += row;
     }
 

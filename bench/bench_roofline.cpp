@@ -3,7 +3,7 @@
 //     as STREAM reports; bytes = 3 arrays, no write-allocate counted)
 //   - Eigen FP32 GEMM rate: 2048^3 and the ChebConv 128 -> 128 shape (V x 384 · 384 x 128, V = 9409),
 //     plus the strided per-mesh GEMM exactly as layers/cheb_conv.hpp issues it (B = 16)
-//   - our sparse Chebyshev kernels (cheb_forward + cheb_backward, K = 3) on the ICT face graph:
+//   - our sparse Chebyshev kernels (one K = 3 layer, both evaluation orders) on the ICT face graph:
 //     effective bandwidth = bytes they must move / time, as a fraction of the 2-thread triad.
 //     Bytes: 5 slot passes forward (read T0, write T1; read T1, T0, write T2) + 8 backward
 //     (G1 += 2 L^T G2: read G2, read/write G1; G0 -= G2: read/write G0; G0 += L^T G1: read G1,
@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "autograd/tensor.hpp"
+#include "bench_sparse.hpp"
 #include "bench_util.hpp"
 #include "layers/cheb_conv.hpp"
 #include "mesh/graph.hpp"
@@ -125,8 +126,7 @@ int main(int argc, char** argv) {
   mesh::Mesh m = mesh::read_mesh(std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face/neutral.obj");
   Csr<double> L = mesh::normalized_laplacian(mesh::adjacency(int(m.V.rows()), m.F));
   nn::ChebGraph<float> g(mesh::scaled_laplacian(L, mesh::lambda_max(L)).cast<float>());
-  const int64_t V = g.vertices(), nnz = g.op->nnz(), K = 3;
-  const double csr = double(nnz) * (sizeof(int32_t) + sizeof(float)) + double(V + 1) * sizeof(int64_t);
+  const int64_t V = g.vertices(), nnz = g.op->nnz();
 
   std::string md = "Measured by `bench_roofline --reps " + std::to_string(reps) + "` on " +
                    bench::machine_description() + "; 1- vs 2-thread FMA spin check before the run: " +
@@ -138,22 +138,20 @@ int main(int argc, char** argv) {
     md += std::string("| Eigen FP32 GEMM ") + gemms[k].what + fmt(" | %.1f GFLOP/s | %.1f GFLOP/s |\n", gemm[k][1], gemm[k][2]);
   md += fmt("| cheb_conv's strided per-mesh GEMMs, B = 16, 128->128 | | %.1f GFLOP/s (%.0f %% of GEMM 2048^3) |\n",
             strided16, 100.0 * strided16 / gemm[0][2]);
-  md += "\nOur sparse Chebyshev kernels (cheb_forward + cheb_backward, K = 3), ICT face graph V = " + std::to_string(V) +
-        " (nnz " + std::to_string(nnz) + "), 2 threads, median of " + std::to_string(reps) +
-        "; effective bandwidth = 13 slot passes + 4 CSR reads / time (see the file header):\n\n"
-        "| F | B | fwd+bwd ms | effective GB/s | fraction of the 2-thread triad |\n|---|---|---|---|---|\n";
+  md += "\nOur sparse Chebyshev kernels (one K = 3 layer forward + backward, each evaluation order), ICT face graph "
+        "V = " + std::to_string(V) + " (nnz " + std::to_string(nnz) + "), 2 threads, median of " + std::to_string(reps) +
+        "; effective bandwidth = the slot passes + CSR reads they must make / time (bench/bench_sparse.hpp):\n\n"
+        "| F | B | order | fwd+bwd ms | effective GB/s | fraction of the 2-thread triad |\n|---|---|---|---|---|---|\n";
   for (int64_t F : {64, 128})
     for (int64_t B : {1, 16}) {
-      std::vector<float> tcat(size_t(V * B * K * F), 0.5f), gt(tcat.size(), 0.25f);
-      auto t = bench::time_runs(1, reps, [&] {
-        nn::cheb_forward(g, tcat.data(), B, K, F);
-        nn::cheb_backward(g, gt.data(), B, K, F);
-      });
-      const double sec = bench::median(t), slot = double(V * B * F) * sizeof(float);
-      const double gbs = (13.0 * slot + 4.0 * csr) / sec / 1e9;
-      std::printf("cheb F %lld B %lld: %.3f ms, %.1f GB/s (%.0f %% of triad)\n", (long long)F, (long long)B, 1e3 * sec,
-                  gbs, 100.0 * gbs / triad[2]);
-      md += fmt("| %g | %g | %.3f | %.1f | %.0f %% |\n", double(F), double(B), 1e3 * sec, gbs, 100.0 * gbs / triad[2]);
+      for (bool theta_first : {true, false}) {
+        const bench::SparseTiming t = bench::time_sparse(g, B, F, theta_first, reps);
+        const char* order = theta_first ? "theta first" : "expand first";
+        std::printf("cheb F %lld B %lld %s: %.3f ms, %.1f GB/s (%.0f %% of triad)\n", (long long)F, (long long)B, order,
+                    1e3 * t.seconds, t.gbs(), 100.0 * t.gbs() / triad[2]);
+        md += fmt("| %g | %g | ", double(F), double(B)) + order +
+              fmt(" | %.3f | %.1f | %.0f %% |\n", 1e3 * t.seconds, t.gbs(), 100.0 * t.gbs() / triad[2]);
+      }
     }
   md += "\nWhen the working set fits in L2/L3 (B = 1) the kernels can exceed the DRAM triad; the fraction is then "
         "a cache effect, not a DRAM figure.\n";
