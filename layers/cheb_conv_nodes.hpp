@@ -64,6 +64,14 @@ void add_cheb_bias_grad(const ag::Tensor<T>& gy, ag::Tensor<T>* gbias, BiasKind 
   }
 }
 
+// The node's inputs: x, theta and, when there is one, the bias.
+template <typename T>
+std::vector<Var<T>> cheb_inputs(const Var<T>& x, const Var<T>& theta, const Var<T>& bias, BiasKind kind) {
+  std::vector<Var<T>> inputs{x, theta};
+  if (kind != BiasKind::None) inputs.push_back(bias);
+  return inputs;
+}
+
 template <typename T>
 Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>& x, const Var<T>& theta,
                               const Var<T>& bias, BiasKind kind, int64_t K) {
@@ -80,8 +88,6 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
   }
   if (kind != BiasKind::None) add_cheb_bias(y, bias.value(), kind, B, V, Fout);
 
-  std::vector<Var<T>> inputs{x, theta};
-  if (kind != BiasKind::None) inputs.push_back(bias);
   auto backward = [graph, tcat, theta, kind, B, V, K, Fin, Fout](const ag::Tensor<T>& gy,
                                                                  const std::vector<ag::Tensor<T>*>& gin) {
     const int64_t KF = K * Fin;
@@ -105,7 +111,7 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
       cheb_unpack_add(gt.data(), gx->data(), B, V, K, Fin);
     }
   };
-  return ag::record<T>("cheb_conv", std::move(y), std::move(inputs), backward);
+  return ag::record<T>("cheb_conv", std::move(y), cheb_inputs(x, theta, bias, kind), backward);
 }
 
 template <typename T>
@@ -114,23 +120,28 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
   const int64_t V = graph->vertices(), B = x.shape()[0], Fin = x.shape()[2], Fout = theta.shape()[1], R = B * V;
   auto X = x.value().mat(R, Fin);
   auto th = theta.value().mat();
-  auto u = ag::Tensor<T>::uninit({K, B, V, Fout});
-  auto U = u.mat(K * R, Fout);
-  for (int64_t k = 0; k < K; ++k) ag::gemm(U.middleRows(k * R, R), X, th.middleRows(k * Fin, Fin), false);
   auto y = ag::Tensor<T>::uninit({B, V, Fout});
-  cheb_clenshaw(*graph, u.data(), y.data(), B, K, Fout);
+  if (K == 1) {  // y = x Theta_0: no recurrence
+    ag::gemm(y.mat(R, Fout), X, th, false);
+  } else {
+    auto u = ag::Tensor<T>::uninit({K, B, V, Fout});
+    auto U = u.mat(K * R, Fout);
+    for (int64_t k = 0; k < K; ++k) ag::gemm(U.middleRows(k * R, R), X, th.middleRows(k * Fin, Fin), false);
+    cheb_clenshaw(*graph, u.data(), y.data(), B, K, Fout);
+  }
   if (kind != BiasKind::None) add_cheb_bias(y, bias.value(), kind, B, V, Fout);
 
-  std::vector<Var<T>> inputs{x, theta};
-  if (kind != BiasKind::None) inputs.push_back(bias);
   auto backward = [graph, x, theta, kind, B, V, K, Fin, Fout](const ag::Tensor<T>& gy,
                                                               const std::vector<ag::Tensor<T>*>& gin) {
     const int64_t R = B * V;
     add_cheb_bias_grad(gy, gin.size() > 2 ? gin[2] : nullptr, kind, B, V, Fout);
     if (!gin[0] && !gin[1]) return;
     // dU_0 = dY; dU_k = T_k(L~)^T dY for k >= 1 in a slot-major buffer.
-    auto du = ag::Tensor<T>::uninit({std::max<int64_t>(K - 1, 1), B, V, Fout});
-    if (K > 1) cheb_transposed_slots(*graph, gy.data(), du.data(), B, K, Fout);
+    ag::Tensor<T> du;
+    if (K > 1) {
+      du = ag::Tensor<T>::uninit({K - 1, B, V, Fout});
+      cheb_transposed_slots(*graph, gy.data(), du.data(), B, K, Fout);
+    }
     auto dU = [&](int64_t k) {
       return Eigen::Map<const ag::RowMatrix<T>>(k == 0 ? gy.data() : du.data() + (k - 1) * R * Fout, R, Fout);
     };
@@ -145,7 +156,7 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
       for (int64_t k = 0; k < K; ++k) ag::gemm(GX, dU(k), th.middleRows(k * Fin, Fin).transpose(), true);
     }
   };
-  return ag::record<T>("cheb_conv", std::move(y), std::move(inputs), backward);
+  return ag::record<T>("cheb_conv", std::move(y), cheb_inputs(x, theta, bias, kind), backward);
 }
 
 }  // namespace detail
