@@ -2,6 +2,7 @@
 #include "layers/cheb_kernels.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <vector>
 
 namespace mg::nn {
@@ -46,8 +47,32 @@ ChebGraph<T>::ChebGraph(Csr<T> L) {
 
 namespace {
 
-// acc[b*F + f] = sum over the non-zeros (j, w) of row v, in CSR order, of w * src[j][b][f].
-// This is the only place a sum is formed, so its order is the CSR order on every thread count.
+std::atomic<bool> plain_kernels{false};
+
+// One AVX-512 register's worth of T (GCC vector extension: the accumulators below are values, so
+// the compiler keeps them in registers; a runtime-length array would live in memory).
+template <typename T>
+struct Lanes {
+  static constexpr int n = int(64 / sizeof(T));
+  typedef T vec __attribute__((vector_size(64)));
+};
+template <typename T>
+using Vec = typename Lanes<T>::vec;
+
+// Unaligned loads and stores (rows start at any multiple of F values).
+template <typename X, typename T>
+inline X load(const T* p) {
+  X x;
+  __builtin_memcpy(&x, p, sizeof x);
+  return x;
+}
+template <typename X, typename T>
+inline void store(T* p, const X& x) {
+  __builtin_memcpy(p, &x, sizeof x);
+}
+
+// The plain path, for any F: acc[b*F + f] = sum over the non-zeros (j, w) of row v, in CSR order
+// starting from zero, of w * src[j][b][f]. The blocked path forms the same sums in the same order.
 template <typename T>
 inline void row_product(const Csr<T>& L, int64_t v, const T* __restrict src, T* __restrict acc,
                         const ChebLayout& lay) {
@@ -66,10 +91,10 @@ inline void row_product(const Csr<T>& L, int64_t v, const T* __restrict src, T* 
   }
 }
 
-// Every row v (OpenMP, static partition) forms its products once, then `emit(off, acc)` writes
-// mesh b's F sums, off being where row v of mesh b lives in the buffers of `lay`.
+// Every row v (OpenMP, static partition) forms its products once, then `emit(off, x)` writes the
+// sums element by element (x a T), off being where the element lives in the buffers of `lay`.
 template <typename T, typename Emit>
-void sweep_rows(const Csr<T>& L, const T* in, const ChebLayout& lay, Emit emit) {
+void sweep_rows_plain(const Csr<T>& L, const T* in, const ChebLayout& lay, const Emit& emit) {
   const int64_t V = L.rows, B = lay.batch, F = lay.width;
 #pragma omp parallel if (V * B * F >= kChebParallelMin)
   {
@@ -78,34 +103,94 @@ void sweep_rows(const Csr<T>& L, const T* in, const ChebLayout& lay, Emit emit) 
 #pragma omp for schedule(static)
     for (int64_t v = 0; v < V; ++v) {
       row_product(L, v, in, acc.data(), lay);
-      for (int64_t b = 0; b < B; ++b) e(v * lay.row_stride + b * lay.run_stride, acc.data() + b * F);
+      for (int64_t b = 0; b < B; ++b) {
+        const int64_t off = v * lay.row_stride + b * lay.run_stride;
+        const T* ac = acc.data() + b * F;
+#pragma omp simd
+        for (int64_t f = 0; f < F; ++f) e(off + f, ac[f]);
+      }
     }
   }
 }
 
+// The register-blocked path, for F a multiple of N vectors: each (row v, mesh b) is done in column
+// blocks of N registers, each block summing its non-zeros in registers and emitting from them. The
+// old kernel loaded and stored its in-memory accumulator for every non-zero, which bound it to
+// about 6.5 GB/s per thread whether the data was in cache or not.
+template <int N, typename T, typename Emit>
+void sweep_rows_blocked(const Csr<T>& L, const T* in, const ChebLayout& lay, const Emit& emit) {
+  using X = Vec<T>;
+  constexpr int64_t W = int64_t(N) * Lanes<T>::n;
+  const int64_t V = L.rows, B = lay.batch, F = lay.width, rs = lay.row_stride;
+  const int64_t* __restrict rp = L.row_ptr.data();
+  const int32_t* __restrict col = L.col.data();
+  const T* __restrict val = L.val.data();
+#pragma omp parallel if (V * B * F >= kChebParallelMin)
+  {
+    const Emit e = emit;
+#pragma omp for schedule(static)
+    for (int64_t v = 0; v < V; ++v) {
+      const int64_t begin = rp[v], end = rp[v + 1];
+      for (int64_t b = 0; b < B; ++b)
+        for (int64_t c0 = 0; c0 < F; c0 += W) {
+          const T* __restrict src = in + b * lay.run_stride + c0;
+          X acc[N];
+#pragma GCC unroll 16
+          for (int i = 0; i < N; ++i) acc[i] = X{};
+          for (int64_t k = begin; k < end; ++k) {
+            const T w = val[k];
+            const T* __restrict s = src + int64_t(col[k]) * rs;
+#pragma GCC unroll 16
+            for (int i = 0; i < N; ++i) acc[i] += w * load<X>(s + i * Lanes<T>::n);
+          }
+          const int64_t off = v * rs + b * lay.run_stride + c0;
+#pragma GCC unroll 16
+          for (int i = 0; i < N; ++i) e(off + i * Lanes<T>::n, acc[i]);
+        }
+    }
+  }
+}
+
+// The widest register block that divides F (8 registers = 128 floats is the network's widest
+// sparse width; more would spill), else the plain path. Either path gives identical bits.
+template <typename T, typename Emit>
+void sweep_rows(const Csr<T>& L, const T* in, const ChebLayout& lay, const Emit& emit) {
+  const int64_t F = lay.width, n = Lanes<T>::n;
+  if (plain_kernels.load(std::memory_order_relaxed) || F % n != 0) return sweep_rows_plain(L, in, lay, emit);
+  const int64_t regs = F / n;
+  if (regs % 8 == 0) return sweep_rows_blocked<8>(L, in, lay, emit);
+  if (regs % 4 == 0) return sweep_rows_blocked<4>(L, in, lay, emit);
+  if (regs % 2 == 0) return sweep_rows_blocked<2>(L, in, lay, emit);
+  sweep_rows_blocked<1>(L, in, lay, emit);
+}
+
 }  // namespace
+
+namespace detail {
+void set_cheb_plain_kernels(bool on) { plain_kernels.store(on); }
+}  // namespace detail
 
 template <typename T>
 void cheb_clenshaw_step(const Csr<T>& L, const T* in, const T* add, const T* sub, T* out, T a, const ChebLayout& lay) {
-  const int64_t F = lay.width;
-  sweep_rows(L, in, lay, [=](int64_t off, const T* __restrict ac) {
-    T* o = out + off;  // may alias add: element f is read, then written
-    const T* ad = add ? add + off : nullptr;
-    const T* __restrict sb = sub ? sub + off : nullptr;
-    if (ad && sb) {
-#pragma omp simd
-      for (int64_t f = 0; f < F; ++f) o[f] = a * ac[f] + ad[f] - sb[f];
-    } else if (ad) {
-#pragma omp simd
-      for (int64_t f = 0; f < F; ++f) o[f] = a * ac[f] + ad[f];
-    } else if (sb) {
-#pragma omp simd
-      for (int64_t f = 0; f < F; ++f) o[f] = a * ac[f] - sb[f];
-    } else {
-#pragma omp simd
-      for (int64_t f = 0; f < F; ++f) o[f] = a * ac[f];
-    }
-  });
+  // The emits are generic over X = T (plain path) or Vec<T> (blocked path) and spell the same
+  // arithmetic, so both paths contract it into the same FMAs.
+  if (add && sub)
+    sweep_rows(L, in, lay, [=](int64_t off, auto ac) {
+      using X = decltype(ac);  // out may alias add: the element is read, then written
+      store(out + off, a * ac + load<X>(add + off) - load<X>(sub + off));
+    });
+  else if (add)
+    sweep_rows(L, in, lay, [=](int64_t off, auto ac) {
+      using X = decltype(ac);
+      store(out + off, a * ac + load<X>(add + off));
+    });
+  else if (sub)
+    sweep_rows(L, in, lay, [=](int64_t off, auto ac) {
+      using X = decltype(ac);
+      store(out + off, a * ac - load<X>(sub + off));
+    });
+  else
+    sweep_rows(L, in, lay, [=](int64_t off, auto ac) { store(out + off, a * ac); });
 }
 
 template <typename T>
@@ -115,19 +200,18 @@ void cheb_forward_step(const Csr<T>& L, const T* in, const T* prev, T* out, T a,
 
 template <typename T>
 void cheb_backward_step(const Csr<T>& Lt, const T* g_k, T* g_lower, T* g_lower2, T a, const ChebLayout& lay) {
-  const int64_t F = lay.width;
-  sweep_rows(Lt, g_k, lay, [=](int64_t off, const T* __restrict ac) {
-    T* __restrict lo = g_lower + off;
-#pragma omp simd
-    for (int64_t f = 0; f < F; ++f) lo[f] += a * ac[f];
-    if (g_lower2) {
-      // Row v of g_k is only read here and by neighbours' gathers, never written: no race.
-      T* __restrict lo2 = g_lower2 + off;
-      const T* __restrict gk = g_k + off;
-#pragma omp simd
-      for (int64_t f = 0; f < F; ++f) lo2[f] -= gk[f];
-    }
-  });
+  if (g_lower2)
+    // Row v of g_k is only read here and by neighbours' gathers, never written: no race.
+    sweep_rows(Lt, g_k, lay, [=](int64_t off, auto ac) {
+      using X = decltype(ac);
+      store(g_lower + off, load<X>(g_lower + off) + a * ac);
+      store(g_lower2 + off, load<X>(g_lower2 + off) - load<X>(g_k + off));
+    });
+  else
+    sweep_rows(Lt, g_k, lay, [=](int64_t off, auto ac) {
+      using X = decltype(ac);
+      store(g_lower + off, load<X>(g_lower + off) + a * ac);
+    });
 }
 
 // The meshes of a batch go through the recurrence a few at a time (cheb_chunk), so that the

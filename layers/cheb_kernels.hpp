@@ -110,6 +110,13 @@ void cheb_forward(const ChebGraph<T>& g, T* tcat, int64_t B, int64_t K, int64_t 
 template <typename T>
 void cheb_backward(const ChebGraph<T>& g, T* gtcat, int64_t B, int64_t K, int64_t F);
 
+namespace detail {
+// For tests: true sends every kernel through the plain row loop (any F, accumulator in memory)
+// instead of the register-blocked one used when F is a multiple of 64 bytes, so the two can be
+// compared bit for bit (tests/layers/test_cheb_kernels.cpp). Not for concurrent use with kernels.
+void set_cheb_plain_kernels(bool on);
+}  // namespace detail
+
 // x [B][V][F] -> slot 0 of tcat [V][B][K][F].
 template <typename T>
 void cheb_pack(const T* x, T* tcat, int64_t B, int64_t V, int64_t K, int64_t F);

@@ -1,0 +1,85 @@
+// The register-blocked Chebyshev kernels (F a multiple of one 64-byte register) against the plain
+// row loop they replace: same sums in the same CSR order, same emit arithmetic, so the bits agree.
+#include <doctest/doctest.h>
+#include <omp.h>
+
+#include <cstring>
+#include <vector>
+
+#include "graph_fixture.hpp"
+#include "layers/cheb_kernels.hpp"
+
+using namespace mg;
+
+namespace {
+
+template <typename T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+}
+
+// Every kernel entry point on one input, through the plain path or the dispatched (blocked) one:
+// Tcat forward + backward (steps with and without prev / lower2) and the slot-major Clenshaw +
+// transposed recurrence (steps with add and sub, add only).
+template <typename T>
+std::vector<std::vector<T>> run_all(const nn::ChebGraph<T>& g, int64_t B, int64_t K, int64_t F, bool plain) {
+  const int64_t V = g.vertices();
+  nn::detail::set_cheb_plain_kernels(plain);
+  std::vector<T> tcat = test::random_values<T>(size_t(V * B * K * F), 51);
+  std::vector<T> gt = test::random_values<T>(size_t(V * B * K * F), 52);
+  std::vector<T> u = test::random_values<T>(size_t(K * B * V * F), 53);
+  std::vector<T> g0 = test::random_values<T>(size_t(B * V * F), 54);
+  std::vector<T> y(size_t(B * V * F)), gs(size_t((K - 1) * B * V * F));
+  nn::cheb_forward(g, tcat.data(), B, K, F);
+  nn::cheb_backward(g, gt.data(), B, K, F);
+  nn::cheb_clenshaw(g, u.data(), y.data(), B, K, F);
+  nn::cheb_transposed_slots(g, g0.data(), gs.data(), B, K, F);
+  nn::detail::set_cheb_plain_kernels(false);
+  return {tcat, gt, u, y, gs};
+}
+
+template <typename T>
+void check_widths(const nn::ChebGraph<T>& g, std::initializer_list<int64_t> widths) {
+  for (int threads : {1, 2})
+    for (int64_t F : widths)
+      for (int64_t B : {1, 3})
+        for (int64_t K : {2, 4}) {
+          CAPTURE(threads);
+          CAPTURE(F);
+          CAPTURE(B);
+          CAPTURE(K);
+          const int saved = omp_get_max_threads();
+          omp_set_num_threads(threads);
+          auto plain = run_all(g, B, K, F, true);
+          auto fast = run_all(g, B, K, F, false);
+          omp_set_num_threads(saved);
+          const char* what[] = {"tcat forward", "tcat backward", "clenshaw slots", "clenshaw y", "transposed slots"};
+          for (size_t i = 0; i < plain.size(); ++i) {
+            CAPTURE(what[i]);
+            CHECK(same_bits(plain[i], fast[i]));
+          }
+        }
+}
+
+}  // namespace
+
+TEST_CASE("cheb kernels: the register-blocked kernels agree bit for bit with the plain reference kernels") {
+  // 301 vertices: at F >= 64 the threaded path runs too (V*B*F >= kChebParallelMin).
+  Csr<double> L = test::small_mesh_graph(301, 200, 13);
+  SUBCASE("float: blocks of 8, 4, 2, 1 registers and the plain fallback (F = 72, 9)") {
+    nn::ChebGraph<float> g(L.cast<float>());
+    check_widths(g, {16, 32, 48, 64, 128, 256, 72, 9});
+  }
+  SUBCASE("double: 8 lanes per register, so F = 72 is blocked too") {
+    nn::ChebGraph<double> g(L);
+    check_widths(g, {8, 64, 72, 128, 9});
+  }
+  SUBCASE("a non-symmetric operator (the transposed recurrence reads L^T)") {
+    Csr<double> Ln = L;
+    for (int64_t r = 0; r < Ln.rows; ++r)
+      for (int64_t k = Ln.row_ptr[size_t(r)]; k < Ln.row_ptr[size_t(r + 1)]; ++k) Ln.val[size_t(k)] *= 1.0 + 0.03 * double(r % 7);
+    nn::ChebGraph<float> g(Ln.cast<float>());
+    REQUIRE_FALSE(g.symmetric);
+    check_widths(g, {64, 128});
+  }
+}
