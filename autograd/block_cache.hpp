@@ -12,7 +12,16 @@
 // holds at most limit() bytes of free blocks (MESHGRAD_CACHE_MB, default 8192) and unmaps the
 // rest. Contents of a reused block are whatever was there: callers that need zeros write them.
 // Under AddressSanitizer the cache is bypassed so that use-after-free is still caught.
+//
+// Smaller buffers (and Eigen's GEMM packing blocks, malloc'ed on every product) come from glibc,
+// whose defaults hand freed memory back too: blocks above a sliding mmap threshold are unmapped
+// on free, and the heap top is trimmed past 128 KiB. Each step then faulted in fresh huge pages
+// again: 130 faults a step, clear_page 10 % of a V = 2000, batch-16 step's cycles. Fixing both
+// thresholds keeps that memory in the heap for the next step (1 fault a step).
 #include <sys/mman.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include <cstddef>
 #include <cstdint>
@@ -30,6 +39,16 @@ namespace mg::ag {
 #define MG_BLOCK_CACHE_BYPASS 1
 #endif
 #endif
+
+namespace detail {
+inline const bool malloc_keeps_memory = [] {
+#if defined(__GLIBC__) && !defined(MG_BLOCK_CACHE_BYPASS)
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest allowed value
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
+  return true;
+}();
+}  // namespace detail
 
 class BlockCache {
  public:

@@ -14,6 +14,8 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cstdint>
+#include <type_traits>
+#include <vector>
 
 #include "autograd/profile.hpp"
 
@@ -48,6 +50,39 @@ void gemm_serial(D&& dst, const A& a, const B& b, bool accumulate) {
   }
 }
 
+// A small output from a deep inner dimension (ChebConv's dTheta = x^T dU: 128 x 128 from the
+// 150 544 rows of a 9409-vertex batch of 16): split over the output, every thread would pack and
+// stream the whole of the larger operand. Instead each thread takes one slab of the inner
+// dimension; thread 0 accumulates into dst, the others into private partial products, which are
+// added to dst afterwards in thread order (so the sum order is fixed for a thread count).
+// Measured 1.04-1.26x faster on those shapes (256 x 128: 63 -> 52 ms).
+inline constexpr int64_t kGemmSplitInner = 65536;
+
+template <typename D, typename A, typename B>
+void gemm_split_inner(D& dst, const A& a, const B& b, bool accumulate, int threads) {
+  using T = typename std::decay_t<D>::Scalar;
+  using Partial = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const int64_t R = dst.rows(), C = dst.cols(), n = a.cols();
+  std::vector<Partial> partial(size_t(threads > 1 ? threads - 1 : 0));
+#pragma omp parallel num_threads(threads)
+  {
+    const int64_t T_ = omp_get_num_threads(), t = omp_get_thread_num();
+    const int64_t chunk = ((n + T_ - 1) / T_ + 15) / 16 * 16;
+    const int64_t s = std::min(n, t * chunk), e = std::min(n, s + chunk);
+    if (t == 0) {
+      gemm_serial(dst, a.middleCols(s, e - s), b.middleRows(s, e - s), accumulate);
+    } else {
+      Partial& p = partial[size_t(t - 1)];
+      if (e > s) gemm_serial(p, a.middleCols(s, e - s), b.middleRows(s, e - s), false);
+      else p.setZero(R, C);
+    }
+#pragma omp barrier
+#pragma omp for schedule(static)
+    for (int64_t r = 0; r < R; ++r)
+      for (int64_t q = 1; q < T_; ++q) dst.row(r) += partial[size_t(q - 1)].row(r);
+  }
+}
+
 template <typename D, typename A, typename B>
 void gemm(D&& dst, const A& a, const B& b, bool accumulate) {
   const int64_t R = dst.rows(), C = dst.cols();
@@ -56,6 +91,11 @@ void gemm(D&& dst, const A& a, const B& b, bool accumulate) {
   const int threads = omp_in_parallel() ? 1 : omp_get_max_threads();
   if (threads <= 1 || work < kGemmThreadedWork || std::max(R, C) < 32) {
     gemm_serial(dst, a, b, accumulate);
+    return;
+  }
+  const int64_t inner = a.cols();
+  if (inner >= kGemmSplitInner && inner >= 16 * std::max(R, C)) {
+    gemm_split_inner(dst, a, b, accumulate, threads);
     return;
   }
   const bool by_rows = R >= C;

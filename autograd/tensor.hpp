@@ -26,6 +26,7 @@
 
 #include "autograd/block_cache.hpp"
 #include "autograd/error.hpp"
+#include "autograd/parallel.hpp"
 
 namespace mg::ag {
 
@@ -58,11 +59,11 @@ class Tensor {
   Tensor() : shape_{0} {}
   explicit Tensor(Shape shape) : shape_(std::move(shape)), numel_(checked_numel(shape_)) {
     allocate();
-    if (numel_) std::memset(static_cast<void*>(data_), 0, sizeof(T) * size_t(numel_));
+    fill(T(0));
   }
   Tensor(Shape shape, T value) : shape_(std::move(shape)), numel_(checked_numel(shape_)) {
     allocate();
-    std::fill(data_, data_ + numel_, value);
+    fill(value);
   }
   static Tensor from(Shape shape, std::vector<T> values) {
     int64_t n = checked_numel(shape, "Tensor::from");
@@ -133,11 +134,19 @@ class Tensor {
   bool is_view() const { return !owning_; }
 
   Tensor clone() const {
-    Tensor t(shape_, T(0));
-    std::copy(data_, data_ + numel_, t.data_);
+    Tensor t = uninit(shape_);
+    const T* src = data_;
+    T* dst = t.data_;
+    for_each_index(numel_, [=](int64_t i) { dst[i] = src[i]; });
     return t;
   }
-  void fill(T v) { std::fill(data_, data_ + numel_, v); }
+  // One core cannot saturate the memory bus: zeroing a step's gradients (a 251 MB arena, and
+  // every activation gradient) as one serial memset was 4 % of a batch-16 step with the other
+  // core idle. for_each_index splits large buffers into one slab per thread.
+  void fill(T v) {
+    T* p = data_;
+    for_each_index(numel_, [=](int64_t i) { p[i] = v; });
+  }
   void zero() { fill(T(0)); }
 
   // Same elements under another shape (a view stays a view); -1 is not resolved here.

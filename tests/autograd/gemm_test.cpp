@@ -62,3 +62,23 @@ TEST_CASE("gemm: the same thread count gives bit-identical results on every call
   gemm(c2, a, b, false);
   CHECK((c1.array() == c2.array()).all());
 }
+
+TEST_CASE("gemm: a deep inner dimension split across threads agrees with a plain product") {
+  // dTheta = x^T dU of a large batch: 40 x 24 from 70001 rows (an odd length, so the slabs are uneven).
+  const int saved = omp_get_max_threads();
+  const int64_t rows = 70001, fin = 40, fout = 24;
+  const Mat x = random_mat(rows, fin, 6), du = random_mat(rows, fout, 7);
+  const Eigen::MatrixXd ref = Eigen::MatrixXd::Constant(fin, fout, 0.5) + x.cast<double>().transpose() * du.cast<double>();
+  for (int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    Mat d1 = Mat::Constant(fin, fout, 0.5f), d2 = d1;
+    gemm(d1, x.transpose(), du, true);
+    gemm(d2, x.transpose(), du, true);
+    CHECK(rel_diff(d1, ref) < 1e-5);
+    CHECK((d1.array() == d2.array()).all());
+    Mat w(fin, fout);  // overwrite instead of accumulate
+    gemm(w, x.transpose(), du, false);
+    CHECK(rel_diff(w, ref - Eigen::MatrixXd::Constant(fin, fout, 0.5)) < 1e-5);
+  }
+  omp_set_num_threads(saved);
+}
