@@ -2,7 +2,7 @@
 // bench/compare.sh pairs with bench/peer/torch_drnet.py. Also writes the graph (and, for the
 // correctness check, the initial parameters, inputs and expected values) that the peer reads.
 //
-//   bench_step --case id|exp|fusion|e2e|cheb [--vertices N] [--batch B] [--warmup W] [--steps S] [--threads T]
+//   bench_step --case id|exp|fusion|e2e|cheb|shapes [--vertices N] [--batch B] [--warmup W] [--steps S] [--threads T]
 //   bench_step --case e2e --memory ...     peak RSS of the steps (VmHWM after a reset) and the floor
 //   bench_step --export-graph FILE [--vertices N]             graph + network sizes for the peer
 //   bench_step --check FILE [--vertices N] [--batch B]       + parameters, a batch, first-step values
@@ -226,22 +226,46 @@ json run_stage(const Options& o, const Graph& g) {
   return j;
 }
 
-// ChebConv 128 -> 128 forward + backward alone (x needs a grad too, as inside a network).
-json run_cheb(const Options& o, const Graph& g) {
-  const int64_t F = 128, K = 3, B = o.batch;
+// Seconds of each timed ChebConv fin -> fout forward + backward (x needs a grad too, as inside a
+// network; the loss is sum(y * w)).
+std::vector<double> time_cheb(const Options& o, const Graph& g, int64_t fin, int64_t fout) {
+  const int64_t K = 3, B = o.batch;
   nn::ParamStore<float> store;
   ag::Rng rng(3);
-  nn::ChebConv<float> conv(store, "bench.cheb", g.cheb, F, F, K, nn::BiasKind::PerChannel, rng);
+  nn::ChebConv<float> conv(store, "bench.cheb", g.cheb, fin, fout, K, nn::BiasKind::PerChannel, rng);
   store.allocate();
-  ag::Var<float> x = ag::parameter(ag::randn<float>({B, g.V, F}, rng));
-  ag::Tensor<float> w = ag::randn<float>({B, g.V, F}, rng);
-  auto t = bench::time_runs(o.warmup, o.steps, [&] {
+  ag::Var<float> x = ag::parameter(ag::randn<float>({B, g.V, fin}, rng));
+  ag::Tensor<float> w = ag::randn<float>({B, g.V, fout}, rng);
+  return bench::time_runs(o.warmup, o.steps, [&] {
     store.zero_grad();
     x.zero_grad();
     ag::backward(ag::sum(ag::mul(conv(x), ag::constant(w))));
   });
-  return {{"impl", "meshgrad"}, {"case", "cheb"}, {"V", g.V}, {"B", B}, {"threads", o.threads}, {"warmup", o.warmup},
-          {"steps", o.steps}, {"median_s", bench::median(t)}, {"times", t}};
+}
+
+// ChebConv 128 -> 128 alone.
+json run_cheb(const Options& o, const Graph& g) {
+  auto t = time_cheb(o, g, 128, 128);
+  return {{"impl", "meshgrad"}, {"case", "cheb"}, {"V", g.V}, {"B", o.batch}, {"threads", o.threads},
+          {"warmup", o.warmup}, {"steps", o.steps}, {"median_s", bench::median(t)}, {"times", t}};
+}
+
+// Every ChebConv shape of the network (SPEC §4) alone, with its GEMM FLOPs: which layers sit far
+// from the GEMM rate is where a step's time beyond the GEMM floor goes.
+json run_shapes(const Options& o, const Graph& g) {
+  const int64_t B = o.batch, K = 3;
+  const std::pair<int64_t, int64_t> shapes[] = {{9, 128}, {128, 64}, {64, 64}, {64, 3}, {64, 1},
+                                                {18, 256}, {256, 128}, {128, 128}, {64, 9}};
+  json rows = json::array();
+  for (auto [fin, fout] : shapes) {
+    const double sec = bench::median(time_cheb(o, g, fin, fout));
+    const double flops = 3 * 2.0 * double(B * g.V * K * fin * fout);  // y, dTheta, dx: one product each
+    std::fprintf(stderr, "ChebConv %3lld -> %3lld  V %lld B %lld: %8.2f ms, GEMM %6.2f GFLOP at %5.1f GFLOP/s\n",
+                 (long long)fin, (long long)fout, (long long)g.V, (long long)B, 1e3 * sec, flops / 1e9,
+                 flops / sec / 1e9);
+    rows.push_back({{"in", fin}, {"out", fout}, {"median_s", sec}, {"gemm_flop", flops}});
+  }
+  return {{"impl", "meshgrad"}, {"case", "shapes"}, {"V", g.V}, {"B", B}, {"threads", o.threads}, {"layers", rows}};
 }
 
 double l2(const float* p, int64_t n) {
@@ -324,7 +348,7 @@ int main(int argc, char** argv) try {
   }
   if (!o.check.empty()) write_check(o, g);
   if (!o.kase.empty()) {
-    json j = o.kase == "cheb" ? run_cheb(o, g) : run_stage(o, g);
+    json j = o.kase == "cheb" ? run_cheb(o, g) : o.kase == "shapes" ? run_shapes(o, g) : run_stage(o, g);
     std::printf("%s\n", j.dump().c_str());
   }
   return 0;

@@ -15,6 +15,7 @@
 // channels, and the layer keeps no activation of its own -- the network's narrowing layers
 // (128 -> 64, 64 -> 3, 256 -> 128) and its F -> F layers do less sparse work and hold less memory.
 // The GEMM FLOPs are the same either way.
+#include <algorithm>
 #include <memory>
 #include <vector>
 
@@ -31,35 +32,58 @@ using StridedMap = Eigen::Map<ag::RowMatrix<T>, 0, Eigen::OuterStride<>>;
 template <typename T>
 using ConstStridedMap = Eigen::Map<const ag::RowMatrix<T>, 0, Eigen::OuterStride<>>;
 
-// y [B*V, Fout] += bias (per channel [Fout] or per vertex [V, 1]).
+// y [B*V, Fout] += bias (per channel [Fout] or per vertex [V, 1]), rows split over threads: a serial
+// pass over a batch-16 activation (77 MB) left the second core idle for milliseconds per layer.
 template <typename T>
 void add_cheb_bias(ag::Tensor<T>& y, const ag::Tensor<T>& bias, BiasKind kind, int64_t B, int64_t V, int64_t Fout) {
-  if (kind == BiasKind::PerChannel) {
-    y.mat(B * V, Fout).rowwise() += bias.mat(1, Fout).row(0);
-  } else if (kind == BiasKind::PerVertex) {
-    const T* bv = bias.data();
-    T* yp = y.data();
+  if (kind == BiasKind::None) return;
+  const bool per_vertex = kind == BiasKind::PerVertex;
+  const T* bv = bias.data();
+  T* yp = y.data();
 #pragma omp parallel for schedule(static) if (B * V * Fout >= kChebParallelMin)
-    for (int64_t r = 0; r < B * V; ++r)
-      for (int64_t o = 0; o < Fout; ++o) yp[r * Fout + o] += bv[r % V];
+  for (int64_t r = 0; r < B * V; ++r) {
+    T* row = yp + r * Fout;
+    if (per_vertex) {
+      const T c = bv[r % V];
+#pragma omp simd
+      for (int64_t o = 0; o < Fout; ++o) row[o] += c;
+    } else {
+#pragma omp simd
+      for (int64_t o = 0; o < Fout; ++o) row[o] += bv[o];
+    }
   }
 }
 
-// gbias += the bias's share of gy [B*V, Fout].
+// gbias += the bias's share of gy [B*V, Fout]. Per channel: partial sums over fixed blocks of
+// kBiasBlock rows, then the blocks in order, so the sum order does not depend on the thread count.
+inline constexpr int64_t kBiasBlock = 512;
+
 template <typename T>
 void add_cheb_bias_grad(const ag::Tensor<T>& gy, ag::Tensor<T>* gbias, BiasKind kind, int64_t B, int64_t V,
                         int64_t Fout) {
   if (!gbias || kind == BiasKind::None) return;
+  T* gb = gbias->data();
+  const T* g = gy.data();
+  const bool parallel = B * V * Fout >= kChebParallelMin;
   if (kind == BiasKind::PerChannel) {
-    gbias->mat(1, Fout) += gy.mat(B * V, Fout).colwise().sum();
+    const int64_t rows = B * V, blocks = (rows + kBiasBlock - 1) / kBiasBlock;
+    std::vector<T> part(size_t(blocks * Fout), T(0));
+#pragma omp parallel for schedule(static) if (parallel)
+    for (int64_t k = 0; k < blocks; ++k) {
+      T* p = part.data() + k * Fout;
+      for (int64_t r = k * kBiasBlock; r < std::min(rows, (k + 1) * kBiasBlock); ++r)
+#pragma omp simd
+        for (int64_t o = 0; o < Fout; ++o) p[o] += g[r * Fout + o];
+    }
+    for (int64_t k = 0; k < blocks; ++k)
+      for (int64_t o = 0; o < Fout; ++o) gb[o] += part[size_t(k * Fout + o)];
     return;
   }
-  T* gb = gbias->data();
-#pragma omp parallel for schedule(static) if (B * V * Fout >= kChebParallelMin)
+#pragma omp parallel for schedule(static) if (parallel)
   for (int64_t v = 0; v < V; ++v) {
     T s = 0;  // fixed order: mesh by mesh, channel by channel
     for (int64_t b = 0; b < B; ++b)
-      for (int64_t o = 0; o < Fout; ++o) s += gy[(b * V + v) * Fout + o];
+      for (int64_t o = 0; o < Fout; ++o) s += g[(b * V + v) * Fout + o];
     gb[v] += s;
   }
 }
