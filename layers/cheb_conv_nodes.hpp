@@ -10,8 +10,9 @@
 //
 // Theta first (Fout <= Fin): U_k = x Theta_k, one GEMM over all B*V rows per k into a slot-major
 // buffer [K][B][V][Fout], then Clenshaw's recurrence y = sum_k T_k(L~) U_k (cheb_clenshaw). Nothing
-// but x (already on the tape) is kept: backward runs the recurrence with L~^T on dY,
-// dU_k = T_k(L~)^T dY, then dTheta_k += x^T dU_k and dx += dU_k Theta_k^T. Sparse work on Fout
+// but x (already on the tape) is kept: backward runs the recurrence with L~^T on dY into an
+// interleaved dU [B][V][K][Fout], dU_k = T_k(L~)^T dY, then dTheta_k += x^T dU_k and
+// dx += dU_k Theta_k^T as one GEMM each. Sparse work on Fout
 // channels, and the layer keeps no activation of its own -- the network's narrowing layers
 // (128 -> 64, 64 -> 3, 256 -> 128) and its F -> F layers do less sparse work and hold less memory.
 // The GEMM FLOPs are the same either way.
@@ -138,6 +139,24 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
   return ag::record<T>("cheb_conv", std::move(y), cheb_inputs(x, theta, bias, kind), backward);
 }
 
+// out [B][V][K][F] (interleaved: row (b, v) holds slots 0..K-1) with slot k = T_k(L~^T) g0,
+// g0 [B][V][F]: the adjoint of the theta-first recurrence, dU_k = T_k(L~)^T dY. A few meshes per
+// pass (cheb_chunk), as in cheb_kernels.cpp, so the rows a pass gathers stay in cache.
+template <typename T>
+void cheb_adjoint_interleaved(const ChebGraph<T>& g, const T* g0, T* out, int64_t B, int64_t K, int64_t F) {
+  const int64_t V = g.vertices(), KF = K * F;
+#pragma omp parallel for schedule(static) if (B * V * F >= kChebParallelMin)
+  for (int64_t r = 0; r < B * V; ++r) std::copy(g0 + r * F, g0 + (r + 1) * F, out + r * KF);
+  const int64_t chunk = cheb_chunk(B, F);
+  for (int64_t b0 = 0; b0 < B; b0 += chunk) {
+    const ChebLayout lay{std::min(chunk, B - b0), F, KF, V * KF};
+    T* base = out + b0 * V * KF;
+    for (int64_t k = 1; k < K; ++k)
+      cheb_forward_step(*g.transpose, base + (k - 1) * F, k >= 2 ? base + (k - 2) * F : nullptr, base + k * F,
+                        T(k == 1 ? 1 : 2), lay);
+  }
+}
+
 template <typename T>
 Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>& x, const Var<T>& theta,
                              const Var<T>& bias, BiasKind kind, int64_t K) {
@@ -160,24 +179,28 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
     const int64_t R = B * V;
     add_cheb_bias_grad(gy, gin.size() > 2 ? gin[2] : nullptr, kind, B, V, Fout);
     if (!gin[0] && !gin[1]) return;
-    // dU_0 = dY; dU_k = T_k(L~)^T dY for k >= 1 in a slot-major buffer.
+    // dU_k = T_k(L~)^T dY, interleaved [B][V][K][Fout] (dU_0 = dY copied in): dTheta and dx are then
+    // one GEMM each over all K slots. Per slot, X^T was packed and streamed K times, and dTheta
+    // ran at 163 instead of 220 GFLOP/s (128 -> 128, 150 544 rows).
     ag::Tensor<T> du;
+    const T* dup = gy.data();
     if (K > 1) {
-      du = ag::Tensor<T>::uninit({K - 1, B, V, Fout});
-      cheb_transposed_slots(*graph, gy.data(), du.data(), B, K, Fout);
+      du = ag::Tensor<T>::uninit({B, V, K * Fout});
+      cheb_adjoint_interleaved(*graph, gy.data(), du.data(), B, K, Fout);
+      dup = du.data();
     }
-    auto dU = [&](int64_t k) {
-      return Eigen::Map<const ag::RowMatrix<T>>(k == 0 ? gy.data() : du.data() + (k - 1) * R * Fout, R, Fout);
-    };
-    if (ag::Tensor<T>* gth = gin[1]) {
-      auto X = x.value().mat(R, Fin);
+    Eigen::Map<const ag::RowMatrix<T>> DU(dup, R, K * Fout);
+    auto th = theta.value().mat();
+    if (ag::Tensor<T>* gth = gin[1]) {  // dTheta_k += X^T dU_k, as [Fin, K*Fout] = X^T DU
+      ag::RowMatrix<T> d(Fin, K * Fout);
+      ag::gemm(d, x.value().mat(R, Fin).transpose(), DU, false);
       auto gt = gth->mat(K * Fin, Fout);
-      for (int64_t k = 0; k < K; ++k) ag::gemm(gt.middleRows(k * Fin, Fin), X.transpose(), dU(k), true);
+      for (int64_t k = 0; k < K; ++k) gt.middleRows(k * Fin, Fin) += d.middleCols(k * Fout, Fout);
     }
-    if (ag::Tensor<T>* gx = gin[0]) {
-      auto th = theta.value().mat();
-      auto GX = gx->mat(R, Fin);
-      for (int64_t k = 0; k < K; ++k) ag::gemm(GX, dU(k), th.middleRows(k * Fin, Fin).transpose(), true);
+    if (ag::Tensor<T>* gx = gin[0]) {  // dx += sum_k dU_k Theta_k^T = DU W, W's block k = Theta_k^T
+      ag::RowMatrix<T> W(K * Fout, Fin);
+      for (int64_t k = 0; k < K; ++k) W.middleRows(k * Fout, Fout) = th.middleRows(k * Fin, Fin).transpose();
+      ag::gemm(gx->mat(R, Fin), DU, W, true);
     }
   };
   return ag::record<T>("cheb_conv", std::move(y), cheb_inputs(x, theta, bias, kind), backward);
