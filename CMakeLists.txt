@@ -21,6 +21,10 @@ include(MeshgradDeps)
 include(MeshgradLayer)
 
 add_compile_options(-Wall -Wextra)
+# No math function's errno is read anywhere. With errno semantics GCC guards every vectorised
+# sqrt with a scalar fallback call: Adam's update (a sqrt and a divide per parameter) ran at
+# 17 GB/s instead of 47 GB/s, 2.7x slower. sqrt stays correctly rounded, so no result changes.
+add_compile_options(-fno-math-errno)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # GCC 12 reports false "may be used uninitialized" inside Eigen's AVX-512 kernels.
   add_compile_options(-Wno-maybe-uninitialized)
