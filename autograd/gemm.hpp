@@ -32,6 +32,10 @@ inline const bool eigen_single_threaded = [] {
 }  // namespace detail
 
 inline constexpr double kGemmThreadedWork = double(1 << 21);  // multiply-adds
+// A thin product (one or a few batch rows through a Dense layer, or its weight gradient, an outer
+// product) is a memory-bound pass over the weights: two threads stream them faster already from a
+// 1 MB matrix, where a compute-bound product is still too small to split.
+inline constexpr double kGemmThreadedThinWork = double(1 << 18);
 inline constexpr double kGemmLazyWork = 32768;               // below: coefficient-based product
 
 // dst (+)= a * b on the calling thread. Eigen's coefficient-based product only for tiny products:
@@ -89,7 +93,8 @@ void gemm(D&& dst, const A& a, const B& b, bool accumulate) {
   const double work = double(R) * double(C) * double(a.cols());
   OpProfile::add_flops(2 * work);
   const int threads = omp_in_parallel() ? 1 : omp_get_max_threads();
-  if (threads <= 1 || work < kGemmThreadedWork || std::max(R, C) < 32) {
+  const bool thin = std::min({R, C, int64_t(a.cols())}) <= 16;
+  if (threads <= 1 || work < (thin ? kGemmThreadedThinWork : kGemmThreadedWork) || std::max(R, C) < 32) {
     gemm_serial(dst, a, b, accumulate);
     return;
   }

@@ -33,8 +33,10 @@ Var<T> unary(const char* op, const Var<T>& x, F f, D dfdx) {
   for_each_index(xv.numel(), [=](int64_t i) { yp[i] = f(xp[i]); });
   return make_result(op, std::move(y), {x}, [dfdx](Node<T>& n) {
     const T *xp = n.in(0).data(), *yp = n.value.data(), *g = n.grad.data();
-    T* gx = n.grad_in(0)->data();
-    for_each_index(n.value.numel(), [=](int64_t i) { gx[i] += g[i] * dfdx(xp[i], yp[i]); });
+    bool fresh = false;
+    T* gx = n.grad_in_for_write(0, &fresh)->data();
+    if (fresh) for_each_index(n.value.numel(), [=](int64_t i) { gx[i] = g[i] * dfdx(xp[i], yp[i]); });
+    else for_each_index(n.value.numel(), [=](int64_t i) { gx[i] += g[i] * dfdx(xp[i], yp[i]); });
   });
 }
 
@@ -49,13 +51,16 @@ Var<T> binary(const char* op, const Var<T>& a, const Var<T>& b, F f, DA dfda, DB
   return make_result(op, std::move(y), {a, b}, [dfda, dfdb](Node<T>& n) {
     const T *ap = n.in(0).data(), *bp = n.in(1).data(), *g = n.grad.data();
     const int64_t count = n.value.numel();
-    if (Tensor<T>* ga = n.grad_in(0)) {
+    bool fresh = false;  // per input, so that a value used as both operands gets both terms
+    if (Tensor<T>* ga = n.grad_in_for_write(0, &fresh)) {
       T* d = ga->data();
-      for_each_index(count, [=](int64_t i) { d[i] += g[i] * dfda(ap[i], bp[i]); });
+      if (fresh) for_each_index(count, [=](int64_t i) { d[i] = g[i] * dfda(ap[i], bp[i]); });
+      else for_each_index(count, [=](int64_t i) { d[i] += g[i] * dfda(ap[i], bp[i]); });
     }
-    if (Tensor<T>* gb = n.grad_in(1)) {
+    if (Tensor<T>* gb = n.grad_in_for_write(1, &fresh)) {
       T* d = gb->data();
-      for_each_index(count, [=](int64_t i) { d[i] += g[i] * dfdb(ap[i], bp[i]); });
+      if (fresh) for_each_index(count, [=](int64_t i) { d[i] = g[i] * dfdb(ap[i], bp[i]); });
+      else for_each_index(count, [=](int64_t i) { d[i] += g[i] * dfdb(ap[i], bp[i]); });
     }
   });
 }

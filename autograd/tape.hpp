@@ -66,6 +66,19 @@ struct Node {
   }
   // The grad of input i to accumulate into, or nullptr when that input needs none.
   Tensor<T>* grad_in(size_t i) { return inputs[i]->requires_grad ? &inputs[i]->ensure_grad() : nullptr; }
+  // For a backward that writes every element of input i's grad: when that grad does not exist yet
+  // it is allocated uninitialised and *fresh is set, and the op stores instead of adding -- no zero
+  // pass and no read of zeros (an activation's grad is usually first made by its one consumer).
+  Tensor<T>* grad_in_for_write(size_t i, bool* fresh) {
+    Node& x = *inputs[i];
+    *fresh = false;
+    if (!x.requires_grad) return nullptr;
+    if (x.grad.shape() != x.value.shape()) {
+      x.grad = Tensor<T>::uninit(x.value.shape());
+      *fresh = true;
+    }
+    return &x.grad;
+  }
   const Tensor<T>& in(size_t i) const { return inputs[i]->value; }
 };
 

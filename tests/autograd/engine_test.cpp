@@ -28,6 +28,25 @@ TEST_CASE("engine: a value used twice receives the sum of both gradients") {
   }
 }
 
+TEST_CASE("engine: an intermediate used twice gets both terms when its grad is first written, not added") {
+  // h = tanh(x) is an op result: its grad does not exist until the first consumer's backward writes it
+  // (grad_in_for_write), and the second use must then add to it.
+  auto x = parameter(Tensor<double>::from({4}, {0.5, -1.0, 2.0, 0.0}));
+  auto h = tanh(x);
+  backward(sum(mul(h, h)));  // d/dx tanh^2 = 2 tanh (1 - tanh^2): both operands of one op
+  for (int64_t i = 0; i < 4; ++i) {
+    double th = std::tanh(x.value()[i]);
+    CHECK(x.grad()[i] == doctest::Approx(2 * th * (1 - th * th)));
+  }
+  x.zero_grad();
+  auto h2 = tanh(x);
+  backward(sum(add(mul(h2, constant(Tensor<double>({4}, 3.0))), exp(h2))));  // two consumers: 3 + e^h
+  for (int64_t i = 0; i < 4; ++i) {
+    double th = std::tanh(x.value()[i]);
+    CHECK(x.grad()[i] == doctest::Approx((3 + std::exp(th)) * (1 - th * th)));
+  }
+}
+
 TEST_CASE("engine: no-grad mode records nothing and its results need no grad") {
   auto x = parameter(Tensor<float>({2, 2}, 1.f));
   {
