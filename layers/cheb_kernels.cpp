@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <vector>
 
 namespace mg::nn {
@@ -71,6 +72,19 @@ inline void store(T* p, const X& x) {
   __builtin_memcpy(p, &x, sizeof x);
 }
 
+// acc + w * x, fused where the target has an FMA: the scalar row sums spell it out because GCC's
+// Zen tuning declines to contract a loop-carried chain held in one register (the F = 1 sums), while
+// it does contract the plain path's in-memory accumulator -- the two would round differently. The
+// vector path's eight-register chains are contracted (checked by test_cheb_kernels_blocked.cpp).
+template <typename T>
+inline T madd(T acc, T w, T x) {
+#ifdef __FMA__
+  return std::fma(w, x, acc);
+#else
+  return acc + w * x;
+#endif
+}
+
 // The plain path, for any F: acc[b*F + f] = sum over the non-zeros (j, w) of row v, in CSR order
 // starting from zero, of w * src[j][b][f]. The blocked path forms the same sums in the same order.
 template <typename T>
@@ -86,7 +100,7 @@ inline void row_product(const Csr<T>& L, int64_t v, const T* __restrict src, T* 
       const T* __restrict s = row + b * lay.run_stride;
       T* __restrict a = acc + b * F;
 #pragma omp simd
-      for (int64_t f = 0; f < F; ++f) a[f] += w * s[f];
+      for (int64_t f = 0; f < F; ++f) a[f] = madd(a[f], w, s[f]);
     }
   }
 }
@@ -151,12 +165,54 @@ void sweep_rows_blocked(const Csr<T>& L, const T* in, const ChebLayout& lay, con
   }
 }
 
+// The narrow widths of the network (F = 1, 3, 9, 18: the last layers of each branch, the first
+// expand-first layers) with F fixed at compile time: the F sums of one (row, mesh) are scalars the
+// compiler keeps in registers, where the plain path's runtime-F loop reloads them per non-zero.
+template <int FW, typename T, typename Emit>
+void sweep_rows_fixed(const Csr<T>& L, const T* in, const ChebLayout& lay, const Emit& emit) {
+  const int64_t V = L.rows, B = lay.batch, rs = lay.row_stride;
+  const int64_t* __restrict rp = L.row_ptr.data();
+  const int32_t* __restrict col = L.col.data();
+  const T* __restrict val = L.val.data();
+#pragma omp parallel if (V * B * FW >= kChebParallelMin)
+  {
+    const Emit e = emit;
+#pragma omp for schedule(static)
+    for (int64_t v = 0; v < V; ++v) {
+      const int64_t begin = rp[v], end = rp[v + 1];
+      for (int64_t b = 0; b < B; ++b) {
+        const T* __restrict src = in + b * lay.run_stride;
+        T acc[FW] = {};
+        for (int64_t k = begin; k < end; ++k) {
+          // Keeps the vectoriser off the k loop: it would gather across non-zeros into an
+          // in-order reduction of separate multiplies and adds (seen with GCC 12), not FMAs.
+          asm volatile("");
+          const T w = val[k];
+          const T* __restrict s = src + int64_t(col[k]) * rs;
+#pragma GCC unroll 32
+          for (int f = 0; f < FW; ++f) acc[f] = madd(acc[f], w, s[f]);
+        }
+        const int64_t off = v * rs + b * lay.run_stride;
+#pragma GCC unroll 32
+        for (int f = 0; f < FW; ++f) e(off + f, acc[f]);
+      }
+    }
+  }
+}
+
 // The widest register block that divides F (8 registers = 128 floats is the network's widest
 // sparse width; more would spill), else the plain path. Either path gives identical bits.
 template <typename T, typename Emit>
 void sweep_rows(const Csr<T>& L, const T* in, const ChebLayout& lay, const Emit& emit) {
   const int64_t F = lay.width, n = Lanes<T>::n;
-  if (plain_kernels.load(std::memory_order_relaxed) || F % n != 0) return sweep_rows_plain(L, in, lay, emit);
+  if (plain_kernels.load(std::memory_order_relaxed)) return sweep_rows_plain(L, in, lay, emit);
+  switch (F) {
+    case 1: return sweep_rows_fixed<1>(L, in, lay, emit);
+    case 3: return sweep_rows_fixed<3>(L, in, lay, emit);
+    case 9: return sweep_rows_fixed<9>(L, in, lay, emit);
+    case 18: return sweep_rows_fixed<18>(L, in, lay, emit);
+  }
+  if (F % n != 0) return sweep_rows_plain(L, in, lay, emit);
   const int64_t regs = F / n;
   if (regs % 8 == 0) return sweep_rows_blocked<8>(L, in, lay, emit);
   if (regs % 4 == 0) return sweep_rows_blocked<4>(L, in, lay, emit);

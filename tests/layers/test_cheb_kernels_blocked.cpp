@@ -4,6 +4,7 @@
 #include <omp.h>
 
 #include <cstring>
+#include <string>
 #include <vector>
 
 #include "graph_fixture.hpp"
@@ -53,7 +54,7 @@ void check_widths(const nn::ChebGraph<T>& g, std::initializer_list<int64_t> widt
           auto plain = run_all(g, B, K, F, true);
           auto fast = run_all(g, B, K, F, false);
           omp_set_num_threads(saved);
-          const char* what[] = {"tcat forward", "tcat backward", "clenshaw slots", "clenshaw y", "transposed slots"};
+          const std::string what[] = {"tcat forward", "tcat backward", "clenshaw slots", "clenshaw y", "transposed slots"};
           for (size_t i = 0; i < plain.size(); ++i) {
             CAPTURE(what[i]);
             CHECK(same_bits(plain[i], fast[i]));
@@ -66,13 +67,13 @@ void check_widths(const nn::ChebGraph<T>& g, std::initializer_list<int64_t> widt
 TEST_CASE("cheb kernels: the register-blocked kernels agree bit for bit with the plain reference kernels") {
   // 301 vertices: at F >= 64 the threaded path runs too (V*B*F >= kChebParallelMin).
   Csr<double> L = test::small_mesh_graph(301, 200, 13);
-  SUBCASE("float: blocks of 8, 4, 2, 1 registers and the plain fallback (F = 72, 9)") {
+  SUBCASE("float: blocks of 8, 4, 2, 1 registers, the fixed narrow widths 1, 3, 9, 18 and the plain fallback (F = 72)") {
     nn::ChebGraph<float> g(L.cast<float>());
-    check_widths(g, {16, 32, 48, 64, 128, 256, 72, 9});
+    check_widths(g, {16, 32, 48, 64, 128, 256, 72, 1, 3, 9, 18});
   }
   SUBCASE("double: 8 lanes per register, so F = 72 is blocked too") {
     nn::ChebGraph<double> g(L);
-    check_widths(g, {8, 64, 72, 128, 9});
+    check_widths(g, {8, 64, 72, 128, 1, 3, 9, 18});
   }
   SUBCASE("a non-symmetric operator (the transposed recurrence reads L^T)") {
     Csr<double> Ln = L;
