@@ -84,6 +84,10 @@ inline T madd(T acc, T w, T x) {
   return acc + w * x;
 #endif
 }
+template <typename T>
+inline Vec<T> madd(Vec<T> acc, T w, Vec<T> x) {
+  return acc + w * x;
+}
 
 // The plain path, for any F: acc[b*F + f] = sum over the non-zeros (j, w) of row v, in CSR order
 // starting from zero, of w * src[j][b][f]. The blocked path forms the same sums in the same order.
@@ -127,14 +131,14 @@ void sweep_rows_plain(const Csr<T>& L, const T* in, const ChebLayout& lay, const
   }
 }
 
-// The register-blocked path, for F a multiple of N vectors: each (row v, mesh b) is done in column
-// blocks of N registers, each block summing its non-zeros in registers and emitting from them. The
-// old kernel loaded and stored its in-memory accumulator for every non-zero, which bound it to
-// about 6.5 GB/s per thread whether the data was in cache or not.
-template <int N, typename T, typename Emit>
-void sweep_rows_blocked(const Csr<T>& L, const T* in, const ChebLayout& lay, const Emit& emit) {
-  using X = Vec<T>;
-  constexpr int64_t W = int64_t(N) * Lanes<T>::n;
+// The register paths: each (row v, mesh b) in column blocks of N units X -- X = Vec<T> (F a
+// multiple of 64 bytes) or X = T (the network's narrow widths F = 1, 3, 9, 18, one block of F
+// scalars) -- each block summing its non-zeros in registers and emitting from them. The plain
+// path loads and stores its in-memory accumulator for every non-zero, which bound it to about
+// 6.5 GB/s per thread whether the data was in cache or not.
+template <typename X, int N, typename T, typename Emit>
+void sweep_rows_regs(const Csr<T>& L, const T* in, const ChebLayout& lay, const Emit& emit) {
+  constexpr int64_t lanes = int64_t(sizeof(X) / sizeof(T)), W = N * lanes;
   const int64_t V = L.rows, B = lay.batch, F = lay.width, rs = lay.row_stride;
   const int64_t* __restrict rp = L.row_ptr.data();
   const int32_t* __restrict col = L.col.data();
@@ -149,53 +153,21 @@ void sweep_rows_blocked(const Csr<T>& L, const T* in, const ChebLayout& lay, con
         for (int64_t c0 = 0; c0 < F; c0 += W) {
           const T* __restrict src = in + b * lay.run_stride + c0;
           X acc[N];
-#pragma GCC unroll 16
+#pragma GCC unroll 32
           for (int i = 0; i < N; ++i) acc[i] = X{};
           for (int64_t k = begin; k < end; ++k) {
+            // Keeps the vectoriser off the k loop of the scalar blocks: it would gather across
+            // non-zeros into an in-order reduction of separate multiplies and adds (GCC 12).
+            asm volatile("");
             const T w = val[k];
             const T* __restrict s = src + int64_t(col[k]) * rs;
-#pragma GCC unroll 16
-            for (int i = 0; i < N; ++i) acc[i] += w * load<X>(s + i * Lanes<T>::n);
+#pragma GCC unroll 32
+            for (int i = 0; i < N; ++i) acc[i] = madd(acc[i], w, load<X>(s + i * lanes));
           }
           const int64_t off = v * rs + b * lay.run_stride + c0;
-#pragma GCC unroll 16
-          for (int i = 0; i < N; ++i) e(off + i * Lanes<T>::n, acc[i]);
-        }
-    }
-  }
-}
-
-// The narrow widths of the network (F = 1, 3, 9, 18: the last layers of each branch, the first
-// expand-first layers) with F fixed at compile time: the F sums of one (row, mesh) are scalars the
-// compiler keeps in registers, where the plain path's runtime-F loop reloads them per non-zero.
-template <int FW, typename T, typename Emit>
-void sweep_rows_fixed(const Csr<T>& L, const T* in, const ChebLayout& lay, const Emit& emit) {
-  const int64_t V = L.rows, B = lay.batch, rs = lay.row_stride;
-  const int64_t* __restrict rp = L.row_ptr.data();
-  const int32_t* __restrict col = L.col.data();
-  const T* __restrict val = L.val.data();
-#pragma omp parallel if (V * B * FW >= kChebParallelMin)
-  {
-    const Emit e = emit;
-#pragma omp for schedule(static)
-    for (int64_t v = 0; v < V; ++v) {
-      const int64_t begin = rp[v], end = rp[v + 1];
-      for (int64_t b = 0; b < B; ++b) {
-        const T* __restrict src = in + b * lay.run_stride;
-        T acc[FW] = {};
-        for (int64_t k = begin; k < end; ++k) {
-          // Keeps the vectoriser off the k loop: it would gather across non-zeros into an
-          // in-order reduction of separate multiplies and adds (seen with GCC 12), not FMAs.
-          asm volatile("");
-          const T w = val[k];
-          const T* __restrict s = src + int64_t(col[k]) * rs;
 #pragma GCC unroll 32
-          for (int f = 0; f < FW; ++f) acc[f] = madd(acc[f], w, s[f]);
+          for (int i = 0; i < N; ++i) e(off + i * lanes, acc[i]);
         }
-        const int64_t off = v * rs + b * lay.run_stride;
-#pragma GCC unroll 32
-        for (int f = 0; f < FW; ++f) e(off + f, acc[f]);
-      }
     }
   }
 }
@@ -207,17 +179,17 @@ void sweep_rows(const Csr<T>& L, const T* in, const ChebLayout& lay, const Emit&
   const int64_t F = lay.width, n = Lanes<T>::n;
   if (plain_kernels.load(std::memory_order_relaxed)) return sweep_rows_plain(L, in, lay, emit);
   switch (F) {
-    case 1: return sweep_rows_fixed<1>(L, in, lay, emit);
-    case 3: return sweep_rows_fixed<3>(L, in, lay, emit);
-    case 9: return sweep_rows_fixed<9>(L, in, lay, emit);
-    case 18: return sweep_rows_fixed<18>(L, in, lay, emit);
+    case 1: return sweep_rows_regs<T, 1>(L, in, lay, emit);
+    case 3: return sweep_rows_regs<T, 3>(L, in, lay, emit);
+    case 9: return sweep_rows_regs<T, 9>(L, in, lay, emit);
+    case 18: return sweep_rows_regs<T, 18>(L, in, lay, emit);
   }
   if (F % n != 0) return sweep_rows_plain(L, in, lay, emit);
   const int64_t regs = F / n;
-  if (regs % 8 == 0) return sweep_rows_blocked<8>(L, in, lay, emit);
-  if (regs % 4 == 0) return sweep_rows_blocked<4>(L, in, lay, emit);
-  if (regs % 2 == 0) return sweep_rows_blocked<2>(L, in, lay, emit);
-  sweep_rows_blocked<1>(L, in, lay, emit);
+  if (regs % 8 == 0) return sweep_rows_regs<Vec<T>, 8>(L, in, lay, emit);
+  if (regs % 4 == 0) return sweep_rows_regs<Vec<T>, 4>(L, in, lay, emit);
+  if (regs % 2 == 0) return sweep_rows_regs<Vec<T>, 2>(L, in, lay, emit);
+  sweep_rows_regs<Vec<T>, 1>(L, in, lay, emit);
 }
 
 }  // namespace
