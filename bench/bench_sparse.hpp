@@ -4,7 +4,8 @@
 // preallocated buffers, and the bytes each must move at least (every slot pass once, neighbour
 // gathers counted once, + the CSR arrays once per sparse product):
 //   expand first: cheb_forward + cheb_backward on Tcat [V][B][K][F]: 13 slot passes, 4 products;
-//   theta first:  cheb_clenshaw + cheb_transposed_slots on [K][B][V][F]: 12 slot passes, 4 products.
+//   theta first:  cheb_clenshaw on [K][B][V][F] + cheb_transposed_interleaved into [B][V][K][F]:
+//                 14 slot passes (12 + the copy of dY into slot 0), 4 products.
 #include <cstdint>
 
 #include "autograd/autograd.hpp"
@@ -28,9 +29,9 @@ inline SparseTiming time_sparse(const nn::ChebGraph<float>& g, int64_t B, int64_
   if (theta_first) {
     t.seconds = median(time_runs(1, reps, [&] {
       nn::cheb_clenshaw(g, a.data(), y.data(), B, K, F);
-      nn::cheb_transposed_slots(g, g0.data(), b.data(), B, K, F);
+      nn::cheb_transposed_interleaved(g, g0.data(), b.data(), B, K, F);
     }));
-    t.bytes = 12.0 * slot + 4.0 * csr;
+    t.bytes = 14.0 * slot + 4.0 * csr;
   } else {
     t.seconds = median(time_runs(1, reps, [&] {
       nn::cheb_forward(g, a.data(), B, K, F);

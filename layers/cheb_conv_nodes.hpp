@@ -139,24 +139,6 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
   return ag::record<T>("cheb_conv", std::move(y), cheb_inputs(x, theta, bias, kind), backward);
 }
 
-// out [B][V][K][F] (interleaved: row (b, v) holds slots 0..K-1) with slot k = T_k(L~^T) g0,
-// g0 [B][V][F]: the adjoint of the theta-first recurrence, dU_k = T_k(L~)^T dY. A few meshes per
-// pass (cheb_chunk), as in cheb_kernels.cpp, so the rows a pass gathers stay in cache.
-template <typename T>
-void cheb_adjoint_interleaved(const ChebGraph<T>& g, const T* g0, T* out, int64_t B, int64_t K, int64_t F) {
-  const int64_t V = g.vertices(), KF = K * F;
-#pragma omp parallel for schedule(static) if (B * V * F >= kChebParallelMin)
-  for (int64_t r = 0; r < B * V; ++r) std::copy(g0 + r * F, g0 + (r + 1) * F, out + r * KF);
-  const int64_t chunk = cheb_chunk(B, F);
-  for (int64_t b0 = 0; b0 < B; b0 += chunk) {
-    const ChebLayout lay{std::min(chunk, B - b0), F, KF, V * KF};
-    T* base = out + b0 * V * KF;
-    for (int64_t k = 1; k < K; ++k)
-      cheb_forward_step(*g.transpose, base + (k - 1) * F, k >= 2 ? base + (k - 2) * F : nullptr, base + k * F,
-                        T(k == 1 ? 1 : 2), lay);
-  }
-}
-
 template <typename T>
 Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>& x, const Var<T>& theta,
                              const Var<T>& bias, BiasKind kind, int64_t K) {
@@ -186,7 +168,7 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
     const T* dup = gy.data();
     if (K > 1) {
       du = ag::Tensor<T>::uninit({B, V, K * Fout});
-      cheb_adjoint_interleaved(*graph, gy.data(), du.data(), B, K, Fout);
+      cheb_transposed_interleaved(*graph, gy.data(), du.data(), B, K, Fout);
       dup = du.data();
     }
     Eigen::Map<const ag::RowMatrix<T>> DU(dup, R, K * Fout);

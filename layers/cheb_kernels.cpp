@@ -295,16 +295,19 @@ void cheb_clenshaw(const ChebGraph<T>& g, T* u, T* y, int64_t B, int64_t K, int6
   }
 }
 
+// Interleaved rows, so the products with dU that follow are one GEMM each (cheb_conv_nodes.hpp).
+// Slot 0 is g0's copy; the recurrence then reads and writes the slots of one row block.
 template <typename T>
-void cheb_transposed_slots(const ChebGraph<T>& g, const T* g0, T* out, int64_t B, int64_t K, int64_t F) {
-  const int64_t V = g.vertices(), slot = B * V * F;
+void cheb_transposed_interleaved(const ChebGraph<T>& g, const T* g0, T* out, int64_t B, int64_t K, int64_t F) {
+  const int64_t V = g.vertices(), KF = K * F;
+#pragma omp parallel for schedule(static) if (B * V * F >= kChebParallelMin)
+  for (int64_t r = 0; r < B * V; ++r) std::copy(g0 + r * F, g0 + (r + 1) * F, out + r * KF);
   const int64_t chunk = cheb_chunk(B, F);
   for (int64_t b0 = 0; b0 < B; b0 += chunk) {
-    ChebLayout lay = ChebLayout::slots(std::min(chunk, B - b0), V, F);
-    auto s = [&](int64_t k) -> T* { return out + (k - 1) * slot + b0 * V * F; };  // T_k(L~^T) g0, k >= 1
-    const T* G0 = g0 + b0 * V * F;
+    const ChebLayout lay{std::min(chunk, B - b0), F, KF, V * KF};
+    T* base = out + b0 * V * KF;
     for (int64_t k = 1; k < K; ++k)
-      cheb_forward_step(*g.transpose, k == 1 ? G0 : s(k - 1), k == 1 ? nullptr : (k == 2 ? G0 : s(k - 2)), s(k),
+      cheb_forward_step(*g.transpose, base + (k - 1) * F, k >= 2 ? base + (k - 2) * F : nullptr, base + k * F,
                         T(k == 1 ? 1 : 2), lay);
   }
 }
@@ -336,7 +339,7 @@ void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int
   template void cheb_backward_step(const Csr<T>&, const T*, T*, T*, T, const ChebLayout&);                      \
   template void cheb_clenshaw_step(const Csr<T>&, const T*, const T*, const T*, T*, T, const ChebLayout&);      \
   template void cheb_clenshaw(const ChebGraph<T>&, T*, T*, int64_t, int64_t, int64_t);                          \
-  template void cheb_transposed_slots(const ChebGraph<T>&, const T*, T*, int64_t, int64_t, int64_t);            \
+  template void cheb_transposed_interleaved(const ChebGraph<T>&, const T*, T*, int64_t, int64_t, int64_t);      \
   template void cheb_forward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                               \
   template void cheb_backward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                              \
   template void cheb_pack(const T*, T*, int64_t, int64_t, int64_t, int64_t);                                    \

@@ -10,9 +10,10 @@
 // within one contiguous B*K*F block), and the dense part of ChebConv is then, per mesh b, ONE GEMM of
 // the V x (K*F) matrix (outer stride B*K*F) with Theta [K*F, Fout], with no repacking in between.
 //
-// The theta-first evaluation (cheb_clenshaw, cheb_transposed_slots) works on slot-major buffers
-// [K][B][V][F] instead: each slot is a plain [B][V][F] tensor, so the GEMMs around it are single
-// products over all B*V rows and the output can be the layer's y itself.
+// The theta-first evaluation works on slot-major buffers [K][B][V][F] instead (cheb_clenshaw: each
+// slot is a plain [B][V][F] tensor, so the GEMMs before it are single products over all B*V rows
+// and the output can be the layer's y itself), and its adjoint on an interleaved [B][V][K][F]
+// (cheb_transposed_interleaved: the GEMMs after it take all K slots at once).
 //
 // Determinism: OpenMP over rows with a static partition; each output row is computed by one thread,
 // summing its non-zeros in CSR order. No atomics, no cross-row reduction, so results are
@@ -96,10 +97,11 @@ void cheb_clenshaw_step(const Csr<T>& L, const T* in, const T* add, const T* sub
 template <typename T>
 void cheb_clenshaw(const ChebGraph<T>& g, T* u, T* y, int64_t B, int64_t K, int64_t F);
 
-// The recurrence with L~^T on slot-major buffers: given g0 ([B][V][F]), fills out ([K-1][B][V][F])
-// with T_1(L~^T) g0 .. T_(K-1)(L~^T) g0 -- the adjoint of cheb_clenshaw: dU_k = T_k(L~)^T dy.
+// The recurrence with L~^T, the adjoint of cheb_clenshaw (dU_k = T_k(L~)^T dy): given g0 ([B][V][F]),
+// fills out ([B][V][K][F], interleaved: row (b, v) holds slots 0..K-1) with slot k = T_k(L~^T) g0,
+// slot 0 being a copy of g0.
 template <typename T>
-void cheb_transposed_slots(const ChebGraph<T>& g, const T* g0, T* out, int64_t B, int64_t K, int64_t F);
+void cheb_transposed_interleaved(const ChebGraph<T>& g, const T* g0, T* out, int64_t B, int64_t K, int64_t F);
 
 // Fills slots 1..K-1 of tcat ([V][B][K][F], slot 0 already holding x) by the recurrence.
 template <typename T>

@@ -208,11 +208,17 @@ TEST_CASE("cheb kernels: Clenshaw (theta first) and its transposed recurrence ma
           for (int threads : {1, 2}) {
             int saved = omp_get_max_threads();
             omp_set_num_threads(threads);
-            std::vector<double> uu = u, y(size_t(B * V * F)), gs(size_t(std::max<int64_t>(K - 1, 1) * B * V * F));
+            std::vector<double> uu = u, y(size_t(B * V * F)), gi(size_t(K * B * V * F));
             nn::cheb_clenshaw(g, uu.data(), y.data(), B, K, F);
-            nn::cheb_transposed_slots(g, g0.data(), gs.data(), B, K, F);
+            nn::cheb_transposed_interleaved(g, g0.data(), gi.data(), B, K, F);
             omp_set_num_threads(saved);
-            gs.resize(gs_ref.size());
+            // interleaved [B][V][K][F] -> the reference's slot-major [K-1][B][V][F]; slot 0 is g0 itself
+            std::vector<double> gs(gs_ref.size());
+            for (int64_t r = 0; r < B * V; ++r)
+              for (int64_t f = 0; f < F; ++f) {
+                CHECK(gi[size_t(r * K * F + f)] == g0[size_t(r * F + f)]);
+                for (int64_t k = 1; k < K; ++k) gs[size_t(((k - 1) * B * V + r) * F + f)] = gi[size_t((r * K + k) * F + f)];
+              }
             double ey = 0, eg = 0;
             for (size_t i = 0; i < y.size(); ++i) ey = std::max(ey, std::abs(y[i] - y_ref[i]) / (1 + std::abs(y_ref[i])));
             for (size_t i = 0; i < gs.size(); ++i) eg = std::max(eg, std::abs(gs[i] - gs_ref[i]) / (1 + std::abs(gs_ref[i])));
