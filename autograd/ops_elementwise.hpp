@@ -22,6 +22,13 @@ void check_same_shape(const char* op, const Var<T>& a, const Var<T>& b) {
     throw Error(msg(op, ": shapes ", shape_str(a.shape()), " and ", shape_str(b.shape()), " differ"));
 }
 
+// d[i] = term(i) for a grad just allocated by grad_in_for_write (fresh), else d[i] += term(i).
+template <typename T, typename Term>
+void write_or_add(T* d, bool fresh, int64_t n, Term term) {
+  if (fresh) for_each_index(n, [=](int64_t i) { d[i] = term(i); });
+  else for_each_index(n, [=](int64_t i) { d[i] += term(i); });
+}
+
 // y = f(x); backward: gx += gy * dfdx(x, y). Both closures see one element at a time.
 template <typename T, typename F, typename D>
 Var<T> unary(const char* op, const Var<T>& x, F f, D dfdx) {
@@ -35,8 +42,7 @@ Var<T> unary(const char* op, const Var<T>& x, F f, D dfdx) {
     const T *xp = n.in(0).data(), *yp = n.value.data(), *g = n.grad.data();
     bool fresh = false;
     T* gx = n.grad_in_for_write(0, &fresh)->data();
-    if (fresh) for_each_index(n.value.numel(), [=](int64_t i) { gx[i] = g[i] * dfdx(xp[i], yp[i]); });
-    else for_each_index(n.value.numel(), [=](int64_t i) { gx[i] += g[i] * dfdx(xp[i], yp[i]); });
+    write_or_add(gx, fresh, n.value.numel(), [=](int64_t i) { return g[i] * dfdx(xp[i], yp[i]); });
   });
 }
 
@@ -52,16 +58,10 @@ Var<T> binary(const char* op, const Var<T>& a, const Var<T>& b, F f, DA dfda, DB
     const T *ap = n.in(0).data(), *bp = n.in(1).data(), *g = n.grad.data();
     const int64_t count = n.value.numel();
     bool fresh = false;  // per input, so that a value used as both operands gets both terms
-    if (Tensor<T>* ga = n.grad_in_for_write(0, &fresh)) {
-      T* d = ga->data();
-      if (fresh) for_each_index(count, [=](int64_t i) { d[i] = g[i] * dfda(ap[i], bp[i]); });
-      else for_each_index(count, [=](int64_t i) { d[i] += g[i] * dfda(ap[i], bp[i]); });
-    }
-    if (Tensor<T>* gb = n.grad_in_for_write(1, &fresh)) {
-      T* d = gb->data();
-      if (fresh) for_each_index(count, [=](int64_t i) { d[i] = g[i] * dfdb(ap[i], bp[i]); });
-      else for_each_index(count, [=](int64_t i) { d[i] += g[i] * dfdb(ap[i], bp[i]); });
-    }
+    if (Tensor<T>* ga = n.grad_in_for_write(0, &fresh))
+      write_or_add(ga->data(), fresh, count, [=](int64_t i) { return g[i] * dfda(ap[i], bp[i]); });
+    if (Tensor<T>* gb = n.grad_in_for_write(1, &fresh))
+      write_or_add(gb->data(), fresh, count, [=](int64_t i) { return g[i] * dfdb(ap[i], bp[i]); });
   });
 }
 
