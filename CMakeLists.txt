@@ -5,6 +5,7 @@ project(meshgrad VERSION 0.1.0 LANGUAGES CXX)
 option(MESHGRAD_NATIVE "Tune for this CPU (-march=native)" ON)
 option(MESHGRAD_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(MESHGRAD_BUILD_TESTS "Build the doctest suite" ON)
+option(MESHGRAD_BLAS "Run dense products through OpenBLAS (libopenblas-openmp-dev) instead of Eigen's GEMM" ON)
 option(MESHGRAD_BUILD_BENCH "Build the benchmarks in bench/ (needs libbenchmark-dev)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -25,6 +26,11 @@ add_compile_options(-Wall -Wextra)
 # sqrt with a scalar fallback call: Adam's update (a sqrt and a divide per parameter) ran at
 # 17 GB/s instead of 47 GB/s, 2.7x slower. sqrt stays correctly rounded, so no result changes.
 add_compile_options(-fno-math-errno)
+# Nothing reads the floating-point exception flags either. While GCC must keep them exact it may
+# not evaluate both arms of a select like LeakyReLU's `v > 0 ? v : slope * v`, so without AVX-512's
+# masked instructions such loops stay scalar and branchy: on a Zen 3 LeakyReLU took 18 % of a
+# batch-16 training step. Values are unchanged (no reassociation; NaN and signed zeros intact).
+add_compile_options(-fno-trapping-math)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # GCC 12 reports false "may be used uninitialized" inside Eigen's AVX-512 kernels.
   add_compile_options(-Wno-maybe-uninitialized)

@@ -1,2 +1,8 @@
 # Tensor, tape, reverse-mode ops, gradient checking, and the small I/O every layer above uses.
 meshgrad_add_layer(autograd DEPS Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+if(MESHGRAD_BLAS)
+  target_include_directories(meshgrad_autograd PUBLIC $<BUILD_INTERFACE:${MESHGRAD_OPENBLAS_INCLUDE_DIR}>
+                                                      $<INSTALL_INTERFACE:${MESHGRAD_OPENBLAS_INCLUDE_DIR}>)
+  target_link_libraries(meshgrad_autograd PUBLIC ${MESHGRAD_OPENBLAS_LIBRARY})
+  target_compile_definitions(meshgrad_autograd PUBLIC MESHGRAD_OPENBLAS=1)
+endif()

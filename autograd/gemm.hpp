@@ -9,6 +9,13 @@
 // larger output dimension per thread (multiples of 16 rows or columns), and each thread runs
 // Eigen's serial GEMM on its slab. Every output element is computed by one thread with one
 // blocking, so results do not depend on timing; they may differ between thread counts.
+//
+// With MESHGRAD_OPENBLAS (the default build, CMake option MESHGRAD_BLAS) the serial product on a
+// slab is OpenBLAS's sgemm/dgemm, single-threaded, instead of Eigen's: the same split, a faster
+// kernel -- on a Zen 3 (AVX2) machine Eigen 3.4 reached 58 GFLOP/s and OpenBLAS 150 on the
+// ChebConv 128 -> 128 product. Called inside our parallel regions, OpenBLAS's OpenMP build runs
+// on the calling thread. (openblas_set_num_threads(1) must not be called: OpenBLAS then serialises
+// concurrent calls, and the split products ran at half speed.)
 #include <omp.h>
 
 #include <Eigen/Core>
@@ -18,6 +25,10 @@
 #include <vector>
 
 #include "autograd/profile.hpp"
+
+#ifdef MESHGRAD_OPENBLAS
+#include <cblas.h>
+#endif
 
 namespace mg::ag {
 
@@ -29,6 +40,56 @@ inline const bool eigen_single_threaded = [] {
   Eigen::setNbThreads(1);
   return true;
 }();
+
+#ifdef MESHGRAD_OPENBLAS
+// An operand as BLAS sees it: a pointer, a leading dimension, and whether it is stored row-major.
+// Only expressions with direct access and unit inner stride qualify (Maps, Blocks of them, their
+// Transposes); anything else goes to Eigen.
+template <typename X>
+constexpr bool blas_operand() {
+  using E = std::decay_t<X>;
+  using S = typename E::Scalar;
+  return (std::is_same_v<S, float> || std::is_same_v<S, double>) && (int(E::Flags) & Eigen::DirectAccessBit) &&
+         !E::IsVectorAtCompileTime;
+}
+template <typename X>
+constexpr bool row_major() {
+  return int(std::decay_t<X>::Flags) & Eigen::RowMajorBit;
+}
+// The smallest leading dimension BLAS accepts for an operand of `rows` x `cols` in its own order.
+template <typename X>
+bool blas_layout_ok(const X& x) {
+  const int64_t inner = row_major<X>() ? x.cols() : x.rows();
+  return x.innerStride() == 1 && x.outerStride() >= std::max<int64_t>(1, inner);
+}
+
+// dst (+)= a * b by ?gemm when all three qualify (returns false otherwise). The call is in dst's
+// storage order; an operand stored the other way is passed transposed.
+template <typename D, typename A, typename B>
+bool blas_gemm(D& dst, const A& a, const B& b, bool accumulate) {
+  if constexpr (blas_operand<D>() && blas_operand<A>() && blas_operand<B>() &&
+                std::is_same_v<typename std::decay_t<D>::Scalar, typename std::decay_t<A>::Scalar> &&
+                std::is_same_v<typename std::decay_t<D>::Scalar, typename std::decay_t<B>::Scalar>) {
+    using T = typename std::decay_t<D>::Scalar;
+    if (!blas_layout_ok(dst) || !blas_layout_ok(a) || !blas_layout_ok(b)) return false;
+    constexpr bool rm = row_major<D>();
+    const auto order = rm ? CblasRowMajor : CblasColMajor;
+    const auto ta = row_major<A>() == rm ? CblasNoTrans : CblasTrans;
+    const auto tb = row_major<B>() == rm ? CblasNoTrans : CblasTrans;
+    const int m = int(dst.rows()), n = int(dst.cols()), k = int(a.cols());
+    const T beta = accumulate ? T(1) : T(0);
+    if constexpr (std::is_same_v<T, float>)
+      cblas_sgemm(order, ta, tb, m, n, k, 1.0f, a.data(), int(a.outerStride()), b.data(), int(b.outerStride()), beta,
+                  dst.data(), int(dst.outerStride()));
+    else
+      cblas_dgemm(order, ta, tb, m, n, k, 1.0, a.data(), int(a.outerStride()), b.data(), int(b.outerStride()), beta,
+                  dst.data(), int(dst.outerStride()));
+    return true;
+  } else {
+    return false;
+  }
+}
+#endif
 }  // namespace detail
 
 inline constexpr double kGemmThreadedWork = double(1 << 21);  // multiply-adds
@@ -49,6 +110,9 @@ void gemm_serial(D&& dst, const A& a, const B& b, bool accumulate) {
     if (accumulate) dst.noalias() += a.lazyProduct(b);
     else dst.noalias() = a.lazyProduct(b);
   } else {
+#ifdef MESHGRAD_OPENBLAS
+    if (detail::blas_gemm(dst, a, b, accumulate)) return;
+#endif
     if (accumulate) dst.noalias() += a * b;
     else dst.noalias() = a * b;
   }
@@ -77,8 +141,9 @@ void gemm_split_inner(D& dst, const A& a, const B& b, bool accumulate, int threa
       gemm_serial(dst, a.middleCols(s, e - s), b.middleRows(s, e - s), accumulate);
     } else {
       Partial& p = partial[size_t(t - 1)];
+      p.resize(R, C);  // sized first: BLAS writes into dst, it cannot resize it
       if (e > s) gemm_serial(p, a.middleCols(s, e - s), b.middleRows(s, e - s), false);
-      else p.setZero(R, C);
+      else p.setZero();
     }
 #pragma omp barrier
 #pragma omp for schedule(static)

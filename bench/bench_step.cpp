@@ -7,6 +7,7 @@
 //   bench_step --export-graph FILE [--vertices N]             graph + network sizes for the peer
 //   bench_step --check FILE [--vertices N] [--batch B]       + parameters, a batch, first-step values
 //   bench_step --case ... --profile                             + one step split by op (stderr)
+//   bench_step --case shapes --shape 18:256                     only that ChebConv (any sizes)
 //   bench_step --spin                                          the 1- vs 2-thread FMA check
 // --vertices 0 (default) is the ICT face graph (9409); another N decimates it to about N vertices.
 // A step is what models/train.cpp does: zero_grad, the stage's losses, backward, Adam step
@@ -40,6 +41,7 @@ namespace {
 struct Options {
   std::string kase, export_graph, check;
   int vertices = 0, batch = 1, warmup = 2, steps = 5, threads = 2;
+  int fin = 0, fout = 0;  // --shape FIN:FOUT, for --case shapes: only that layer
   bool memory = false, spin = false, profile = false;
 };
 
@@ -62,6 +64,13 @@ Options parse(int argc, char** argv) {
     else if (a == "--memory") o.memory = true;
     else if (a == "--spin") o.spin = true;
     else if (a == "--profile") o.profile = true;
+    else if (a == "--shape") {
+      const std::string v = value();
+      const size_t c = v.find(':');
+      if (c == std::string::npos) throw UsageError(msg("bench_step: --shape expects FIN:FOUT, got '", v, "'"));
+      o.fin = std::stoi(v.substr(0, c)), o.fout = std::stoi(v.substr(c + 1));
+      if (o.fin < 1 || o.fout < 1) throw UsageError(msg("bench_step: --shape sizes must be >= 1, got '", v, "'"));
+    }
     else throw UsageError(msg("bench_step: unknown option '", a, "'"));
   }
   if (o.batch < 1 || o.steps < 1 || o.warmup < 0 || o.threads < 1)
@@ -257,7 +266,9 @@ json run_shapes(const Options& o, const Graph& g) {
   const std::pair<int64_t, int64_t> shapes[] = {{9, 128}, {128, 64}, {64, 64}, {64, 3}, {64, 1},
                                                 {18, 256}, {256, 128}, {128, 128}, {64, 9}};
   json rows = json::array();
-  for (auto [fin, fout] : shapes) {
+  std::vector<std::pair<int64_t, int64_t>> run(std::begin(shapes), std::end(shapes));
+  if (o.fin) run = {{o.fin, o.fout}};
+  for (auto [fin, fout] : run) {
     const double sec = bench::median(time_cheb(o, g, fin, fout));
     const double flops = 3 * 2.0 * double(B * g.V * K * fin * fout);  // y, dTheta, dx: one product each
     std::fprintf(stderr, "ChebConv %3lld -> %3lld  V %lld B %lld: %8.2f ms, GEMM %6.2f GFLOP at %5.1f GFLOP/s\n",

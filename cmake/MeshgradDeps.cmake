@@ -19,3 +19,15 @@ endif()
 if(MESHGRAD_BUILD_TESTS)
   meshgrad_require(doctest doctest-dev)
 endif()
+
+# OpenBLAS (its OpenMP build, which shares libgomp's threads with ours) runs the dense products of
+# ag::gemm; MESHGRAD_BLAS=OFF keeps Eigen's own GEMM (autograd/gemm.hpp says why we prefer it).
+if(MESHGRAD_BLAS)
+  find_path(MESHGRAD_OPENBLAS_INCLUDE_DIR cblas.h PATHS /usr/include/x86_64-linux-gnu/openblas-openmp
+            /usr/include/openblas NO_DEFAULT_PATH)
+  find_library(MESHGRAD_OPENBLAS_LIBRARY openblas PATHS /usr/lib/x86_64-linux-gnu/openblas-openmp NO_DEFAULT_PATH)
+  if(NOT MESHGRAD_OPENBLAS_INCLUDE_DIR OR NOT MESHGRAD_OPENBLAS_LIBRARY)
+    message(FATAL_ERROR "meshgrad: OpenBLAS (OpenMP build) not found. Install the Debian package "
+                        "'libopenblas-openmp-dev' (or run scripts/install-deps.sh), or configure with -DMESHGRAD_BLAS=OFF.")
+  endif()
+endif()

@@ -1,9 +1,12 @@
 // The Chebyshev CSR kernels (layout and determinism: cheb_kernels.hpp, docs/layers.md).
 #include "layers/cheb_kernels.hpp"
 
+#include <immintrin.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <type_traits>
 #include <vector>
 
 namespace mg::nn {
@@ -50,12 +53,19 @@ namespace {
 
 std::atomic<bool> plain_kernels{false};
 
-// One AVX-512 register's worth of T (GCC vector extension: the accumulators below are values, so
-// the compiler keeps them in registers; a runtime-length array would live in memory).
+// One vector register's worth of T (GCC vector extension: the accumulators below are values, so
+// the compiler keeps them in registers; a runtime-length array would live in memory). 64 bytes
+// with AVX-512, else 32 (AVX2): a 64-byte vector is two ymm registers there, and eight of them
+// would take all sixteen and spill.
+#ifdef __AVX512F__
+inline constexpr int kVecBytes = 64;
+#else
+inline constexpr int kVecBytes = 32;
+#endif
 template <typename T>
 struct Lanes {
-  static constexpr int n = int(64 / sizeof(T));
-  typedef T vec __attribute__((vector_size(64)));
+  static constexpr int n = int(kVecBytes / sizeof(T));
+  typedef T vec __attribute__((vector_size(kVecBytes)));
 };
 template <typename T>
 using Vec = typename Lanes<T>::vec;
@@ -74,8 +84,8 @@ inline void store(T* p, const X& x) {
 
 // acc + w * x, fused where the target has an FMA: the scalar row sums spell it out because GCC's
 // Zen tuning declines to contract a loop-carried chain held in one register (the F = 1 sums), while
-// it does contract the plain path's in-memory accumulator -- the two would round differently. The
-// vector path's eight-register chains are contracted (checked by test_cheb_kernels_blocked.cpp).
+// it does contract the plain path's in-memory accumulator -- the two would round differently
+// (test_cheb_kernels_blocked.cpp holds them to the same bits).
 template <typename T>
 inline T madd(T acc, T w, T x) {
 #ifdef __FMA__
@@ -84,9 +94,20 @@ inline T madd(T acc, T w, T x) {
   return acc + w * x;
 #endif
 }
+// The vector chains spell out their FMA too: with AVX2, GCC's Zen tuning also splits a one-register
+// chain of 256-bit FMAs (a block of one register, F = 8 or 24) into a multiply and an add.
 template <typename T>
 inline Vec<T> madd(Vec<T> acc, T w, Vec<T> x) {
+  constexpr bool f32 = std::is_same_v<T, float>;
+#if defined(__AVX512F__)
+  if constexpr (f32) return (Vec<T>)_mm512_fmadd_ps((__m512)x, _mm512_set1_ps(w), (__m512)acc);
+  else return (Vec<T>)_mm512_fmadd_pd((__m512d)x, _mm512_set1_pd(w), (__m512d)acc);
+#elif defined(__FMA__)
+  if constexpr (f32) return (Vec<T>)_mm256_fmadd_ps((__m256)x, _mm256_set1_ps(w), (__m256)acc);
+  else return (Vec<T>)_mm256_fmadd_pd((__m256d)x, _mm256_set1_pd(w), (__m256d)acc);
+#else
   return acc + w * x;
+#endif
 }
 
 // The plain path, for any F: acc[b*F + f] = sum over the non-zeros (j, w) of row v, in CSR order
@@ -132,7 +153,7 @@ void sweep_rows_plain(const Csr<T>& L, const T* in, const ChebLayout& lay, const
 }
 
 // The register paths: each (row v, mesh b) in column blocks of N units X -- X = Vec<T> (F a
-// multiple of 64 bytes) or X = T (the network's narrow widths F = 1, 3, 9, 18, one block of F
+// multiple of one vector register) or X = T (the network's narrow widths F = 1, 3, 9, 18, one block of F
 // scalars) -- each block summing its non-zeros in registers and emitting from them. The plain
 // path loads and stores its in-memory accumulator for every non-zero, which bound it to about
 // 6.5 GB/s per thread whether the data was in cache or not.

@@ -114,7 +114,7 @@ void cheb_backward(const ChebGraph<T>& g, T* gtcat, int64_t B, int64_t K, int64_
 
 namespace detail {
 // For tests: true sends every kernel through the plain row loop (any F, accumulator in memory)
-// instead of the register-blocked one used when F is a multiple of 64 bytes, so the two can be
+// instead of the register-blocked one used when F is a multiple of one vector register, so the two can be
 // compared bit for bit (tests/layers/test_cheb_kernels.cpp). Not for concurrent use with kernels.
 void set_cheb_plain_kernels(bool on);
 }  // namespace detail

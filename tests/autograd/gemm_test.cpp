@@ -82,3 +82,32 @@ TEST_CASE("gemm: a deep inner dimension split across threads agrees with a plain
   }
   omp_set_num_threads(saved);
 }
+
+TEST_CASE("gemm: strided and transposed views, column-major destinations and double agree with a plain product") {
+  // The operand shapes ChebConv hands to gemm (autograd/gemm.hpp passes them to BLAS as they are):
+  // one mesh's rows of an interleaved buffer (outer stride larger than the row), its transpose,
+  // a column block as the destination, and a column-major destination.
+  using Strided = Eigen::Map<const Mat, 0, Eigen::OuterStride<>>;
+  const int64_t V = 1201, KF = 54, B = 3, fout = 40;  // 2.6 M multiply-adds: the threaded split runs
+  const Mat buf = random_mat(V, B * KF, 8), th = random_mat(KF, fout, 9), gy = random_mat(V, fout, 10);
+  const Strided t1(buf.data() + KF, V, KF, Eigen::OuterStride<>(B * KF));  // mesh 1 of 3
+  const Eigen::MatrixXd t1d = t1.cast<double>();
+  const int saved = omp_get_max_threads();
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    Mat y = Mat::Constant(V, 2 * fout, 3.0f);
+    gemm(y.middleCols(fout, fout), t1, th, false);
+    CHECK(rel_diff(y.middleCols(fout, fout), t1d * th.cast<double>()) < 1e-5);
+    CHECK((y.leftCols(fout).array() == 3.0f).all());
+    Mat dth = Mat::Zero(KF, fout);
+    gemm(dth, t1.transpose(), gy, true);
+    CHECK(rel_diff(dth, t1d.transpose() * gy.cast<double>()) < 1e-5);
+    Eigen::MatrixXf cm(V, fout);  // column-major destination
+    gemm(cm, t1, th, false);
+    CHECK((cm.cast<double>() - t1d * th.cast<double>()).cwiseAbs().maxCoeff() < 1e-4);
+    RowMatrix<double> ad = t1d, bd = th.cast<double>(), cd(V, fout);
+    gemm(cd, ad, bd, false);
+    CHECK((cd - t1d * th.cast<double>()).cwiseAbs().maxCoeff() < 1e-12);
+  }
+  omp_set_num_threads(saved);
+}

@@ -1,4 +1,5 @@
-// The register-blocked Chebyshev kernels (F a multiple of one 64-byte register) against the plain
+// The register-blocked Chebyshev kernels (F a multiple of one vector register: 64 bytes with AVX-512,
+// 32 with AVX2) against the plain
 // row loop they replace: same sums in the same CSR order, same emit arithmetic, so the bits agree.
 #include <doctest/doctest.h>
 #include <omp.h>
@@ -67,13 +68,15 @@ void check_widths(const nn::ChebGraph<T>& g, std::initializer_list<int64_t> widt
 TEST_CASE("cheb kernels: the register-blocked kernels agree bit for bit with the plain reference kernels") {
   // 301 vertices: at F >= 64 the threaded path runs too (V*B*F >= kChebParallelMin).
   Csr<double> L = test::small_mesh_graph(301, 200, 13);
-  SUBCASE("float: blocks of 8, 4, 2, 1 registers, the fixed narrow widths 1, 3, 9, 18 and the plain fallback (F = 72)") {
+  // Widths that are blocked by 8, 4, 2 and 1 registers of either size, the fixed narrow widths 1, 3,
+  // 9, 18 and the plain fallback (float F = 20, 72 with AVX-512; double F = 10).
+  SUBCASE("float: every register blocking, the narrow widths and the plain fallback") {
     nn::ChebGraph<float> g(L.cast<float>());
-    check_widths(g, {16, 32, 48, 64, 128, 256, 72, 1, 3, 9, 18});
+    check_widths(g, {8, 16, 24, 32, 48, 64, 128, 256, 72, 20, 1, 3, 9, 18});
   }
-  SUBCASE("double: 8 lanes per register, so F = 72 is blocked too") {
+  SUBCASE("double: every register blocking, the narrow widths and the plain fallback") {
     nn::ChebGraph<double> g(L);
-    check_widths(g, {8, 64, 72, 128, 1, 3, 9, 18});
+    check_widths(g, {4, 8, 12, 64, 72, 128, 10, 1, 3, 9, 18});
   }
   SUBCASE("a non-symmetric operator (the transposed recurrence reads L^T)") {
     Csr<double> Ln = L;

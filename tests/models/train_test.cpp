@@ -192,12 +192,16 @@ TEST_CASE("models: transfer and interpolate and encode and decode keep the refer
   const std::string A = root + "/synth/Tester_13/Blendshape/shape_2.obj", B = root + "/synth/Tester_14/Blendshape/shape_0.obj";
   const mesh::Mesh a = mesh::read_mesh(A);
   const mesh::Vertices rec = model.reconstruct(a.V);
+  // transfer/interpolate encode source and target as one batch of 2, reconstruct() a batch of 1: the
+  // float32 GEMMs then block their rows differently, and the last-bit differences come back through
+  // the DR solve at about 1e-7 of the face's size (2.5e-6 on one machine, under 1e-6 on another).
+  const double same = 1e-6 * (rec.colwise().maxCoeff() - rec.colwise().minCoeff()).norm();
 
   // A's own expression on A's own identity is A's reconstruction: close to A, closer than the mean face.
   REQUIRE(test::run_cli("transfer --run " + run + " --source " + A + " --target " + A + " --out " + root + "/self.obj") == 0);
   const mesh::Mesh self = mesh::read_mesh(root + "/self.obj");
   CHECK(self.F == model.faces());
-  CHECK(mesh::average_vertex_distance(self.V, rec) < 1e-6);
+  CHECK(mesh::average_vertex_distance(self.V, rec) < same);
   CHECK(avd(self.V, a.V) < avd(model.reference(), a.V));
 
   REQUIRE(test::run_cli("transfer --run " + run + " --source " + A + " --target " + B + " --out " + root + "/ab.obj") == 0);
@@ -210,7 +214,7 @@ TEST_CASE("models: transfer and interpolate and encode and decode keep the refer
   auto index = nlohmann::json::parse(idx);
   REQUIRE(index["cells"].size() == 9);
   for (auto& c : index["cells"]) CHECK(mesh::read_mesh(root + "/interp/" + c["file"].get<std::string>()).F == model.faces());
-  CHECK(mesh::average_vertex_distance(mesh::read_mesh(root + "/interp/id0_exp0.obj").V, rec) < 1e-6);
+  CHECK(mesh::average_vertex_distance(mesh::read_mesh(root + "/interp/id0_exp0.obj").V, rec) < same);
   // Identity from B, expression from A: the transfer.
   CHECK(mesh::average_vertex_distance(mesh::read_mesh(root + "/interp/id2_exp0.obj").V, ab.V) < 1e-6);
 
