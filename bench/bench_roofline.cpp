@@ -1,7 +1,8 @@
 // Roofline context for issue 8: what this machine can do, and how close our kernels get.
 //   - STREAM-style triad a = b + s c over 512 MiB double arrays (1 and 2 threads; best of reps,
 //     as STREAM reports; bytes = 3 arrays, no write-allocate counted)
-//   - Eigen FP32 GEMM rate: 2048^3 and the ChebConv 128 -> 128 shape (V x 384 · 384 x 128, V = 9409),
+//   - FP32 GEMM rate of ag::gemm (OpenBLAS in the default build; Eigen's own for reference): 2048^3
+//     and the ChebConv 128 -> 128 shape (V x 384 · 384 x 128, V = 9409),
 //     plus the strided per-mesh GEMM exactly as layers/cheb_conv.hpp issues it (B = 16)
 //   - our sparse Chebyshev kernels (one K = 3 layer, both evaluation orders) on the ICT face graph:
 //     effective bandwidth = bytes they must move / time, as a fraction of the 2-thread triad.
@@ -53,12 +54,17 @@ double triad_gbs(int threads, int reps, int64_t n, double* a, double* b, double*
 
 using Mat = ag::RowMatrix<float>;
 
-// Median GFLOP/s of C = A B with A m x k, B k x n.
-double gemm_gflops(int threads, int reps, int64_t m, int64_t k, int64_t n) {
+// Median GFLOP/s of C = A B with A m x k, B k x n: through ag::gemm (what the layers run; OpenBLAS
+// in the default build), or through Eigen's own product and threads (for reference).
+double gemm_gflops(int threads, int reps, int64_t m, int64_t k, int64_t n, bool eigen) {
   omp_set_num_threads(threads);
   Eigen::setNbThreads(threads);
   Mat A = Mat::Random(m, k), B = Mat::Random(k, n), C(m, n);
-  auto t = bench::time_runs(1, reps, [&] { C.noalias() = A * B; });
+  auto t = bench::time_runs(1, reps, [&] {
+    if (eigen) C.noalias() = A * B;
+    else ag::gemm(C, A, B, false);
+  });
+  Eigen::setNbThreads(1);
   return 2.0 * double(m * k * n) / bench::median(t) / 1e9;
 }
 
@@ -69,7 +75,7 @@ double cheb_gemm_gflops(int reps, int64_t V, int64_t B, int64_t KF, int64_t Fout
   auto t = bench::time_runs(1, reps, [&] {
     for (int64_t b = 0; b < B; ++b) {
       nn::detail::ConstStridedMap<float> Tb(tcat.data() + b * KF, V, KF, Eigen::OuterStride<>(B * KF));
-      Y.middleRows(b * V, V).noalias() = Tb * th;
+      ag::gemm(Y.middleRows(b * V, V), Tb, th, false);
     }
   });
   return 2.0 * double(B * V * KF * Fout) / bench::median(t) / 1e9;
@@ -109,17 +115,23 @@ int main(int argc, char** argv) {
     }
   }
 
-  struct G { const char* what; int64_t m, k, n; };
-  const G gemms[] = {{"2048 x 2048 · 2048 x 2048", 2048, 2048, 2048},
-                     {"ChebConv 128->128, B = 1: 9409 x 384 · 384 x 128", 9409, 384, 128}};
-  double gemm[2][3] = {};
-  for (int g = 0; g < 2; ++g)
+  struct G { const char* what; int64_t m, k, n; bool eigen; };
+#ifdef MESHGRAD_OPENBLAS
+  const char* ours = "FP32 GEMM, ag::gemm (OpenBLAS) ";
+#else
+  const char* ours = "FP32 GEMM, ag::gemm (Eigen) ";
+#endif
+  const G gemms[] = {{"2048 x 2048 · 2048 x 2048", 2048, 2048, 2048, false},
+                     {"ChebConv 128->128, B = 1: 9409 x 384 · 384 x 128", 9409, 384, 128, false},
+                     {"2048 x 2048 · 2048 x 2048", 2048, 2048, 2048, true}};
+  double gemm[3][3] = {};
+  for (int g = 0; g < 3; ++g)
     for (int th : {1, 2}) {
-      gemm[g][th] = gemm_gflops(th, reps, gemms[g].m, gemms[g].k, gemms[g].n);
-      std::printf("GEMM %s, %d thread(s): %.1f GFLOP/s\n", gemms[g].what, th, gemm[g][th]);
+      gemm[g][th] = gemm_gflops(th, reps, gemms[g].m, gemms[g].k, gemms[g].n, gemms[g].eigen);
+      std::printf("GEMM%s %s, %d thread(s): %.1f GFLOP/s\n", gemms[g].eigen ? " (Eigen)" : "", gemms[g].what, th,
+                  gemm[g][th]);
     }
   omp_set_num_threads(2);
-  Eigen::setNbThreads(2);
   const double strided16 = cheb_gemm_gflops(reps, 9409, 16, 384, 128);
   std::printf("cheb_conv strided GEMMs B = 16, 128->128, 2 threads: %.1f GFLOP/s\n", strided16);
 
@@ -134,8 +146,9 @@ int main(int argc, char** argv) {
                    "| machine limit | 1 thread | 2 threads |\n|---|---|---|\n" +
                    fmt("| STREAM-style triad, 512 MiB double arrays (best of %g) | %.1f GB/s | %.1f GB/s |\n", reps,
                        triad[1], triad[2]);
-  for (int k = 0; k < 2; ++k)
-    md += std::string("| Eigen FP32 GEMM ") + gemms[k].what + fmt(" | %.1f GFLOP/s | %.1f GFLOP/s |\n", gemm[k][1], gemm[k][2]);
+  for (int k = 0; k < 3; ++k)
+    md += std::string("| ") + (gemms[k].eigen ? "FP32 GEMM, Eigen 3.4's own product and threads " : ours) +
+          gemms[k].what + fmt(" | %.1f GFLOP/s | %.1f GFLOP/s |\n", gemm[k][1], gemm[k][2]);
   md += fmt("| cheb_conv's strided per-mesh GEMMs, B = 16, 128->128 | | %.1f GFLOP/s (%.0f %% of GEMM 2048^3) |\n",
             strided16, 100.0 * strided16 / gemm[0][2]);
   md += "\nOur sparse Chebyshev kernels (one K = 3 layer forward + backward, each evaluation order), ICT face graph "

@@ -60,7 +60,8 @@ jemalloc=/usr/lib/x86_64-linux-gnu/libjemalloc.so.2
 malloc_conf=${PEER_MALLOC_CONF-dirty_decay_ms:-1,muzzy_decay_ms:-1}
 run_peer() { env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE LD_PRELOAD="$jemalloc" MALLOC_CONF="$malloc_conf" OMP_NUM_THREADS="$threads" \
   "$py" "$root/bench/peer/torch_drnet.py" --threads "$threads" "$@"; }
-run_ours() { OMP_NUM_THREADS="$threads" "$ours" --threads "$threads" "$@"; }
+# Ours runs its GEMMs through the same OpenBLAS, so it gets the same kernel choice as the peer.
+run_ours() { env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE OMP_NUM_THREADS="$threads" "$ours" --threads "$threads" "$@"; }
 
 work=${out:-$(mktemp -d /tmp/meshgrad-compare.XXXXXX)}
 mkdir -p "$work"

@@ -264,8 +264,9 @@ void cheb_backward_step(const Csr<T>& Lt, const T* g_k, T* g_lower, T* g_lower2,
 }
 
 // The meshes of a batch go through the recurrence a few at a time (cheb_chunk), so that the
-// neighbour rows one pass gathers stay in cache: a vertex's neighbours are up to ~1000 rows away
-// in the ICT ordering, and at B = 16, F = 128 a whole slot (77 MB) is far larger than the cache.
+// neighbour rows one pass gathers stay in cache: a vertex's neighbours are up to 8130 rows away
+// in the ICT ordering (half within 24), and at B = 16, F = 128 a whole slot (77 MB) is far larger
+// than the cache, one mesh's (4.8 MB) is not.
 // Each value is still computed by the same row product, so chunking changes no result.
 template <typename T>
 void cheb_forward(const ChebGraph<T>& g, T* tcat, int64_t B, int64_t K, int64_t F) {

@@ -31,8 +31,10 @@ namespace mg::nn {
 inline constexpr int64_t kChebParallelMin = 16384;
 
 // How many meshes of a batch one pass of the recurrence handles (cheb_kernels.cpp says why):
-// about kChebChunkValues values per vertex row.
-inline constexpr int64_t kChebChunkValues = 512;
+// about kChebChunkValues values per vertex row. 128 (one mesh at F = 128, two at F = 64) was the
+// fastest of 64..8192 on a Zen 3 at B = 16: F = 128 theta first 39-44 ms vs 53 ms at 512 (which
+// suited a larger-cache AVX-512 machine), F = 64 20-23 ms vs 31 ms.
+inline constexpr int64_t kChebChunkValues = 128;
 inline int64_t cheb_chunk(int64_t B, int64_t F) {
   const int64_t c = F > 0 ? kChebChunkValues / F : B;
   return c < 1 ? 1 : (c > B ? B : c);
