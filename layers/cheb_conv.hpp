@@ -12,6 +12,7 @@
 #include <string>
 
 #include "layers/cheb_conv_nodes.hpp"
+#include "layers/functional.hpp"
 #include "layers/init.hpp"
 #include "layers/param_store.hpp"
 
@@ -25,10 +26,13 @@ enum class ChebOrder { Auto, ExpandFirst, ThetaFirst };
 // What Auto picks for a layer of these sizes.
 inline bool cheb_theta_first(int64_t Fin, int64_t Fout) { return Fout <= Fin; }
 
-// The functional form. `bias` may be a null Var when kind == BiasKind::None.
+// The functional form. `bias` may be a null Var when kind == BiasKind::None. With `leaky`, the
+// layer's output is LeakyReLU(y, *leaky) computed in the layer's own output pass (one pass over y
+// fewer forward, and backward forms the pre-activation gradient and the bias gradient in one sweep),
+// the same bits as leaky_relu(cheb_conv(..)); the slope must be >= 0.
 template <typename T>
 Var<T> cheb_conv(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>& x, const Var<T>& theta,
-                 const Var<T>& bias, BiasKind kind, ChebOrder order = ChebOrder::Auto) {
+                 const Var<T>& bias, BiasKind kind, ChebOrder order = ChebOrder::Auto, const T* leaky = nullptr) {
   if (!graph) throw Error("cheb_conv: no graph");
   const int64_t V = graph->vertices();
   const Shape& sx = x.shape();
@@ -43,9 +47,11 @@ Var<T> cheb_conv(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>&
   if (kind != BiasKind::None && (!bias.defined() || bias.shape() != want_bias))
     throw Error(msg("cheb_conv: bias shape ", bias.defined() ? ag::shape_str(bias.shape()) : "(none)", ", expected ",
                     ag::shape_str(want_bias)));
+  if (leaky && !(*leaky >= T(0))) throw Error(msg("cheb_conv: a fused LeakyReLU needs a slope >= 0, got ", *leaky));
+  const detail::ChebAct<T> act{leaky != nullptr, leaky ? *leaky : T(0)};
   const bool theta_first = order == ChebOrder::ThetaFirst || (order == ChebOrder::Auto && cheb_theta_first(Fin, Fout));
-  return theta_first ? detail::cheb_conv_theta_first(graph, x, theta, bias, kind, K)
-                     : detail::cheb_conv_expand_first(graph, x, theta, bias, kind, K);
+  return theta_first ? detail::cheb_conv_theta_first(graph, x, theta, bias, kind, act, K)
+                     : detail::cheb_conv_expand_first(graph, x, theta, bias, kind, act, K);
 }
 
 // The module: owns theta (Glorot-uniform per Theta_k block, fan Fin -> Fout, as PyTorch
@@ -69,6 +75,13 @@ class ChebConv {
   // x [B, V, in] -> [B, V, out]
   Var<T> operator()(const Var<T>& x) const {
     return cheb_conv(graph_, x, theta_.var(), kind_ == BiasKind::None ? Var<T>() : bias_.var(), kind_);
+  }
+  // act(layer(x)); a LeakyReLU is fused into the layer (cheb_conv's `leaky`), others follow it.
+  Var<T> operator()(const Var<T>& x, Activation a) const {
+    if (a != Activation::LeakyRelu) return activate(operator()(x), a);
+    const T slope = T(kLeakySlope);
+    return cheb_conv(graph_, x, theta_.var(), kind_ == BiasKind::None ? Var<T>() : bias_.var(), kind_,
+                     ChebOrder::Auto, &slope);
   }
 
   int64_t in() const { return in_; }

@@ -33,60 +33,119 @@ using StridedMap = Eigen::Map<ag::RowMatrix<T>, 0, Eigen::OuterStride<>>;
 template <typename T>
 using ConstStridedMap = Eigen::Map<const ag::RowMatrix<T>, 0, Eigen::OuterStride<>>;
 
-// y [B*V, Fout] += bias (per channel [Fout] or per vertex [V, 1]), rows split over threads: a serial
-// pass over a batch-16 activation (77 MB) left the second core idle for milliseconds per layer.
+// The layer's output pass: y = act(y + bias), bias per channel [Fout] or per vertex [V, 1] or
+// none, act a LeakyReLU fused into the layer (cheb_conv's `leaky`) or nothing. Rows split over
+// threads: a serial pass over a batch-16 activation (77 MB) left the second core idle for
+// milliseconds per layer. The arithmetic is leaky_relu's own (v > 0 ? v : slope * v) on the same
+// sums, so the fused layer gives the bits of leaky_relu(cheb_conv(..)).
 template <typename T>
-void add_cheb_bias(ag::Tensor<T>& y, const ag::Tensor<T>& bias, BiasKind kind, int64_t B, int64_t V, int64_t Fout) {
-  if (kind == BiasKind::None) return;
-  const bool per_vertex = kind == BiasKind::PerVertex;
-  const T* bv = bias.data();
-  T* yp = y.data();
+struct ChebAct {
+  bool leaky = false;
+  T slope = T(0);  // >= 0, so that sign(y) is the sign of the pre-activation (backward needs only y)
+};
+
+// One row of it, specialised so that each loop is a plain vectorisable one (with a runtime choice
+// inside, GCC 12 left the loop scalar: 15 % of a batch-16 step).
+template <bool Leaky, typename T>
+inline void finish_row(T* __restrict row, const T* __restrict bias, T c, int64_t Fout, T slope) {
+  auto f = [slope](T v) {
+    if constexpr (Leaky) return v > 0 ? v : slope * v;
+    else return v;
+  };
+  if (bias) {
+#pragma omp simd
+    for (int64_t o = 0; o < Fout; ++o) row[o] = f(row[o] + bias[o]);
+  } else {
+#pragma omp simd
+    for (int64_t o = 0; o < Fout; ++o) row[o] = f(row[o] + c);
+  }
+}
+
+template <bool Leaky, typename T>
+void finish_rows(T* yp, const T* bv, BiasKind kind, int64_t B, int64_t V, int64_t Fout, T slope) {
 #pragma omp parallel for schedule(static) if (B * V * Fout >= kChebParallelMin)
   for (int64_t r = 0; r < B * V; ++r) {
     T* row = yp + r * Fout;
-    if (per_vertex) {
-      const T c = bv[r % V];
+    if (kind == BiasKind::PerVertex) {
+      finish_row<Leaky>(row, static_cast<const T*>(nullptr), bv[r % V], Fout, slope);
+    } else if (kind == BiasKind::PerChannel) {
+      finish_row<Leaky>(row, bv, T(0), Fout, slope);
+    } else if constexpr (Leaky) {  // no bias: v itself (v + 0 would turn -0 into +0)
 #pragma omp simd
-      for (int64_t o = 0; o < Fout; ++o) row[o] += c;
-    } else {
-#pragma omp simd
-      for (int64_t o = 0; o < Fout; ++o) row[o] += bv[o];
+      for (int64_t o = 0; o < Fout; ++o) row[o] = row[o] > 0 ? row[o] : slope * row[o];
     }
   }
 }
 
-// gbias += the bias's share of gy [B*V, Fout]. Per channel: partial sums over fixed blocks of
-// kBiasBlock rows, then the blocks in order, so the sum order does not depend on the thread count.
+template <typename T>
+void finish_cheb(ag::Tensor<T>& y, const ag::Tensor<T>* bias, BiasKind kind, ChebAct<T> act, int64_t B, int64_t V,
+                 int64_t Fout) {
+  if (kind == BiasKind::None && !act.leaky) return;
+  const T* bv = kind == BiasKind::None ? nullptr : bias->data();
+  if (act.leaky) finish_rows<true>(y.data(), bv, kind, B, V, Fout, act.slope);
+  else finish_rows<false>(y.data(), bv, kind, B, V, Fout, act.slope);
+}
+
+// Backward of that pass, in one sweep over fixed blocks of kBiasBlock rows: with the LeakyReLU, the
+// gradient before it (gy * (y > 0 ? 1 : slope), leaky_relu's backward) goes to a new tensor that is
+// returned; without, gy itself is returned. The bias gradient is summed from that gradient in the
+// same sweep: per channel, partial sums per block, added block by block; per vertex, each row's sum
+// over its channels, then per vertex the rows of meshes 0..B-1 in order. The sum orders do not
+// depend on the thread count.
 inline constexpr int64_t kBiasBlock = 512;
 
 template <typename T>
-void add_cheb_bias_grad(const ag::Tensor<T>& gy, ag::Tensor<T>* gbias, BiasKind kind, int64_t B, int64_t V,
-                        int64_t Fout) {
-  if (!gbias || kind == BiasKind::None) return;
-  T* gb = gbias->data();
+ag::Tensor<T> cheb_output_grad(const ag::Tensor<T>& gy, const ag::Tensor<T>& y, ChebAct<T> act, BiasKind kind,
+                               ag::Tensor<T>* gbias, int64_t B, int64_t V, int64_t Fout) {
+  const bool bias = gbias && kind != BiasKind::None;
+  // Without the activation the result is a view of gy (a Tensor copy would copy the data).
+  ag::Tensor<T> gpre = act.leaky ? ag::Tensor<T>::uninit(gy.shape())
+                                 : ag::Tensor<T>::view(const_cast<T*>(gy.data()), gy.shape());
+  if (!act.leaky && !bias) return gpre;
   const T* g = gy.data();
-  const bool parallel = B * V * Fout >= kChebParallelMin;
-  if (kind == BiasKind::PerChannel) {
-    const int64_t rows = B * V, blocks = (rows + kBiasBlock - 1) / kBiasBlock;
-    std::vector<T> part(size_t(blocks * Fout), T(0));
-#pragma omp parallel for schedule(static) if (parallel)
-    for (int64_t k = 0; k < blocks; ++k) {
-      T* p = part.data() + k * Fout;
-      for (int64_t r = k * kBiasBlock; r < std::min(rows, (k + 1) * kBiasBlock); ++r)
+  const T* yv = y.data();
+  T* gp = act.leaky ? gpre.data() : nullptr;
+  const T slope = act.slope;
+  const int64_t rows = B * V, blocks = (rows + kBiasBlock - 1) / kBiasBlock;
+  const int64_t width = kind == BiasKind::PerChannel ? Fout : kBiasBlock;  // per block: channel sums or row sums
+  std::vector<T> part(bias ? size_t(blocks * width) : 0, T(0));
+#pragma omp parallel for schedule(static) if (rows * Fout >= kChebParallelMin)
+  for (int64_t k = 0; k < blocks; ++k) {
+    T* p = bias ? part.data() + k * width : nullptr;
+    for (int64_t r = k * kBiasBlock; r < std::min(rows, (k + 1) * kBiasBlock); ++r) {
+      const T* d = g + r * Fout;
+      if (gp) {
+        const T* yr = yv + r * Fout;
+        T* out = gp + r * Fout;
 #pragma omp simd
-        for (int64_t o = 0; o < Fout; ++o) p[o] += g[r * Fout + o];
+        for (int64_t o = 0; o < Fout; ++o) out[o] = d[o] * (yr[o] > 0 ? T(1) : slope);
+        d = out;
+      }
+      if (!p) continue;
+      if (kind == BiasKind::PerChannel) {
+#pragma omp simd
+        for (int64_t o = 0; o < Fout; ++o) p[o] += d[o];
+      } else {
+        T rs = 0;
+        for (int64_t o = 0; o < Fout; ++o) rs += d[o];
+        p[r - k * kBiasBlock] = rs;
+      }
     }
-    for (int64_t k = 0; k < blocks; ++k)
-      for (int64_t o = 0; o < Fout; ++o) gb[o] += part[size_t(k * Fout + o)];
-    return;
   }
-#pragma omp parallel for schedule(static) if (parallel)
-  for (int64_t v = 0; v < V; ++v) {
-    T s = 0;  // fixed order: mesh by mesh, channel by channel
-    for (int64_t b = 0; b < B; ++b)
-      for (int64_t o = 0; o < Fout; ++o) s += g[(b * V + v) * Fout + o];
-    gb[v] += s;
+  if (bias) {
+    T* gb = gbias->data();
+    if (kind == BiasKind::PerChannel) {
+      for (int64_t k = 0; k < blocks; ++k)
+        for (int64_t o = 0; o < Fout; ++o) gb[o] += part[size_t(k * Fout + o)];
+    } else {  // part holds the row sums in row order (block k, row i = row k*kBiasBlock + i)
+      for (int64_t v = 0; v < V; ++v) {
+        T sv = 0;
+        for (int64_t b = 0; b < B; ++b) sv += part[size_t(b * V + v)];
+        gb[v] += sv;
+      }
+    }
   }
+  return gpre;
 }
 
 // The node's inputs: x, theta and, when there is one, the bias.
@@ -99,7 +158,7 @@ std::vector<Var<T>> cheb_inputs(const Var<T>& x, const Var<T>& theta, const Var<
 
 template <typename T>
 Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>& x, const Var<T>& theta,
-                              const Var<T>& bias, BiasKind kind, int64_t K) {
+                              const Var<T>& bias, BiasKind kind, ChebAct<T> act, int64_t K) {
   const int64_t V = graph->vertices(), B = x.shape()[0], Fin = x.shape()[2], Fout = theta.shape()[1], KF = K * Fin;
   auto tcat = std::make_shared<ag::Tensor<T>>(ag::Tensor<T>::uninit({V, B, KF}));
   cheb_pack(x.value().data(), tcat->data(), B, V, K, Fin);
@@ -111,11 +170,13 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
     ConstStridedMap<T> Tb(tcat->data() + b * KF, V, KF, Eigen::OuterStride<>(B * KF));
     ag::gemm(y.mat(B * V, Fout).middleRows(b * V, V), Tb, th, false);
   }
-  if (kind != BiasKind::None) add_cheb_bias(y, bias.value(), kind, B, V, Fout);
+  finish_cheb(y, kind == BiasKind::None ? nullptr : &bias.value(), kind, act, B, V, Fout);
+  const ag::Tensor<T> yv = act.leaky ? ag::Tensor<T>::view(y.data(), y.shape()) : ag::Tensor<T>();
 
-  auto backward = [graph, tcat, theta, kind, B, V, K, Fin, Fout](const ag::Tensor<T>& gy,
-                                                                 const std::vector<ag::Tensor<T>*>& gin) {
+  auto backward = [graph, tcat, theta, kind, act, yv, B, V, K, Fin, Fout](const ag::Tensor<T>& gy_out,
+                                                                          const std::vector<ag::Tensor<T>*>& gin) {
     const int64_t KF = K * Fin;
+    const ag::Tensor<T> gy = cheb_output_grad(gy_out, yv, act, kind, gin.size() > 2 ? gin[2] : nullptr, B, V, Fout);
     auto G = gy.mat(B * V, Fout);
     if (ag::Tensor<T>* gth = gin[1]) {
       auto gt = gth->mat(KF, Fout);
@@ -124,7 +185,6 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
         ag::gemm(gt, Tb.transpose(), G.middleRows(b * V, V), true);
       }
     }
-    add_cheb_bias_grad(gy, gin.size() > 2 ? gin[2] : nullptr, kind, B, V, Fout);
     if (ag::Tensor<T>* gx = gin[0]) {
       auto gt = ag::Tensor<T>::uninit({V, B, KF});
       auto th = theta.value().mat();
@@ -141,7 +201,7 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
 
 template <typename T>
 Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>& x, const Var<T>& theta,
-                             const Var<T>& bias, BiasKind kind, int64_t K) {
+                             const Var<T>& bias, BiasKind kind, ChebAct<T> act, int64_t K) {
   const int64_t V = graph->vertices(), B = x.shape()[0], Fin = x.shape()[2], Fout = theta.shape()[1], R = B * V;
   auto X = x.value().mat(R, Fin);
   auto th = theta.value().mat();
@@ -154,12 +214,13 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
     for (int64_t k = 0; k < K; ++k) ag::gemm(U.middleRows(k * R, R), X, th.middleRows(k * Fin, Fin), false);
     cheb_clenshaw(*graph, u.data(), y.data(), B, K, Fout);
   }
-  if (kind != BiasKind::None) add_cheb_bias(y, bias.value(), kind, B, V, Fout);
+  finish_cheb(y, kind == BiasKind::None ? nullptr : &bias.value(), kind, act, B, V, Fout);
+  const ag::Tensor<T> yv = act.leaky ? ag::Tensor<T>::view(y.data(), y.shape()) : ag::Tensor<T>();
 
-  auto backward = [graph, x, theta, kind, B, V, K, Fin, Fout](const ag::Tensor<T>& gy,
-                                                              const std::vector<ag::Tensor<T>*>& gin) {
+  auto backward = [graph, x, theta, kind, act, yv, B, V, K, Fin, Fout](const ag::Tensor<T>& gy_out,
+                                                                       const std::vector<ag::Tensor<T>*>& gin) {
     const int64_t R = B * V;
-    add_cheb_bias_grad(gy, gin.size() > 2 ? gin[2] : nullptr, kind, B, V, Fout);
+    const ag::Tensor<T> gy = cheb_output_grad(gy_out, yv, act, kind, gin.size() > 2 ? gin[2] : nullptr, B, V, Fout);
     if (!gin[0] && !gin[1]) return;
     // dU_k = T_k(L~)^T dY, interleaved [B][V][K][Fout] (dU_0 = dY copied in): dTheta and dx are then
     // one GEMM each over all K slots. Per slot, X^T was packed and streamed K times, and dTheta

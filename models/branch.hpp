@@ -61,7 +61,7 @@ class Branch {
     Var<T> h = x;
     for (size_t i = 0; i < convs_.size(); ++i) {
       const bool last = i + 1 == convs_.size();
-      h = nn::activate(convs_[i](h), last && s_.bottleneck_tanh ? nn::Activation::Tanh : nn::Activation::LeakyRelu);
+      h = convs_[i](h, last && s_.bottleneck_tanh ? nn::Activation::Tanh : nn::Activation::LeakyRelu);
     }
     Var<T> hidden = dense_(nn::flatten(h));
     return {mu_(nn::activate(hidden, nn::Activation::LeakyRelu)), logvar_(nn::activate(hidden, nn::Activation::Sigmoid))};

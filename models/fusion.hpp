@@ -37,7 +37,7 @@ class Fusion {
     Var<T> x = nn::concat_features(G_id_hat, G_exp_hat);  // G_cat
     for (size_t i = 0; i < convs_.size(); ++i) {
       const bool last = i + 1 == convs_.size();
-      Var<T> fx = nn::activate(convs_[i](x), last ? nn::Activation::Tanh : nn::Activation::LeakyRelu);
+      Var<T> fx = convs_[i](x, last ? nn::Activation::Tanh : nn::Activation::LeakyRelu);
       x = (i >= residual_begin_ && i < residual_end_) ? nn::residual(fx, x) : fx;
     }
     return ag::add(x, ag::add(G_id_hat, G_exp_hat));

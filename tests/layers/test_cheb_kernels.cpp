@@ -96,7 +96,8 @@ TEST_CASE("cheb kernels: bit-identical across repeated runs and across 1 vs 2 th
 TEST_CASE("cheb kernels: a batch split into chunks gives each mesh exactly its single-mesh result") {
   Csr<float> L = test::small_mesh_graph(61, 40, 5).cast<float>();
   nn::ChebGraph<float> g(L);
-  const int64_t V = 61, F = 200, K = 3, B = 5;
+  // F a little under half the chunk width, not a multiple of a vector register (the plain path)
+  const int64_t V = 61, F = nn::kChebChunkValues / 2 - 4, K = 3, B = 5;
   REQUIRE(nn::cheb_chunk(B, F) == 2);  // chunks of 2, 2, 1 meshes
   CHECK(nn::cheb_chunk(16, 8) == 16);
   CHECK(nn::cheb_chunk(3, 4096) == 1);
