@@ -73,15 +73,12 @@ class ChebConv {
   }
 
   // x [B, V, in] -> [B, V, out]
-  Var<T> operator()(const Var<T>& x) const {
-    return cheb_conv(graph_, x, theta_.var(), kind_ == BiasKind::None ? Var<T>() : bias_.var(), kind_);
-  }
+  Var<T> operator()(const Var<T>& x) const { return apply(x, nullptr); }
   // act(layer(x)); a LeakyReLU is fused into the layer (cheb_conv's `leaky`), others follow it.
   Var<T> operator()(const Var<T>& x, Activation a) const {
-    if (a != Activation::LeakyRelu) return activate(operator()(x), a);
+    if (a != Activation::LeakyRelu) return activate(apply(x, nullptr), a);
     const T slope = T(kLeakySlope);
-    return cheb_conv(graph_, x, theta_.var(), kind_ == BiasKind::None ? Var<T>() : bias_.var(), kind_,
-                     ChebOrder::Auto, &slope);
+    return apply(x, &slope);
   }
 
   int64_t in() const { return in_; }
@@ -91,6 +88,11 @@ class ChebConv {
   const Param<T>& bias() const { return bias_; }
 
  private:
+  Var<T> apply(const Var<T>& x, const T* leaky) const {
+    return cheb_conv(graph_, x, theta_.var(), kind_ == BiasKind::None ? Var<T>() : bias_.var(), kind_, ChebOrder::Auto,
+                     leaky);
+  }
+
   std::shared_ptr<const ChebGraph<T>> graph_;
   int64_t in_ = 0, out_ = 0, K_ = 1;
   BiasKind kind_ = BiasKind::PerChannel;

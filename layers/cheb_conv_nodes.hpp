@@ -44,14 +44,17 @@ struct ChebAct {
   T slope = T(0);  // >= 0, so that sign(y) is the sign of the pre-activation (backward needs only y)
 };
 
+template <bool Leaky, typename T>
+inline T act_value(T v, T slope) {
+  if constexpr (Leaky) return v > 0 ? v : slope * v;
+  else return v;
+}
+
 // One row of it, specialised so that each loop is a plain vectorisable one (with a runtime choice
 // inside, GCC 12 left the loop scalar: 15 % of a batch-16 step).
 template <bool Leaky, typename T>
 inline void finish_row(T* __restrict row, const T* __restrict bias, T c, int64_t Fout, T slope) {
-  auto f = [slope](T v) {
-    if constexpr (Leaky) return v > 0 ? v : slope * v;
-    else return v;
-  };
+  auto f = [slope](T v) { return act_value<Leaky>(v, slope); };
   if (bias) {
 #pragma omp simd
     for (int64_t o = 0; o < Fout; ++o) row[o] = f(row[o] + bias[o]);
@@ -72,18 +75,20 @@ void finish_rows(T* yp, const T* bv, BiasKind kind, int64_t B, int64_t V, int64_
       finish_row<Leaky>(row, bv, T(0), Fout, slope);
     } else if constexpr (Leaky) {  // no bias: v itself (v + 0 would turn -0 into +0)
 #pragma omp simd
-      for (int64_t o = 0; o < Fout; ++o) row[o] = row[o] > 0 ? row[o] : slope * row[o];
+      for (int64_t o = 0; o < Fout; ++o) row[o] = act_value<true>(row[o], slope);
     }
   }
 }
 
+// Runs the output pass on y; returns what the node's backward needs of y: a view of it with the
+// activation (its sign), else nothing.
 template <typename T>
-void finish_cheb(ag::Tensor<T>& y, const ag::Tensor<T>* bias, BiasKind kind, ChebAct<T> act, int64_t B, int64_t V,
-                 int64_t Fout) {
-  if (kind == BiasKind::None && !act.leaky) return;
-  const T* bv = kind == BiasKind::None ? nullptr : bias->data();
+ag::Tensor<T> finish_cheb(ag::Tensor<T>& y, const Var<T>& bias, BiasKind kind, ChebAct<T> act, int64_t B, int64_t V,
+                          int64_t Fout) {
+  const T* bv = kind == BiasKind::None ? nullptr : bias.value().data();
   if (act.leaky) finish_rows<true>(y.data(), bv, kind, B, V, Fout, act.slope);
-  else finish_rows<false>(y.data(), bv, kind, B, V, Fout, act.slope);
+  else if (kind != BiasKind::None) finish_rows<false>(y.data(), bv, kind, B, V, Fout, act.slope);
+  return act.leaky ? ag::Tensor<T>::view(y.data(), y.shape()) : ag::Tensor<T>();
 }
 
 // Backward of that pass, in one sweep over fixed blocks of kBiasBlock rows: with the LeakyReLU, the
@@ -170,8 +175,7 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
     ConstStridedMap<T> Tb(tcat->data() + b * KF, V, KF, Eigen::OuterStride<>(B * KF));
     ag::gemm(y.mat(B * V, Fout).middleRows(b * V, V), Tb, th, false);
   }
-  finish_cheb(y, kind == BiasKind::None ? nullptr : &bias.value(), kind, act, B, V, Fout);
-  const ag::Tensor<T> yv = act.leaky ? ag::Tensor<T>::view(y.data(), y.shape()) : ag::Tensor<T>();
+  const ag::Tensor<T> yv = finish_cheb(y, bias, kind, act, B, V, Fout);
 
   auto backward = [graph, tcat, theta, kind, act, yv, B, V, K, Fin, Fout](const ag::Tensor<T>& gy_out,
                                                                           const std::vector<ag::Tensor<T>*>& gin) {
@@ -214,8 +218,7 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
     for (int64_t k = 0; k < K; ++k) ag::gemm(U.middleRows(k * R, R), X, th.middleRows(k * Fin, Fin), false);
     cheb_clenshaw(*graph, u.data(), y.data(), B, K, Fout);
   }
-  finish_cheb(y, kind == BiasKind::None ? nullptr : &bias.value(), kind, act, B, V, Fout);
-  const ag::Tensor<T> yv = act.leaky ? ag::Tensor<T>::view(y.data(), y.shape()) : ag::Tensor<T>();
+  const ag::Tensor<T> yv = finish_cheb(y, bias, kind, act, B, V, Fout);
 
   auto backward = [graph, x, theta, kind, act, yv, B, V, K, Fin, Fout](const ag::Tensor<T>& gy_out,
                                                                        const std::vector<ag::Tensor<T>*>& gin) {
