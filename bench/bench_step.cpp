@@ -172,7 +172,7 @@ int64_t tape_activation_bytes() {
   int64_t bytes = 0;
   for (auto& n : ag::tape<float>()) {
     if (seen.insert(n->value.data()).second) bytes += n->value.numel() * int64_t(sizeof(float));
-    if (std::string(n->op) == "cheb_conv") {
+    if (std::string(n->op).rfind("cheb_conv", 0) == 0) {
       const auto& x = n->inputs.at(0)->value;  // [B, V, Fin]
       const auto& th = n->inputs.at(1)->value;  // [K*Fin, Fout]
       if (!nn::cheb_theta_first(x.size(2), th.size(1)))

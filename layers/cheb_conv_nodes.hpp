@@ -8,9 +8,10 @@
 // keeps Tcat: dTheta += sum_b Tcat_b^T dY_b, dTcat_b = dY_b Theta^T, dx += slot 0 of the transposed
 // recurrence run on dTcat. Sparse work on Fin channels, K*Fin values per vertex kept.
 //
-// Theta first (Fout <= Fin): U_k = x Theta_k, one GEMM over all B*V rows per k into a slot-major
-// buffer [K][B][V][Fout], then Clenshaw's recurrence y = sum_k T_k(L~) U_k (cheb_clenshaw). Nothing
-// but x (already on the tape) is kept: backward runs the recurrence with L~^T on dY into an
+// Theta first (Fout <= Fin): U_k = x Theta_k for all k as ONE GEMM over all B*V rows with the
+// Theta_k side by side, into an interleaved buffer [B][V][K][Fout], then Clenshaw's recurrence
+// y = sum_k T_k(L~) U_k in place (cheb_clenshaw), y landing in slot 0, which the output pass reads
+// into the layer's y. Nothing but x (already on the tape) is kept: backward runs the recurrence with L~^T on dY into an
 // interleaved dU [B][V][K][Fout], dU_k = T_k(L~)^T dY, then dTheta_k += x^T dU_k and
 // dx += dU_k Theta_k^T as one GEMM each. Sparse work on Fout
 // channels, and the layer keeps no activation of its own -- the network's narrowing layers
@@ -18,6 +19,9 @@
 // The GEMM FLOPs are the same either way.
 #include <algorithm>
 #include <memory>
+#include <mutex>
+#include <set>
+#include <string>
 #include <vector>
 
 #include "layers/cheb_kernels.hpp"
@@ -51,43 +55,52 @@ inline T act_value(T v, T slope) {
 }
 
 // One row of it, specialised so that each loop is a plain vectorisable one (with a runtime choice
-// inside, GCC 12 left the loop scalar: 15 % of a batch-16 step).
+// inside, GCC 12 left the loop scalar: 15 % of a batch-16 step). `src` is `dst` or another row.
 template <bool Leaky, typename T>
-inline void finish_row(T* __restrict row, const T* __restrict bias, T c, int64_t Fout, T slope) {
+inline void finish_row(T* dst, const T* src, const T* __restrict bias, T c, int64_t Fout, T slope) {
   auto f = [slope](T v) { return act_value<Leaky>(v, slope); };
   if (bias) {
 #pragma omp simd
-    for (int64_t o = 0; o < Fout; ++o) row[o] = f(row[o] + bias[o]);
+    for (int64_t o = 0; o < Fout; ++o) dst[o] = f(src[o] + bias[o]);
   } else {
 #pragma omp simd
-    for (int64_t o = 0; o < Fout; ++o) row[o] = f(row[o] + c);
+    for (int64_t o = 0; o < Fout; ++o) dst[o] = f(src[o] + c);
   }
 }
 
+// y [B*V rows][Fout] = act(src + bias), src's rows `stride` apart (src may be y itself, stride Fout).
 template <bool Leaky, typename T>
-void finish_rows(T* yp, const T* bv, BiasKind kind, int64_t B, int64_t V, int64_t Fout, T slope) {
+void finish_rows(const T* src, int64_t stride, T* yp, const T* bv, BiasKind kind, int64_t B, int64_t V, int64_t Fout,
+                 T slope) {
 #pragma omp parallel for schedule(static) if (B * V * Fout >= kChebParallelMin)
   for (int64_t r = 0; r < B * V; ++r) {
+    const T* in = src + r * stride;
     T* row = yp + r * Fout;
     if (kind == BiasKind::PerVertex) {
-      finish_row<Leaky>(row, static_cast<const T*>(nullptr), bv[r % V], Fout, slope);
+      finish_row<Leaky>(row, in, static_cast<const T*>(nullptr), bv[r % V], Fout, slope);
     } else if (kind == BiasKind::PerChannel) {
-      finish_row<Leaky>(row, bv, T(0), Fout, slope);
-    } else if constexpr (Leaky) {  // no bias: v itself (v + 0 would turn -0 into +0)
+      finish_row<Leaky>(row, in, bv, T(0), Fout, slope);
+    } else {  // no bias: v itself (v + 0 would turn -0 into +0)
 #pragma omp simd
-      for (int64_t o = 0; o < Fout; ++o) row[o] = act_value<true>(row[o], slope);
+      for (int64_t o = 0; o < Fout; ++o) row[o] = act_value<Leaky>(in[o], slope);
     }
   }
 }
 
-// Runs the output pass on y; returns what the node's backward needs of y: a view of it with the
-// activation (its sign), else nothing.
+// Runs the output pass on `meshes` meshes from `src` (rows `stride` apart; may be dst itself) into
+// dst ([meshes][V][Fout]).
 template <typename T>
-ag::Tensor<T> finish_cheb(ag::Tensor<T>& y, const Var<T>& bias, BiasKind kind, ChebAct<T> act, int64_t B, int64_t V,
-                          int64_t Fout) {
+void finish_cheb(T* dst, const T* src, int64_t stride, const Var<T>& bias, BiasKind kind, ChebAct<T> act,
+                 int64_t meshes, int64_t V, int64_t Fout) {
   const T* bv = kind == BiasKind::None ? nullptr : bias.value().data();
-  if (act.leaky) finish_rows<true>(y.data(), bv, kind, B, V, Fout, act.slope);
-  else if (kind != BiasKind::None) finish_rows<false>(y.data(), bv, kind, B, V, Fout, act.slope);
+  if (act.leaky) finish_rows<true>(src, stride, dst, bv, kind, meshes, V, Fout, act.slope);
+  else if (kind != BiasKind::None || src != dst) finish_rows<false>(src, stride, dst, bv, kind, meshes, V, Fout, act.slope);
+}
+
+// What the node's backward needs of its output y: a view of it with the activation (its sign),
+// else nothing.
+template <typename T>
+ag::Tensor<T> cheb_kept_output(ag::Tensor<T>& y, ChebAct<T> act) {
   return act.leaky ? ag::Tensor<T>::view(y.data(), y.shape()) : ag::Tensor<T>();
 }
 
@@ -98,6 +111,22 @@ ag::Tensor<T> finish_cheb(ag::Tensor<T>& y, const Var<T>& bias, BiasKind kind, C
 // over its channels, then per vertex the rows of meshes 0..B-1 in order. The sum orders do not
 // depend on the thread count.
 inline constexpr int64_t kBiasBlock = 512;
+
+// The sum of a row's n values in a fixed order: 8 running lanes (value o into lane o % 8), the
+// lanes added pairwise, then the tail. One running sum was a chain of dependent adds, 4 cycles per
+// value: the per-vertex bias gradient of the fusion net took 2.6 % of a batch-16 step.
+template <typename T>
+inline T row_sum(const T* __restrict d, int64_t n) {
+  constexpr int64_t L = 8;
+  T lane[L] = {};
+  int64_t o = 0;
+  for (; o + L <= n; o += L)
+#pragma GCC unroll 8
+    for (int64_t i = 0; i < L; ++i) lane[i] += d[o + i];
+  T s = ((lane[0] + lane[4]) + (lane[2] + lane[6])) + ((lane[1] + lane[5]) + (lane[3] + lane[7]));
+  for (; o < n; ++o) s += d[o];
+  return s;
+}
 
 template <typename T>
 ag::Tensor<T> cheb_output_grad(const ag::Tensor<T>& gy, const ag::Tensor<T>& y, ChebAct<T> act, BiasKind kind,
@@ -131,9 +160,7 @@ ag::Tensor<T> cheb_output_grad(const ag::Tensor<T>& gy, const ag::Tensor<T>& y, 
 #pragma omp simd
         for (int64_t o = 0; o < Fout; ++o) p[o] += d[o];
       } else {
-        T rs = 0;
-        for (int64_t o = 0; o < Fout; ++o) rs += d[o];
-        p[r - k * kBiasBlock] = rs;
+        p[r - k * kBiasBlock] = row_sum(d, Fout);
       }
     }
   }
@@ -151,6 +178,15 @@ ag::Tensor<T> cheb_output_grad(const ag::Tensor<T>& gy, const ag::Tensor<T>& y, 
     }
   }
   return gpre;
+}
+
+// The node's name, by size and order ("cheb_conv 9->128 expand first"), so that the tape's profile
+// (ag::OpProfile) tells the network's layers apart. Names are interned: the tape keeps the pointer.
+inline const char* cheb_op_name(int64_t Fin, int64_t Fout, bool theta_first) {
+  static std::mutex mu;
+  static std::set<std::string> names;
+  std::lock_guard<std::mutex> lock(mu);
+  return names.insert(msg("cheb_conv ", Fin, "->", Fout, theta_first ? " theta first" : " expand first")).first->c_str();
 }
 
 // The node's inputs: x, theta and, when there is one, the bias.
@@ -175,7 +211,8 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
     ConstStridedMap<T> Tb(tcat->data() + b * KF, V, KF, Eigen::OuterStride<>(B * KF));
     ag::gemm(y.mat(B * V, Fout).middleRows(b * V, V), Tb, th, false);
   }
-  const ag::Tensor<T> yv = finish_cheb(y, bias, kind, act, B, V, Fout);
+  finish_cheb(y.data(), static_cast<const T*>(y.data()), Fout, bias, kind, act, B, V, Fout);
+  const ag::Tensor<T> yv = cheb_kept_output(y, act);
 
   auto backward = [graph, tcat, theta, kind, act, yv, B, V, K, Fin, Fout](const ag::Tensor<T>& gy_out,
                                                                           const std::vector<ag::Tensor<T>*>& gin) {
@@ -200,7 +237,7 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
       cheb_unpack_add(gt.data(), gx->data(), B, V, K, Fin);
     }
   };
-  return ag::record<T>("cheb_conv", std::move(y), cheb_inputs(x, theta, bias, kind), backward);
+  return ag::record<T>(cheb_op_name(Fin, Fout, false), std::move(y), cheb_inputs(x, theta, bias, kind), backward);
 }
 
 template <typename T>
@@ -210,46 +247,68 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
   auto X = x.value().mat(R, Fin);
   auto th = theta.value().mat();
   auto y = ag::Tensor<T>::uninit({B, V, Fout});
+  const int64_t KF = K * Fout, G = cheb_group(B, V, KF, sizeof(T));
   if (K == 1) {  // y = x Theta_0: no recurrence
     ag::gemm(y.mat(R, Fout), X, th, false);
+    finish_cheb(y.data(), static_cast<const T*>(y.data()), Fout, bias, kind, act, B, V, Fout);
   } else {
-    auto u = ag::Tensor<T>::uninit({K, B, V, Fout});
-    auto U = u.mat(K * R, Fout);
-    for (int64_t k = 0; k < K; ++k) ag::gemm(U.middleRows(k * R, R), X, th.middleRows(k * Fin, Fin), false);
-    cheb_clenshaw(*graph, u.data(), y.data(), B, K, Fout);
+    // U = x [Theta_0 | .. | Theta_(K-1)] into interleaved rows: x is packed and streamed once, not K
+    // times (per slot, 256 -> 128 ran at 159 GFLOP/s instead of 174, 64 -> 3 at 25 instead of 61).
+    // A group of G meshes at a time goes through GEMM, recurrence and output pass while its U is in
+    // cache (cheb_group).
+    ag::RowMatrix<T> cat(Fin, KF);
+    for (int64_t k = 0; k < K; ++k) cat.middleCols(k * Fout, Fout) = th.middleRows(k * Fin, Fin);
+    auto u = ag::Tensor<T>::uninit({G, V, KF});
+    for (int64_t b0 = 0; b0 < B; b0 += G) {
+      const int64_t nb = std::min(G, B - b0);
+      ag::gemm(u.mat(G * V, KF).topRows(nb * V), X.middleRows(b0 * V, nb * V), cat, false);
+      cheb_clenshaw(*graph, u.data(), nb, K, Fout);
+      finish_cheb(y.data() + b0 * V * Fout, static_cast<const T*>(u.data()), KF, bias, kind, act, nb, V, Fout);  // slot 0
+    }
   }
-  const ag::Tensor<T> yv = finish_cheb(y, bias, kind, act, B, V, Fout);
+  const ag::Tensor<T> yv = cheb_kept_output(y, act);
 
-  auto backward = [graph, x, theta, kind, act, yv, B, V, K, Fin, Fout](const ag::Tensor<T>& gy_out,
-                                                                       const std::vector<ag::Tensor<T>*>& gin) {
-    const int64_t R = B * V;
+  auto backward = [graph, x, theta, kind, act, yv, B, V, K, Fin, Fout, G](const ag::Tensor<T>& gy_out,
+                                                                          const std::vector<ag::Tensor<T>*>& gin) {
+    const int64_t R = B * V, KF = K * Fout;
     const ag::Tensor<T> gy = cheb_output_grad(gy_out, yv, act, kind, gin.size() > 2 ? gin[2] : nullptr, B, V, Fout);
-    if (!gin[0] && !gin[1]) return;
+    ag::Tensor<T>* gth = gin[1];
+    ag::Tensor<T>* gx = gin[0];
+    if (!gx && !gth) return;
+    auto th = theta.value().mat();
+    ag::RowMatrix<T> W;  // dx += sum_k dU_k Theta_k^T = DU W, W's block k = Theta_k^T
+    if (gx) {
+      W.resize(KF, Fin);
+      for (int64_t k = 0; k < K; ++k) W.middleRows(k * Fout, Fout) = th.middleRows(k * Fin, Fin).transpose();
+    }
     // dU_k = T_k(L~)^T dY, interleaved [B][V][K][Fout] (dU_0 = dY copied in): dTheta and dx are then
     // one GEMM each over all K slots. Per slot, X^T was packed and streamed K times, and dTheta
-    // ran at 163 instead of 220 GFLOP/s (128 -> 128, 150 544 rows).
+    // ran at 163 instead of 220 GFLOP/s (128 -> 128, 150 544 rows). dx is formed a group of meshes
+    // at a time, while that group's dU is in cache; dTheta needs all of dU (one deep product).
     ag::Tensor<T> du;
     const T* dup = gy.data();
     if (K > 1) {
-      du = ag::Tensor<T>::uninit({B, V, K * Fout});
-      cheb_transposed_interleaved(*graph, gy.data(), du.data(), B, K, Fout);
+      du = ag::Tensor<T>::uninit({gth ? B : G, V, KF});
+      for (int64_t b0 = 0; b0 < B; b0 += G) {
+        const int64_t nb = std::min(G, B - b0);
+        T* dg = du.data() + (gth ? b0 * V * KF : 0);
+        cheb_transposed_interleaved(*graph, gy.data() + b0 * V * Fout, dg, nb, K, Fout);
+        if (gx)
+          ag::gemm(gx->mat(R, Fin).middleRows(b0 * V, nb * V), Eigen::Map<const ag::RowMatrix<T>>(dg, nb * V, KF), W, true);
+      }
       dup = du.data();
+    } else if (gx) {
+      ag::gemm(gx->mat(R, Fin), gy.mat(R, Fout), W, true);
     }
-    Eigen::Map<const ag::RowMatrix<T>> DU(dup, R, K * Fout);
-    auto th = theta.value().mat();
-    if (ag::Tensor<T>* gth = gin[1]) {  // dTheta_k += X^T dU_k, as [Fin, K*Fout] = X^T DU
-      ag::RowMatrix<T> d(Fin, K * Fout);
+    if (gth) {  // dTheta_k += X^T dU_k, as [Fin, K*Fout] = X^T DU
+      Eigen::Map<const ag::RowMatrix<T>> DU(dup, R, KF);
+      ag::RowMatrix<T> d(Fin, KF);
       ag::gemm(d, x.value().mat(R, Fin).transpose(), DU, false);
       auto gt = gth->mat(K * Fin, Fout);
       for (int64_t k = 0; k < K; ++k) gt.middleRows(k * Fin, Fin) += d.middleCols(k * Fout, Fout);
     }
-    if (ag::Tensor<T>* gx = gin[0]) {  // dx += sum_k dU_k Theta_k^T = DU W, W's block k = Theta_k^T
-      ag::RowMatrix<T> W(K * Fout, Fin);
-      for (int64_t k = 0; k < K; ++k) W.middleRows(k * Fout, Fout) = th.middleRows(k * Fin, Fin).transpose();
-      ag::gemm(gx->mat(R, Fin), DU, W, true);
-    }
   };
-  return ag::record<T>("cheb_conv", std::move(y), cheb_inputs(x, theta, bias, kind), backward);
+  return ag::record<T>(cheb_op_name(Fin, Fout, true), std::move(y), cheb_inputs(x, theta, bias, kind), backward);
 }
 
 }  // namespace detail

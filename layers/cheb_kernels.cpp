@@ -52,6 +52,7 @@ ChebGraph<T>::ChebGraph(Csr<T> L) {
 namespace {
 
 std::atomic<bool> plain_kernels{false};
+std::atomic<int64_t> group_bytes{kChebGroupBytes};
 
 // One vector register's worth of T (GCC vector extension: the accumulators below are values, so
 // the compiler keeps them in registers; a runtime-length array would live in memory). 64 bytes
@@ -217,7 +218,15 @@ void sweep_rows(const Csr<T>& L, const T* in, const ChebLayout& lay, const Emit&
 
 namespace detail {
 void set_cheb_plain_kernels(bool on) { plain_kernels.store(on); }
+void set_cheb_group_bytes(int64_t bytes) { group_bytes.store(bytes > 0 ? bytes : kChebGroupBytes); }
 }  // namespace detail
+
+int64_t cheb_group(int64_t B, int64_t V, int64_t KF, int64_t elem_bytes) {
+  const int64_t per = V * KF * elem_bytes, limit = group_bytes.load(std::memory_order_relaxed);
+  const int64_t g = std::max<int64_t>(1, std::min<int64_t>(B, per > 0 ? limit / per : B));
+  const int64_t groups = (B + g - 1) / g;
+  return (B + groups - 1) / groups;
+}
 
 template <typename T>
 void cheb_clenshaw_step(const Csr<T>& L, const T* in, const T* add, const T* sub, T* out, T a, const ChebLayout& lay) {
@@ -298,22 +307,19 @@ void cheb_backward(const ChebGraph<T>& g, T* gtcat, int64_t B, int64_t K, int64_
   }
 }
 
-// Slot-major buffers hold each mesh contiguously, so a chunk of meshes is an offset and a count.
+// Interleaved buffers hold each mesh contiguously too ([B][V][K][F]), so a chunk of meshes is an
+// offset and a count; slot k of a row is at k * F.
 template <typename T>
-void cheb_clenshaw(const ChebGraph<T>& g, T* u, T* y, int64_t B, int64_t K, int64_t F) {
-  const int64_t V = g.vertices(), slot = B * V * F;
-  if (K == 1) {
-    std::copy(u, u + slot, y);
-    return;
-  }
-  const int64_t chunk = cheb_chunk(B, F);
+void cheb_clenshaw(const ChebGraph<T>& g, T* u, int64_t B, int64_t K, int64_t F) {
+  if (K == 1) return;  // y = U_0, already in slot 0
+  const int64_t V = g.vertices(), KF = K * F, chunk = cheb_chunk(B, F);
   for (int64_t b0 = 0; b0 < B; b0 += chunk) {
-    ChebLayout lay = ChebLayout::slots(std::min(chunk, B - b0), V, F);
-    T* U = u + b0 * V * F;
-    auto s = [&](int64_t k) { return U + k * slot; };
+    const ChebLayout lay = ChebLayout::interleaved(std::min(chunk, B - b0), V, K, F);
+    T* base = u + b0 * V * KF;
+    auto s = [&](int64_t k) { return base + k * F; };
     for (int64_t k = K - 2; k >= 1; --k)  // b_k = U_k + 2 L b_(k+1) - b_(k+2), in slot k
       cheb_clenshaw_step(*g.op, s(k + 1), s(k), k + 2 <= K - 1 ? s(k + 2) : nullptr, s(k), T(2), lay);
-    cheb_clenshaw_step(*g.op, s(1), s(0), K >= 3 ? s(2) : nullptr, y + b0 * V * F, T(1), lay);
+    cheb_clenshaw_step(*g.op, s(1), s(0), K >= 3 ? s(2) : nullptr, s(0), T(1), lay);  // y, over U_0
   }
 }
 
@@ -326,7 +332,7 @@ void cheb_transposed_interleaved(const ChebGraph<T>& g, const T* g0, T* out, int
   for (int64_t r = 0; r < B * V; ++r) std::copy(g0 + r * F, g0 + (r + 1) * F, out + r * KF);
   const int64_t chunk = cheb_chunk(B, F);
   for (int64_t b0 = 0; b0 < B; b0 += chunk) {
-    const ChebLayout lay{std::min(chunk, B - b0), F, KF, V * KF};
+    const ChebLayout lay = ChebLayout::interleaved(std::min(chunk, B - b0), V, K, F);
     T* base = out + b0 * V * KF;
     for (int64_t k = 1; k < K; ++k)
       cheb_forward_step(*g.transpose, base + (k - 1) * F, k >= 2 ? base + (k - 2) * F : nullptr, base + k * F,
@@ -360,7 +366,7 @@ void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int
   template void cheb_forward_step(const Csr<T>&, const T*, const T*, T*, T, const ChebLayout&);                 \
   template void cheb_backward_step(const Csr<T>&, const T*, T*, T*, T, const ChebLayout&);                      \
   template void cheb_clenshaw_step(const Csr<T>&, const T*, const T*, const T*, T*, T, const ChebLayout&);      \
-  template void cheb_clenshaw(const ChebGraph<T>&, T*, T*, int64_t, int64_t, int64_t);                          \
+  template void cheb_clenshaw(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                               \
   template void cheb_transposed_interleaved(const ChebGraph<T>&, const T*, T*, int64_t, int64_t, int64_t);      \
   template void cheb_forward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                               \
   template void cheb_backward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                              \

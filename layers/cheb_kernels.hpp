@@ -10,10 +10,10 @@
 // within one contiguous B*K*F block), and the dense part of ChebConv is then, per mesh b, ONE GEMM of
 // the V x (K*F) matrix (outer stride B*K*F) with Theta [K*F, Fout], with no repacking in between.
 //
-// The theta-first evaluation works on slot-major buffers [K][B][V][F] instead (cheb_clenshaw: each
-// slot is a plain [B][V][F] tensor, so the GEMMs before it are single products over all B*V rows
-// and the output can be the layer's y itself), and its adjoint on an interleaved [B][V][K][F]
-// (cheb_transposed_interleaved: the GEMMs after it take all K slots at once).
+// The theta-first evaluation works on interleaved buffers [B][V][K][F] instead (cheb_clenshaw and its
+// adjoint cheb_transposed_interleaved): row (b, v) holds all K slots of one vertex, so the GEMM
+// before the recurrence (x times all K Theta_k side by side) and the two after its adjoint (dx and
+// dTheta) are one product each over all B*V rows.
 //
 // Determinism: OpenMP over rows with a static partition; each output row is computed by one thread,
 // summing its non-zeros in CSR order. No atomics, no cross-row reduction, so results are
@@ -40,6 +40,16 @@ inline int64_t cheb_chunk(int64_t B, int64_t F) {
   return c < 1 ? 1 : (c > B ? B : c);
 }
 
+// How many meshes of a batch the theta-first layer takes through GEMM, recurrence and output pass
+// in one go (and, backward, through the adjoint recurrence and the dx product): as many as keep the
+// group's interleaved buffer (V * KF values of elem_bytes a mesh) within kChebGroupBytes, at least
+// one, the groups as even as they go. One mesh at a time, its U (7-14 MB at V = 9409) is still in
+// cache when the recurrence and the output pass read it, and its dU when dx's product does: a
+// 9409-vertex batch-16 step went from 4.13 to 3.79 s. Narrow layers (K*F of a few channels) take
+// the whole batch at once, as the parallel passes over one small mesh would cost more than they do.
+inline constexpr int64_t kChebGroupBytes = int64_t(1) << 20;
+int64_t cheb_group(int64_t B, int64_t V, int64_t KF, int64_t elem_bytes);
+
 // Where the rows of one Chebyshev slot live inside a [V][B][K][F]-style buffer: row v of mesh b is
 // `width` contiguous values at base + v * row_stride + b * run_stride.
 struct ChebLayout {
@@ -50,9 +60,8 @@ struct ChebLayout {
 
   // The layout of slot k of a Tcat buffer [V][B][K][F] (the slot offset is k * F).
   static ChebLayout tcat(int64_t B, int64_t K, int64_t F) { return {B, F, B * K * F, K * F}; }
-  // The layout of one slot of a slot-major buffer [K][B][V][F] (the slot offset is k * B * V * F),
-  // which is also the layout of a plain [B][V][F] tensor.
-  static ChebLayout slots(int64_t B, int64_t V, int64_t F) { return {B, F, F, V * F}; }
+  // The layout of slot k of an interleaved buffer [B][V][K][F] (the slot offset is k * F).
+  static ChebLayout interleaved(int64_t B, int64_t V, int64_t K, int64_t F) { return {B, F, K * F, V * K * F}; }
 };
 
 // The scaled Laplacian L~ and its transpose, checked once. For our graphs L~ is symmetric and
@@ -93,11 +102,12 @@ void cheb_backward_step(const Csr<T>& Lt, const T* g_k, T* g_lower, T* g_lower2,
 template <typename T>
 void cheb_clenshaw_step(const Csr<T>& L, const T* in, const T* add, const T* sub, T* out, T a, const ChebLayout& lay);
 
-// Theta first (Clenshaw's recurrence), on a slot-major buffer u [K][B][V][F] holding U_k = x Theta_k:
-//   y = sum_k T_k(L~) U_k   ([B][V][F]),   via b_(K-1) = U_(K-1),  b_k = U_k + 2 L~ b_(k+1) - b_(k+2),
-//   y = U_0 + L~ b_1 - b_2. Slots 1..K-2 of u are overwritten with the b_k.
+// Theta first (Clenshaw's recurrence), on an interleaved buffer u [B][V][K][F] (row (b, v) holds
+// U_0 .. U_(K-1) of that vertex, U_k = x Theta_k: one GEMM x [Theta_0 | .. | Theta_(K-1)] fills it):
+//   y = sum_k T_k(L~) U_k,   via b_(K-1) = U_(K-1),  b_k = U_k + 2 L~ b_(k+1) - b_(k+2),
+//   y = U_0 + L~ b_1 - b_2, written over slot 0 (row stride K*F); slots 1..K-2 end up holding the b_k.
 template <typename T>
-void cheb_clenshaw(const ChebGraph<T>& g, T* u, T* y, int64_t B, int64_t K, int64_t F);
+void cheb_clenshaw(const ChebGraph<T>& g, T* u, int64_t B, int64_t K, int64_t F);
 
 // The recurrence with L~^T, the adjoint of cheb_clenshaw (dU_k = T_k(L~)^T dy): given g0 ([B][V][F]),
 // fills out ([B][V][K][F], interleaved: row (b, v) holds slots 0..K-1) with slot k = T_k(L~^T) g0,
@@ -119,6 +129,9 @@ namespace detail {
 // instead of the register-blocked one used when F is a multiple of one vector register, so the two can be
 // compared bit for bit (tests/layers/test_cheb_kernels.cpp). Not for concurrent use with kernels.
 void set_cheb_plain_kernels(bool on);
+// For tests: the group size limit of cheb_group in bytes (<= 0 restores kChebGroupBytes), so that
+// small test graphs also run the layer a mesh at a time. Not for concurrent use with kernels.
+void set_cheb_group_bytes(int64_t bytes);
 }  // namespace detail
 
 // x [B][V][F] -> slot 0 of tcat [V][B][K][F].

@@ -1,8 +1,10 @@
 // ChebConv with its LeakyReLU fused into the layer's output pass (cheb_conv's `leaky`, the
 // networks' ChebConv(x, Activation::LeakyRelu)): the same bits as leaky_relu(cheb_conv(..)) forward
-// and backward, in both evaluation orders and every bias form, and a gradient check in double.
+// and backward, in both evaluation orders and every bias form, and a gradient check in double. And
+// the theta-first layer taken a group of meshes at a time against the whole batch at once.
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <cstring>
 
 #include "graph_fixture.hpp"
@@ -89,4 +91,79 @@ TEST_CASE("cheb_conv: a fused LeakyReLU passes the gradient check in double, and
   const double negative = -0.5;
   CHECK_THROWS_WITH_AS(nn::cheb_conv(g, x, th, Var<double>(), nn::BiasKind::None, nn::ChebOrder::Auto, &negative),
                        doctest::Contains("slope >= 0"), Error);
+}
+
+// The theta-first layer runs a group of meshes at a time (cheb_group; one mesh at a time for the
+// network's wide layers). Any grouping agrees with the whole batch at once to float rounding,
+// forward and for every gradient (not to the bit: BLAS rounds a row by where it falls in its
+// register tiles, and a group's GEMM starts at the group's first row); a grouping repeated gives the
+// same bits; a one-mesh grouping passes the gradient check.
+namespace {
+bool agrees(const Tensor<float>& a, const Tensor<float>& b) {
+  if (a.shape() != b.shape()) return false;
+  for (int64_t i = 0; i < a.numel(); ++i)
+    if (std::abs(a.data()[i] - b.data()[i]) > 1e-5f * (1.0f + std::abs(b.data()[i]))) return false;
+  return true;
+}
+}  // namespace
+
+TEST_CASE("cheb_conv: theta first, a group of meshes at a time, agrees with the whole batch at once") {
+  auto g = std::make_shared<const nn::ChebGraph<float>>(test::small_mesh_graph(301, 200, 13).cast<float>());
+  const int64_t V = g->vertices(), B = 5, K = 3;
+  struct Sizes { int64_t Fin, Fout; };
+  for (Sizes sz : {Sizes{64, 64}, Sizes{64, 9}, Sizes{16, 3}})
+    for (nn::BiasKind kind : {nn::BiasKind::PerChannel, nn::BiasKind::PerVertex, nn::BiasKind::None})
+      for (bool fused : {false, true}) {
+        CAPTURE(sz.Fin);
+        CAPTURE(sz.Fout);
+        CAPTURE(int(kind));
+        CAPTURE(fused);
+        ag::Rng rng(uint64_t(300 * sz.Fin + 10 * sz.Fout + int(kind)));
+        const Tensor<float> x = ag::randn<float>({B, V, sz.Fin}, rng), th = ag::randn<float>({K * sz.Fin, sz.Fout}, rng);
+        const Tensor<float> b = ag::randn<float>(kind == nn::BiasKind::PerVertex ? ag::Shape{V, 1} : ag::Shape{sz.Fout}, rng);
+        const int64_t mesh_bytes = V * K * sz.Fout * int64_t(sizeof(float));
+        nn::detail::set_cheb_group_bytes(B * mesh_bytes);
+        REQUIRE(nn::cheb_group(B, V, K * sz.Fout, sizeof(float)) == B);
+        const Run whole = run(g, x, th, b, kind, nn::ChebOrder::ThetaFirst, fused);
+        for (int64_t meshes : {1, 2}) {
+          CAPTURE(meshes);
+          nn::detail::set_cheb_group_bytes(meshes * mesh_bytes);
+          REQUIRE(nn::cheb_group(B, V, K * sz.Fout, sizeof(float)) == meshes);  // groups of 2, 2, 1 for meshes = 2
+          const Run grouped = run(g, x, th, b, kind, nn::ChebOrder::ThetaFirst, fused);
+          const Run again = run(g, x, th, b, kind, nn::ChebOrder::ThetaFirst, fused);
+          nn::detail::set_cheb_group_bytes(0);
+          CHECK(agrees(grouped.y, whole.y));
+          CHECK(agrees(grouped.gx, whole.gx));
+          CHECK(agrees(grouped.gtheta, whole.gtheta));
+          if (kind != nn::BiasKind::None) CHECK(agrees(grouped.gbias, whole.gbias));
+          CHECK(same_bits(grouped.y, again.y));
+          CHECK(same_bits(grouped.gx, again.gx));
+          CHECK(same_bits(grouped.gtheta, again.gtheta));
+        }
+      }
+}
+
+TEST_CASE("cheb_conv: theta first a mesh at a time passes the gradient check in double") {
+  auto g = std::make_shared<const nn::ChebGraph<double>>(test::small_mesh_graph(11, 6, 17));
+  const int64_t V = g->vertices(), B = 3, K = 3, Fin = 4, Fout = 3;
+  nn::detail::set_cheb_group_bytes(1);
+  REQUIRE(nn::cheb_group(B, V, K * Fout, sizeof(double)) == 1);
+  const double slope = 0.1;
+  for (nn::BiasKind kind : {nn::BiasKind::PerChannel, nn::BiasKind::PerVertex, nn::BiasKind::None}) {
+    CAPTURE(int(kind));
+    ag::Rng rng(uint64_t(17 + int(kind)));
+    std::vector<Tensor<double>> inputs{ag::randn<double>({B, V, Fin}, rng), ag::randn<double>({K * Fin, Fout}, rng)};
+    if (kind == nn::BiasKind::PerChannel) inputs.push_back(ag::randn<double>({Fout}, rng));
+    if (kind == nn::BiasKind::PerVertex) inputs.push_back(ag::randn<double>({V, 1}, rng));
+    auto r = ag::gradcheck(
+        [&](const std::vector<Var<double>>& in) {
+          return test::weighted_sum(nn::cheb_conv(g, in[0], in[1], in.size() > 2 ? in[2] : Var<double>(), kind,
+                                                  nn::ChebOrder::ThetaFirst, &slope),
+                                    5);
+        },
+        inputs);
+    INFO(r.str());
+    CHECK(r.max_rel_error <= 1e-6);
+  }
+  nn::detail::set_cheb_group_bytes(0);
 }

@@ -209,8 +209,14 @@ TEST_CASE("cheb kernels: Clenshaw (theta first) and its transposed recurrence ma
           for (int threads : {1, 2}) {
             int saved = omp_get_max_threads();
             omp_set_num_threads(threads);
-            std::vector<double> uu = u, y(size_t(B * V * F)), gi(size_t(K * B * V * F));
-            nn::cheb_clenshaw(g, uu.data(), y.data(), B, K, F);
+            // slot-major u -> the kernel's interleaved [B][V][K][F]; y comes back in slot 0
+            std::vector<double> uu(u.size()), y(size_t(B * V * F)), gi(size_t(K * B * V * F));
+            for (int64_t r = 0; r < B * V; ++r)
+              for (int64_t k = 0; k < K; ++k)
+                for (int64_t f = 0; f < F; ++f) uu[size_t((r * K + k) * F + f)] = u[size_t((k * B * V + r) * F + f)];
+            nn::cheb_clenshaw(g, uu.data(), B, K, F);
+            for (int64_t r = 0; r < B * V; ++r)
+              for (int64_t f = 0; f < F; ++f) y[size_t(r * F + f)] = uu[size_t(r * K * F + f)];
             nn::cheb_transposed_interleaved(g, g0.data(), gi.data(), B, K, F);
             omp_set_num_threads(saved);
             // interleaved [B][V][K][F] -> the reference's slot-major [K-1][B][V][F]; slot 0 is g0 itself

@@ -21,8 +21,8 @@ bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
 }
 
 // Every kernel entry point on one input, through the plain path or the dispatched (blocked) one:
-// Tcat forward + backward (steps with and without prev / lower2) and the slot-major Clenshaw +
-// transposed recurrence into interleaved rows (steps with add and sub, add only).
+// Tcat forward + backward (steps with and without prev / lower2) and the interleaved Clenshaw (steps
+// with add and sub, add only, out over add) + transposed recurrence.
 template <typename T>
 std::vector<std::vector<T>> run_all(const nn::ChebGraph<T>& g, int64_t B, int64_t K, int64_t F, bool plain) {
   const int64_t V = g.vertices();
@@ -31,13 +31,13 @@ std::vector<std::vector<T>> run_all(const nn::ChebGraph<T>& g, int64_t B, int64_
   std::vector<T> gt = test::random_values<T>(size_t(V * B * K * F), 52);
   std::vector<T> u = test::random_values<T>(size_t(K * B * V * F), 53);
   std::vector<T> g0 = test::random_values<T>(size_t(B * V * F), 54);
-  std::vector<T> y(size_t(B * V * F)), gs(size_t(K * B * V * F));
+  std::vector<T> gs(size_t(K * B * V * F));
   nn::cheb_forward(g, tcat.data(), B, K, F);
   nn::cheb_backward(g, gt.data(), B, K, F);
-  nn::cheb_clenshaw(g, u.data(), y.data(), B, K, F);
+  nn::cheb_clenshaw(g, u.data(), B, K, F);
   nn::cheb_transposed_interleaved(g, g0.data(), gs.data(), B, K, F);
   nn::detail::set_cheb_plain_kernels(false);
-  return {tcat, gt, u, y, gs};
+  return {tcat, gt, u, gs};
 }
 
 template <typename T>
