@@ -207,11 +207,12 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
 
   auto y = ag::Tensor<T>::uninit({B, V, Fout});
   auto th = theta.value().mat();
-  for (int64_t b = 0; b < B; ++b) {
+  for (int64_t b = 0; b < B; ++b) {  // each mesh's output pass while its y is in cache
     ConstStridedMap<T> Tb(tcat->data() + b * KF, V, KF, Eigen::OuterStride<>(B * KF));
     ag::gemm(y.mat(B * V, Fout).middleRows(b * V, V), Tb, th, false);
+    T* yb = y.data() + b * V * Fout;
+    finish_cheb(yb, static_cast<const T*>(yb), Fout, bias, kind, act, 1, V, Fout);
   }
-  finish_cheb(y.data(), static_cast<const T*>(y.data()), Fout, bias, kind, act, B, V, Fout);
   const ag::Tensor<T> yv = cheb_kept_output(y, act);
 
   auto backward = [graph, tcat, theta, kind, act, yv, B, V, K, Fin, Fout](const ag::Tensor<T>& gy_out,
