@@ -8,20 +8,22 @@
 // keeps Tcat: dTheta += sum_b Tcat_b^T dY_b, dTcat_b = dY_b Theta^T, dx += slot 0 of the transposed
 // recurrence run on dTcat. Sparse work on Fin channels, K*Fin values per vertex kept.
 //
-// Theta first (Fout <= Fin): U_k = x Theta_k for all k as ONE GEMM over all B*V rows with the
-// Theta_k side by side, into an interleaved buffer [B][V][K][Fout], then Clenshaw's recurrence
-// y = sum_k T_k(L~) U_k in place (cheb_clenshaw), y landing in slot 0, which the output pass reads
-// into the layer's y. Nothing but x (already on the tape) is kept: backward runs the recurrence with L~^T on dY into an
-// interleaved dU [B][V][K][Fout], dU_k = T_k(L~)^T dY, then dTheta_k += x^T dU_k and
-// dx += dU_k Theta_k^T as one GEMM each. Sparse work on Fout
-// channels, and the layer keeps no activation of its own -- the network's narrowing layers
-// (128 -> 64, 64 -> 3, 256 -> 128) and its F -> F layers do less sparse work and hold less memory.
+// Theta first (Fout <= Fin): U_k = x Theta_k for all k as ONE GEMM with the Theta_k side by side,
+// into an interleaved buffer [B][V][K][Fout], then Clenshaw's recurrence y = sum_k T_k(L~) U_k in
+// place (cheb_clenshaw), y landing in slot 0, which the output pass reads into the layer's y -- a
+// group of meshes at a time (cheb_group), so that each group's U is read from cache. Nothing but x
+// (already on the tape) is kept: backward runs the recurrence with L~^T on dY into an interleaved dU
+// [B][V][K][Fout], dU_k = T_k(L~)^T dY, then dTheta_k += x^T dU_k and dx += dU_k Theta_k^T as one
+// GEMM each (dx a group at a time). Sparse work on Fout channels, and the layer keeps no activation
+// of its own -- the network's narrowing layers (128 -> 64, 64 -> 3, 256 -> 128) and its F -> F layers
+// do less sparse work and hold less memory.
 // The GEMM FLOPs are the same either way.
 #include <algorithm>
 #include <memory>
+#include <map>
 #include <mutex>
-#include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "layers/cheb_kernels.hpp"
@@ -104,14 +106,6 @@ ag::Tensor<T> cheb_kept_output(ag::Tensor<T>& y, ChebAct<T> act) {
   return act.leaky ? ag::Tensor<T>::view(y.data(), y.shape()) : ag::Tensor<T>();
 }
 
-// Backward of that pass, in one sweep over fixed blocks of kBiasBlock rows: with the LeakyReLU, the
-// gradient before it (gy * (y > 0 ? 1 : slope), leaky_relu's backward) goes to a new tensor that is
-// returned; without, gy itself is returned. The bias gradient is summed from that gradient in the
-// same sweep: per channel, partial sums per block, added block by block; per vertex, each row's sum
-// over its channels, then per vertex the rows of meshes 0..B-1 in order. The sum orders do not
-// depend on the thread count.
-inline constexpr int64_t kBiasBlock = 512;
-
 // The sum of a row's n values in a fixed order: 8 running lanes (value o into lane o % 8), the
 // lanes added pairwise, then the tail. One running sum was a chain of dependent adds, 4 cycles per
 // value: the per-vertex bias gradient of the fusion net took 2.6 % of a batch-16 step.
@@ -127,6 +121,14 @@ inline T row_sum(const T* __restrict d, int64_t n) {
   for (; o < n; ++o) s += d[o];
   return s;
 }
+
+// Backward of that pass, in one sweep over fixed blocks of kBiasBlock rows: with the LeakyReLU, the
+// gradient before it (gy * (y > 0 ? 1 : slope), leaky_relu's backward) goes to a new tensor that is
+// returned; without, gy itself is returned. The bias gradient is summed from that gradient in the
+// same sweep: per channel, partial sums per block, added block by block; per vertex, each row's sum
+// over its channels, then per vertex the rows of meshes 0..B-1 in order. The sum orders do not
+// depend on the thread count.
+inline constexpr int64_t kBiasBlock = 512;
 
 template <typename T>
 ag::Tensor<T> cheb_output_grad(const ag::Tensor<T>& gy, const ag::Tensor<T>& y, ChebAct<T> act, BiasKind kind,
@@ -184,9 +186,11 @@ ag::Tensor<T> cheb_output_grad(const ag::Tensor<T>& gy, const ag::Tensor<T>& y, 
 // (ag::OpProfile) tells the network's layers apart. Names are interned: the tape keeps the pointer.
 inline const char* cheb_op_name(int64_t Fin, int64_t Fout, bool theta_first) {
   static std::mutex mu;
-  static std::set<std::string> names;
+  static std::map<std::tuple<int64_t, int64_t, bool>, std::string> names;
   std::lock_guard<std::mutex> lock(mu);
-  return names.insert(msg("cheb_conv ", Fin, "->", Fout, theta_first ? " theta first" : " expand first")).first->c_str();
+  std::string& name = names[{Fin, Fout, theta_first}];
+  if (name.empty()) name = msg("cheb_conv ", Fin, "->", Fout, theta_first ? " theta first" : " expand first");
+  return name.c_str();
 }
 
 // The node's inputs: x, theta and, when there is one, the bias.
@@ -211,7 +215,7 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
     ConstStridedMap<T> Tb(tcat->data() + b * KF, V, KF, Eigen::OuterStride<>(B * KF));
     ag::gemm(y.mat(B * V, Fout).middleRows(b * V, V), Tb, th, false);
     T* yb = y.data() + b * V * Fout;
-    finish_cheb(yb, static_cast<const T*>(yb), Fout, bias, kind, act, 1, V, Fout);
+    finish_cheb(yb, yb, Fout, bias, kind, act, 1, V, Fout);
   }
   const ag::Tensor<T> yv = cheb_kept_output(y, act);
 
@@ -251,7 +255,7 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
   const int64_t KF = K * Fout, G = cheb_group(B, V, KF, sizeof(T));
   if (K == 1) {  // y = x Theta_0: no recurrence
     ag::gemm(y.mat(R, Fout), X, th, false);
-    finish_cheb(y.data(), static_cast<const T*>(y.data()), Fout, bias, kind, act, B, V, Fout);
+    finish_cheb(y.data(), y.data(), Fout, bias, kind, act, B, V, Fout);
   } else {
     // U = x [Theta_0 | .. | Theta_(K-1)] into interleaved rows: x is packed and streamed once, not K
     // times (per slot, 256 -> 128 ran at 159 GFLOP/s instead of 174, 64 -> 3 at 25 instead of 61).
@@ -264,7 +268,7 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
       const int64_t nb = std::min(G, B - b0);
       ag::gemm(u.mat(G * V, KF).topRows(nb * V), X.middleRows(b0 * V, nb * V), cat, false);
       cheb_clenshaw(*graph, u.data(), nb, K, Fout);
-      finish_cheb(y.data() + b0 * V * Fout, static_cast<const T*>(u.data()), KF, bias, kind, act, nb, V, Fout);  // slot 0
+      finish_cheb(y.data() + b0 * V * Fout, u.data(), KF, bias, kind, act, nb, V, Fout);  // slot 0
     }
   }
   const ag::Tensor<T> yv = cheb_kept_output(y, act);

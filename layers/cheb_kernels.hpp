@@ -13,7 +13,7 @@
 // The theta-first evaluation works on interleaved buffers [B][V][K][F] instead (cheb_clenshaw and its
 // adjoint cheb_transposed_interleaved): row (b, v) holds all K slots of one vertex, so the GEMM
 // before the recurrence (x times all K Theta_k side by side) and the two after its adjoint (dx and
-// dTheta) are one product each over all B*V rows.
+// dTheta) are one product each over all the rows of a group of meshes (cheb_group).
 //
 // Determinism: OpenMP over rows with a static partition; each output row is computed by one thread,
 // summing its non-zeros in CSR order. No atomics, no cross-row reduction, so results are
