@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
   std::string md = "ChebConv K = 3 (F -> F), ICT face graph V = " + std::to_string(V) + " (nnz " + std::to_string(nnz) +
                    "), float32, 2 threads, median of " + std::to_string(reps) + " runs.\n" +
                    "Sparse part = the kernels of one layer forward + backward on preallocated buffers, in each "
-                   "evaluation order (bench/bench_sparse.hpp); effective bandwidth = the bytes they must move (12 or 13 "
+                   "evaluation order (bench/bench_sparse.hpp); effective bandwidth = the bytes they must move (13 or 14 "
                    "passes over a V*B*F slot + the CSR arrays per product, neighbour gathers counted once) / time. "
                    "Layer = the whole tape node forward + backward (GEMMs, bias, allocation); F -> F layers run theta "
                    "first by default.\n\n"
@@ -99,7 +99,8 @@ int main(int argc, char** argv) {
                   (long long)s.out, 1e3 * t, gflops);
     md += row;
   }
-  md += "\nMachine: " + bench::machine_description() + ". Command: `build/bench/bench_layers --reps " +
+  md += "\nMeasured " + bench::utc_stamp() + " on " + bench::machine_description() +
+        ". Command: `build-bench/bench/bench_layers --reps " +
         std::to_string(reps) + "`.\n";
   bench::update_results_section(std::string(MESHGRAD_SOURCE_DIR) + "/bench/RESULTS.md", "layers", md);
   return 0;

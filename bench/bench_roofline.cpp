@@ -140,8 +140,8 @@ int main(int argc, char** argv) {
   nn::ChebGraph<float> g(mesh::scaled_laplacian(L, mesh::lambda_max(L)).cast<float>());
   const int64_t V = g.vertices(), nnz = g.op->nnz();
 
-  std::string md = "Measured by `bench_roofline --reps " + std::to_string(reps) + "` on " +
-                   bench::machine_description() + "; 1- vs 2-thread FMA spin check before the run: " +
+  std::string md = "Measured " + bench::utc_stamp() + " by `bench_roofline --reps " + std::to_string(reps) +
+                   "` on " + bench::machine_description() + "; 1- vs 2-thread FMA spin check before the run: " +
                    fmt("%.2f", spin) + " (about 2 = both cores free).\n\n" +
                    "| machine limit | 1 thread | 2 threads |\n|---|---|---|\n" +
                    fmt("| STREAM-style triad, 512 MiB double arrays (best of %g) | %.1f GB/s | %.1f GB/s |\n", reps,
@@ -168,6 +168,26 @@ int main(int argc, char** argv) {
     }
   md += "\nWhen the working set fits in L2/L3 (B = 1) the kernels can exceed the DRAM triad; the fraction is then "
         "a cache effect, not a DRAM figure.\n";
+
+  // The same kernels and buffers with a diagonal operator (one non-zero per row, so no neighbour
+  // gathers): what the passes over the slots alone cost. The gap to the rows above is the price
+  // of the gathers, which do not overlap the streaming (bench/README.md).
+  Csr<float> D;
+  D.rows = D.cols = V;
+  for (int64_t v = 0; v <= V; ++v) D.row_ptr.push_back(v);
+  D.col.resize(size_t(V));
+  for (int64_t v = 0; v < V; ++v) D.col[size_t(v)] = int32_t(v);
+  D.val.assign(size_t(V), 0.5f);
+  const nn::ChebGraph<float> diag(std::move(D));
+  md += "\nThe same theta-first kernels and buffers with a diagonal operator instead (no neighbour gathers, the same "
+        "slot passes):\n\n| F | B | fwd+bwd ms | effective GB/s | fraction of the 2-thread triad |\n"
+        "|---|---|---|---|---|\n";
+  for (int64_t F : {64, 128}) {
+    const bench::SparseTiming t = bench::time_sparse(diag, 16, F, true, reps);
+    std::printf("cheb F %lld B 16 theta first, diagonal operator: %.3f ms, %.1f GB/s (%.0f %% of triad)\n",
+                (long long)F, 1e3 * t.seconds, t.gbs(), 100.0 * t.gbs() / triad[2]);
+    md += fmt("| %g | 16 | %.3f | %.1f | %.0f %% |\n", double(F), 1e3 * t.seconds, t.gbs(), 100.0 * t.gbs() / triad[2]);
+  }
   if (write) bench::update_results_section(std::string(MESHGRAD_SOURCE_DIR) + "/bench/RESULTS.md", "roofline", md);
   return 0;
 }

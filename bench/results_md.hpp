@@ -1,6 +1,7 @@
 #pragma once
 // Each benchmark owns one section of bench/RESULTS.md, between
 // <!-- bench:NAME --> and <!-- /bench:NAME -->; running it replaces only that section.
+#include <ctime>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -22,6 +23,16 @@ inline std::string machine_description() {
   utsname u{};
   uname(&u);
   return model + " (" + std::to_string(cores) + " logical cores), " + u.sysname + " " + u.release;
+}
+
+// "2026-12-16 16:30 UTC": when a section was measured.
+inline std::string utc_stamp() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M UTC", &tm);
+  return buf;
 }
 
 inline void update_results_section(const std::string& path, const std::string& name, const std::string& body) {
