@@ -193,6 +193,15 @@ inline const char* cheb_op_name(int64_t Fin, int64_t Fout, bool theta_first) {
   return name.c_str();
 }
 
+// [Theta_0 | .. | Theta_(K-1)] ([Fin, K*Fout]) from theta's K stacked blocks ([K*Fin, Fout]): x times
+// it is U, all K slots at once; dU times its transpose is dx.
+template <typename T, typename M>
+ag::RowMatrix<T> theta_side_by_side(const M& th, int64_t K, int64_t Fin, int64_t Fout) {
+  ag::RowMatrix<T> cat(Fin, K * Fout);
+  for (int64_t k = 0; k < K; ++k) cat.middleCols(k * Fout, Fout) = th.middleRows(k * Fin, Fin);
+  return cat;
+}
+
 // The node's inputs: x, theta and, when there is one, the bias.
 template <typename T>
 std::vector<Var<T>> cheb_inputs(const Var<T>& x, const Var<T>& theta, const Var<T>& bias, BiasKind kind) {
@@ -261,8 +270,7 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
     // times (per slot, 256 -> 128 ran at 159 GFLOP/s instead of 174, 64 -> 3 at 25 instead of 61).
     // A group of G meshes at a time goes through GEMM, recurrence and output pass while its U is in
     // cache (cheb_group).
-    ag::RowMatrix<T> cat(Fin, KF);
-    for (int64_t k = 0; k < K; ++k) cat.middleCols(k * Fout, Fout) = th.middleRows(k * Fin, Fin);
+    const ag::RowMatrix<T> cat = theta_side_by_side<T>(th, K, Fin, Fout);
     auto u = ag::Tensor<T>::uninit({G, V, KF});
     for (int64_t b0 = 0; b0 < B; b0 += G) {
       const int64_t nb = std::min(G, B - b0);
@@ -280,12 +288,9 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
     ag::Tensor<T>* gth = gin[1];
     ag::Tensor<T>* gx = gin[0];
     if (!gx && !gth) return;
-    auto th = theta.value().mat();
-    ag::RowMatrix<T> W;  // dx += sum_k dU_k Theta_k^T = DU W, W's block k = Theta_k^T
-    if (gx) {
-      W.resize(KF, Fin);
-      for (int64_t k = 0; k < K; ++k) W.middleRows(k * Fout, Fout) = th.middleRows(k * Fin, Fin).transpose();
-    }
+    // dx += sum_k dU_k Theta_k^T = DU W, W = [Theta_0 | .. | Theta_(K-1)]^T (row-major, as BLAS takes it)
+    ag::RowMatrix<T> W;
+    if (gx) W = theta_side_by_side<T>(theta.value().mat(), K, Fin, Fout).transpose();
     // dU_k = T_k(L~)^T dY, interleaved [B][V][K][Fout] (dU_0 = dY copied in): dTheta and dx are then
     // one GEMM each over all K slots. Per slot, X^T was packed and streamed K times, and dTheta
     // ran at 163 instead of 220 GFLOP/s (128 -> 128, 150 544 rows). dx is formed a group of meshes

@@ -26,6 +26,39 @@ struct Run {
   Tensor<float> y, gx, gtheta, gbias;
 };
 
+struct Sizes {
+  int64_t Fin, Fout;
+};
+
+// Random x [B, V, Fin], theta [K*Fin, Fout] and a bias of `kind`'s shape (drawn for None too).
+struct Inputs {
+  Tensor<float> x, th, b;
+};
+Inputs random_inputs(int64_t B, int64_t V, int64_t K, Sizes sz, nn::BiasKind kind, uint64_t seed) {
+  ag::Rng rng(seed);
+  Inputs in{ag::randn<float>({B, V, sz.Fin}, rng), ag::randn<float>({K * sz.Fin, sz.Fout}, rng), Tensor<float>()};
+  in.b = ag::randn<float>(kind == nn::BiasKind::PerVertex ? ag::Shape{V, 1} : ag::Shape{sz.Fout}, rng);
+  return in;
+}
+
+// The gradient check of a fused-LeakyReLU cheb_conv (double, K = 3) on random inputs, the bias an
+// input when `kind` has one.
+auto fused_gradcheck(const std::shared_ptr<const nn::ChebGraph<double>>& g, int64_t B, Sizes sz, nn::BiasKind kind,
+                     nn::ChebOrder order, double slope, uint64_t seed) {
+  const int64_t V = g->vertices(), K = 3;
+  ag::Rng rng(seed);
+  std::vector<Tensor<double>> inputs{ag::randn<double>({B, V, sz.Fin}, rng),
+                                     ag::randn<double>({K * sz.Fin, sz.Fout}, rng)};
+  if (kind == nn::BiasKind::PerChannel) inputs.push_back(ag::randn<double>({sz.Fout}, rng));
+  if (kind == nn::BiasKind::PerVertex) inputs.push_back(ag::randn<double>({V, 1}, rng));
+  return ag::gradcheck(
+      [&](const std::vector<Var<double>>& in) {
+        return test::weighted_sum(
+            nn::cheb_conv(g, in[0], in[1], in.size() > 2 ? in[2] : Var<double>(), kind, order, &slope), 5);
+      },
+      inputs);
+}
+
 // y = act(cheb_conv(x)), loss = weighted sum of y; the values and every input's gradient.
 Run run(const std::shared_ptr<const nn::ChebGraph<float>>& g, const Tensor<float>& x0, const Tensor<float>& th0,
         const Tensor<float>& b0, nn::BiasKind kind, nn::ChebOrder order, bool fused) {
@@ -46,7 +79,6 @@ TEST_CASE("cheb_conv: a fused LeakyReLU gives the bits of leaky_relu(cheb_conv) 
   // 301 vertices and 64 channels at batch 3: the threaded output pass and several bias blocks run.
   auto g = std::make_shared<const nn::ChebGraph<float>>(test::small_mesh_graph(301, 200, 13).cast<float>());
   const int64_t V = g->vertices(), B = 3, K = 3;
-  struct Sizes { int64_t Fin, Fout; };
   for (Sizes sz : {Sizes{8, 64}, Sizes{64, 64}, Sizes{64, 9}})
     for (nn::ChebOrder order : {nn::ChebOrder::ExpandFirst, nn::ChebOrder::ThetaFirst})
       for (nn::BiasKind kind : {nn::BiasKind::PerChannel, nn::BiasKind::PerVertex, nn::BiasKind::None}) {
@@ -54,10 +86,9 @@ TEST_CASE("cheb_conv: a fused LeakyReLU gives the bits of leaky_relu(cheb_conv) 
         CAPTURE(sz.Fout);
         CAPTURE(int(order));
         CAPTURE(int(kind));
-        ag::Rng rng(uint64_t(100 * sz.Fin + 10 * sz.Fout + int(kind)));
-        const Tensor<float> x = ag::randn<float>({B, V, sz.Fin}, rng), th = ag::randn<float>({K * sz.Fin, sz.Fout}, rng);
-        const Tensor<float> b = ag::randn<float>(kind == nn::BiasKind::PerVertex ? ag::Shape{V, 1} : ag::Shape{sz.Fout}, rng);
-        const Run plain = run(g, x, th, b, kind, order, false), fused = run(g, x, th, b, kind, order, true);
+        const Inputs in = random_inputs(B, V, K, sz, kind, uint64_t(100 * sz.Fin + 10 * sz.Fout + int(kind)));
+        const Run plain = run(g, in.x, in.th, in.b, kind, order, false);
+        const Run fused = run(g, in.x, in.th, in.b, kind, order, true);
         CHECK(same_bits(plain.y, fused.y));
         CHECK(same_bits(plain.gx, fused.gx));
         CHECK(same_bits(plain.gtheta, fused.gtheta));
@@ -67,22 +98,12 @@ TEST_CASE("cheb_conv: a fused LeakyReLU gives the bits of leaky_relu(cheb_conv) 
 
 TEST_CASE("cheb_conv: a fused LeakyReLU passes the gradient check in double, and a negative slope is refused") {
   auto g = std::make_shared<const nn::ChebGraph<double>>(test::small_mesh_graph(11, 6, 17));
-  const int64_t V = g->vertices(), B = 2, K = 3, Fin = 3, Fout = 4;
-  const double slope = 0.1;
+  const int64_t V = g->vertices(), K = 3, Fin = 3, Fout = 4;
   for (nn::ChebOrder order : {nn::ChebOrder::ExpandFirst, nn::ChebOrder::ThetaFirst})
     for (nn::BiasKind kind : {nn::BiasKind::PerChannel, nn::BiasKind::PerVertex, nn::BiasKind::None}) {
       CAPTURE(int(order));
       CAPTURE(int(kind));
-      ag::Rng rng(uint64_t(7 + int(kind)));
-      std::vector<Tensor<double>> inputs{ag::randn<double>({B, V, Fin}, rng), ag::randn<double>({K * Fin, Fout}, rng)};
-      if (kind == nn::BiasKind::PerChannel) inputs.push_back(ag::randn<double>({Fout}, rng));
-      if (kind == nn::BiasKind::PerVertex) inputs.push_back(ag::randn<double>({V, 1}, rng));
-      auto r = ag::gradcheck(
-          [&](const std::vector<Var<double>>& in) {
-            return test::weighted_sum(
-                nn::cheb_conv(g, in[0], in[1], in.size() > 2 ? in[2] : Var<double>(), kind, order, &slope), 5);
-          },
-          inputs);
+      const auto r = fused_gradcheck(g, 2, Sizes{Fin, Fout}, kind, order, 0.1, uint64_t(7 + int(kind)));
       INFO(r.str());
       CHECK(r.max_rel_error <= 1e-6);
     }
@@ -110,7 +131,6 @@ bool agrees(const Tensor<float>& a, const Tensor<float>& b) {
 TEST_CASE("cheb_conv: theta first, a group of meshes at a time, agrees with the whole batch at once") {
   auto g = std::make_shared<const nn::ChebGraph<float>>(test::small_mesh_graph(301, 200, 13).cast<float>());
   const int64_t V = g->vertices(), B = 5, K = 3;
-  struct Sizes { int64_t Fin, Fout; };
   for (Sizes sz : {Sizes{64, 64}, Sizes{64, 9}, Sizes{16, 3}})
     for (nn::BiasKind kind : {nn::BiasKind::PerChannel, nn::BiasKind::PerVertex, nn::BiasKind::None})
       for (bool fused : {false, true}) {
@@ -118,19 +138,17 @@ TEST_CASE("cheb_conv: theta first, a group of meshes at a time, agrees with the 
         CAPTURE(sz.Fout);
         CAPTURE(int(kind));
         CAPTURE(fused);
-        ag::Rng rng(uint64_t(300 * sz.Fin + 10 * sz.Fout + int(kind)));
-        const Tensor<float> x = ag::randn<float>({B, V, sz.Fin}, rng), th = ag::randn<float>({K * sz.Fin, sz.Fout}, rng);
-        const Tensor<float> b = ag::randn<float>(kind == nn::BiasKind::PerVertex ? ag::Shape{V, 1} : ag::Shape{sz.Fout}, rng);
+        const Inputs in = random_inputs(B, V, K, sz, kind, uint64_t(300 * sz.Fin + 10 * sz.Fout + int(kind)));
         const int64_t mesh_bytes = V * K * sz.Fout * int64_t(sizeof(float));
         nn::detail::set_cheb_group_bytes(B * mesh_bytes);
         REQUIRE(nn::cheb_group(B, V, K * sz.Fout, sizeof(float)) == B);
-        const Run whole = run(g, x, th, b, kind, nn::ChebOrder::ThetaFirst, fused);
+        const Run whole = run(g, in.x, in.th, in.b, kind, nn::ChebOrder::ThetaFirst, fused);
         for (int64_t meshes : {1, 2}) {
           CAPTURE(meshes);
           nn::detail::set_cheb_group_bytes(meshes * mesh_bytes);
           REQUIRE(nn::cheb_group(B, V, K * sz.Fout, sizeof(float)) == meshes);  // groups of 2, 2, 1 for meshes = 2
-          const Run grouped = run(g, x, th, b, kind, nn::ChebOrder::ThetaFirst, fused);
-          const Run again = run(g, x, th, b, kind, nn::ChebOrder::ThetaFirst, fused);
+          const Run grouped = run(g, in.x, in.th, in.b, kind, nn::ChebOrder::ThetaFirst, fused);
+          const Run again = run(g, in.x, in.th, in.b, kind, nn::ChebOrder::ThetaFirst, fused);
           nn::detail::set_cheb_group_bytes(0);
           CHECK(agrees(grouped.y, whole.y));
           CHECK(agrees(grouped.gx, whole.gx));
@@ -148,20 +166,10 @@ TEST_CASE("cheb_conv: theta first a mesh at a time passes the gradient check in 
   const int64_t V = g->vertices(), B = 3, K = 3, Fin = 4, Fout = 3;
   nn::detail::set_cheb_group_bytes(1);
   REQUIRE(nn::cheb_group(B, V, K * Fout, sizeof(double)) == 1);
-  const double slope = 0.1;
   for (nn::BiasKind kind : {nn::BiasKind::PerChannel, nn::BiasKind::PerVertex, nn::BiasKind::None}) {
     CAPTURE(int(kind));
-    ag::Rng rng(uint64_t(17 + int(kind)));
-    std::vector<Tensor<double>> inputs{ag::randn<double>({B, V, Fin}, rng), ag::randn<double>({K * Fin, Fout}, rng)};
-    if (kind == nn::BiasKind::PerChannel) inputs.push_back(ag::randn<double>({Fout}, rng));
-    if (kind == nn::BiasKind::PerVertex) inputs.push_back(ag::randn<double>({V, 1}, rng));
-    auto r = ag::gradcheck(
-        [&](const std::vector<Var<double>>& in) {
-          return test::weighted_sum(nn::cheb_conv(g, in[0], in[1], in.size() > 2 ? in[2] : Var<double>(), kind,
-                                                  nn::ChebOrder::ThetaFirst, &slope),
-                                    5);
-        },
-        inputs);
+    const auto r =
+        fused_gradcheck(g, B, Sizes{Fin, Fout}, kind, nn::ChebOrder::ThetaFirst, 0.1, uint64_t(17 + int(kind)));
     INFO(r.str());
     CHECK(r.max_rel_error <= 1e-6);
   }
