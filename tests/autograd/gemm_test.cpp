@@ -111,3 +111,30 @@ TEST_CASE("gemm: strided and transposed views, column-major destinations and dou
   }
   omp_set_num_threads(saved);
 }
+
+TEST_CASE("gemm: overwriting ignores what the destination held, NaN included, and touches nothing around it") {
+  // Tensor buffers come back from the block cache holding old values (autograd/block_cache.hpp);
+  // an overwriting product must not add to them, whichever way it clears them (gemm.hpp clears the
+  // destination itself and asks BLAS to accumulate).
+  const float nan = std::nanf("");
+  const Mat a = random_mat(600, 70, 11), b = random_mat(70, 64, 12);  // 2.7 M multiply-adds: split
+  const Eigen::MatrixXd ref = a.cast<double>() * b.cast<double>();
+  const int saved = omp_get_max_threads();
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    Mat wide = Mat::Constant(600, 3 * 64, nan);
+    wide.leftCols(64).setConstant(7.0f);
+    wide.rightCols(64).setConstant(-7.0f);
+    gemm(wide.middleCols(64, 64), a, b, false);  // rows 3 * 64 apart
+    CHECK(rel_diff(wide.middleCols(64, 64), ref) < 1e-5);
+    CHECK((wide.leftCols(64).array() == 7.0f).all());
+    CHECK((wide.rightCols(64).array() == -7.0f).all());
+    Eigen::MatrixXf cm = Eigen::MatrixXf::Constant(600, 64, nan);  // column-major, contiguous
+    gemm(cm, a, b, false);
+    CHECK((cm.cast<double>() - ref).cwiseAbs().maxCoeff() < 1e-4);
+    Mat flat = Mat::Constant(600, 64, nan);
+    gemm(flat, a, b, false);
+    CHECK(rel_diff(flat, ref) < 1e-5);
+  }
+  omp_set_num_threads(saved);
+}
