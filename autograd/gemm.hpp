@@ -63,19 +63,6 @@ bool blas_layout_ok(const X& x) {
   return x.innerStride() == 1 && x.outerStride() >= std::max<int64_t>(1, inner);
 }
 
-// dst = 0, in its storage order (rows or columns outerStride() apart).
-template <typename D>
-void zero_fill(D& dst) {
-  using T = typename std::decay_t<D>::Scalar;
-  const int64_t inner = row_major<D>() ? dst.cols() : dst.rows(), outer = row_major<D>() ? dst.rows() : dst.cols();
-  T* p = dst.data();
-  if (dst.outerStride() == inner) {
-    std::fill_n(p, inner * outer, T(0));
-  } else {
-    for (int64_t o = 0; o < outer; ++o) std::fill_n(p + o * dst.outerStride(), inner, T(0));
-  }
-}
-
 // dst (+)= a * b by ?gemm when all three qualify (returns false otherwise). The call is in dst's
 // storage order; an operand stored the other way is passed transposed.
 template <typename D, typename A, typename B>
@@ -93,7 +80,7 @@ bool blas_gemm(D& dst, const A& a, const B& b, bool accumulate) {
     // beta = 0 would have OpenBLAS clear dst in a pass of its own (sgemm_beta), which on Zen 3 ran
     // at a fraction of a plain fill's speed: ChebConv's 2000 x 64 x 192 product took 5.4 ms per 16
     // meshes that way, 4.7 ms with dst zeroed here and beta = 1. 0 + x is x, so the bits are BLAS's.
-    if (!accumulate) zero_fill(dst);
+    if (!accumulate) dst.setZero();
     const T beta = T(1);
     if constexpr (std::is_same_v<T, float>)
       cblas_sgemm(order, ta, tb, m, n, k, 1.0f, a.data(), int(a.outerStride()), b.data(), int(b.outerStride()), beta,

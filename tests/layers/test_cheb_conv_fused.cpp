@@ -31,13 +31,15 @@ struct Sizes {
 };
 
 // Random x [B, V, Fin], theta [K*Fin, Fout] and a bias of `kind`'s shape (drawn for None too).
+template <typename T>
 struct Inputs {
-  Tensor<float> x, th, b;
+  Tensor<T> x, th, b;
 };
-Inputs random_inputs(int64_t B, int64_t V, int64_t K, Sizes sz, nn::BiasKind kind, uint64_t seed) {
+template <typename T>
+Inputs<T> random_inputs(int64_t B, int64_t V, int64_t K, Sizes sz, nn::BiasKind kind, uint64_t seed) {
   ag::Rng rng(seed);
-  Inputs in{ag::randn<float>({B, V, sz.Fin}, rng), ag::randn<float>({K * sz.Fin, sz.Fout}, rng), Tensor<float>()};
-  in.b = ag::randn<float>(kind == nn::BiasKind::PerVertex ? ag::Shape{V, 1} : ag::Shape{sz.Fout}, rng);
+  Inputs<T> in{ag::randn<T>({B, V, sz.Fin}, rng), ag::randn<T>({K * sz.Fin, sz.Fout}, rng), Tensor<T>()};
+  in.b = ag::randn<T>(kind == nn::BiasKind::PerVertex ? ag::Shape{V, 1} : ag::Shape{sz.Fout}, rng);
   return in;
 }
 
@@ -45,12 +47,9 @@ Inputs random_inputs(int64_t B, int64_t V, int64_t K, Sizes sz, nn::BiasKind kin
 // input when `kind` has one.
 auto fused_gradcheck(const std::shared_ptr<const nn::ChebGraph<double>>& g, int64_t B, Sizes sz, nn::BiasKind kind,
                      nn::ChebOrder order, double slope, uint64_t seed) {
-  const int64_t V = g->vertices(), K = 3;
-  ag::Rng rng(seed);
-  std::vector<Tensor<double>> inputs{ag::randn<double>({B, V, sz.Fin}, rng),
-                                     ag::randn<double>({K * sz.Fin, sz.Fout}, rng)};
-  if (kind == nn::BiasKind::PerChannel) inputs.push_back(ag::randn<double>({sz.Fout}, rng));
-  if (kind == nn::BiasKind::PerVertex) inputs.push_back(ag::randn<double>({V, 1}, rng));
+  const Inputs<double> draw = random_inputs<double>(B, g->vertices(), 3, sz, kind, seed);
+  std::vector<Tensor<double>> inputs{draw.x, draw.th};
+  if (kind != nn::BiasKind::None) inputs.push_back(draw.b);
   return ag::gradcheck(
       [&](const std::vector<Var<double>>& in) {
         return test::weighted_sum(
@@ -86,7 +85,8 @@ TEST_CASE("cheb_conv: a fused LeakyReLU gives the bits of leaky_relu(cheb_conv) 
         CAPTURE(sz.Fout);
         CAPTURE(int(order));
         CAPTURE(int(kind));
-        const Inputs in = random_inputs(B, V, K, sz, kind, uint64_t(100 * sz.Fin + 10 * sz.Fout + int(kind)));
+        const Inputs<float> in =
+            random_inputs<float>(B, V, K, sz, kind, uint64_t(100 * sz.Fin + 10 * sz.Fout + int(kind)));
         const Run plain = run(g, in.x, in.th, in.b, kind, order, false);
         const Run fused = run(g, in.x, in.th, in.b, kind, order, true);
         CHECK(same_bits(plain.y, fused.y));
@@ -138,7 +138,8 @@ TEST_CASE("cheb_conv: theta first, a group of meshes at a time, agrees with the 
         CAPTURE(sz.Fout);
         CAPTURE(int(kind));
         CAPTURE(fused);
-        const Inputs in = random_inputs(B, V, K, sz, kind, uint64_t(300 * sz.Fin + 10 * sz.Fout + int(kind)));
+        const Inputs<float> in =
+            random_inputs<float>(B, V, K, sz, kind, uint64_t(300 * sz.Fin + 10 * sz.Fout + int(kind)));
         const int64_t mesh_bytes = V * K * sz.Fout * int64_t(sizeof(float));
         nn::detail::set_cheb_group_bytes(B * mesh_bytes);
         REQUIRE(nn::cheb_group(B, V, K * sz.Fout, sizeof(float)) == B);
