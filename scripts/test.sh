@@ -14,7 +14,10 @@ ctest_args=()
 targets=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    --sanitize) build=build-sanitize; cmake_args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DMESHGRAD_SANITIZE=ON) ;;
+    # -O1 -g1 (line tables, enough for the reports' stack traces): -O2 -g took 6 min 49 s to build
+    # CI's sanitizer subset, this 3 min 43 s (docs/reliability.md).
+    --sanitize) build=build-sanitize
+      cmake_args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" -DMESHGRAD_SANITIZE=ON) ;;
     -R|-E|-L) ctest_args+=("$1" "$2"); shift ;;
     --targets) IFS=, read -r -a targets <<<"$2"; shift ;;
     -h|--help) sed -n '2,7p' "$0"; exit 0 ;;
