@@ -9,10 +9,14 @@
 //     Bytes: 5 slot passes forward (read T0, write T1; read T1, T0, write T2) + 8 backward
 //     (G1 += 2 L^T G2: read G2, read/write G1; G0 -= G2: read/write G0; G0 += L^T G1: read G1,
 //     read/write G0), a slot = V*B*F floats, neighbour gathers counted once; + the CSR per step.
+//   - the same theta-first kernels with banded operators (row v's non-zeros within h rows of v,
+//     h = 0, 1, 3, 6): what the slot passes alone cost (h = 0) and how the time grows with the
+//     non-zeros a row when every gather hits L1.
 // Writes the "roofline" section of bench/RESULTS.md.
 //   build-bench/bench/bench_roofline [--reps N] [--no-write]
 #include <omp.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -169,24 +173,41 @@ int main(int argc, char** argv) {
   md += "\nWhen the working set fits in L2/L3 (B = 1) the kernels can exceed the DRAM triad; the fraction is then "
         "a cache effect, not a DRAM figure.\n";
 
-  // The same kernels and buffers with a diagonal operator (one non-zero per row, so no neighbour
-  // gathers): what the passes over the slots alone cost. The gap to the rows above is the price
-  // of the gathers, which do not overlap the streaming (bench/README.md).
-  Csr<float> D;
-  D.rows = D.cols = V;
-  for (int64_t v = 0; v <= V; ++v) D.row_ptr.push_back(v);
-  D.col.resize(size_t(V));
-  for (int64_t v = 0; v < V; ++v) D.col[size_t(v)] = int32_t(v);
-  D.val.assign(size_t(V), 0.5f);
-  const nn::ChebGraph<float> diag(std::move(D));
-  md += "\nThe same theta-first kernels and buffers with a diagonal operator instead (no neighbour gathers, the same "
-        "slot passes):\n\n| F | B | fwd+bwd ms | effective GB/s | fraction of the 2-thread triad |\n"
-        "|---|---|---|---|---|\n";
-  for (int64_t F : {64, 128}) {
-    const bench::SparseTiming t = bench::time_sparse(diag, 16, F, true, reps);
-    std::printf("cheb F %lld B 16 theta first, diagonal operator: %.3f ms, %.1f GB/s (%.0f %% of triad)\n",
-                (long long)F, 1e3 * t.seconds, t.gbs(), 100.0 * t.gbs() / triad[2]);
-    md += fmt("| %g | 16 | %.3f | %.1f | %.0f %% |\n", double(F), 1e3 * t.seconds, t.gbs(), 100.0 * t.gbs() / triad[2]);
+  // The same kernels and buffers with a banded operator: row v's non-zeros are the rows within
+  // `half` of it, so every gather is an L1 hit. half = 0 is the diagonal (no gathers at all: what
+  // the slot passes alone cost); half = 3 has the ICT graph's 7 non-zeros a row. If the band ran
+  // much faster than the ICT graph, the vertex order (gather locality) would be what bounds the
+  // kernels; the time growing with the non-zeros instead says the gathers' arithmetic is, as it
+  // does not overlap the streaming (bench/README.md).
+  auto banded = [V](int64_t half) {
+    Csr<float> D;
+    D.rows = D.cols = V;
+    D.row_ptr.push_back(0);
+    for (int64_t v = 0; v < V; ++v) {
+      for (int64_t j = std::max<int64_t>(0, v - half); j <= std::min<int64_t>(V - 1, v + half); ++j) {
+        D.col.push_back(int32_t(j));
+        D.val.push_back(0.5f / float(2 * half + 1));
+      }
+      D.row_ptr.push_back(int64_t(D.col.size()));
+    }
+    return nn::ChebGraph<float>(std::move(D));
+  };
+  md += "\nThe same theta-first kernels and buffers (B = 16) with a banded operator instead: row v's non-zeros are "
+        "the rows v - h .. v + h, so every neighbour gather hits L1; h = 0 is the diagonal (no gathers, only the "
+        "slot passes), h = 3 has the ICT graph's 7 non-zeros a row:\n\n"
+        "| operator | non-zeros a row | F | fwd+bwd ms | effective GB/s | fraction of the 2-thread triad |\n"
+        "|---|---|---|---|---|---|\n";
+  for (int64_t half : {0, 1, 3, 6}) {
+    const nn::ChebGraph<float> band = banded(half);
+    for (int64_t F : {64, 128}) {
+      if (half != 0 && F != 128) continue;
+      const bench::SparseTiming t = bench::time_sparse(band, 16, F, true, reps);
+      const std::string what = half == 0 ? "diagonal" : "band h = " + std::to_string(half);
+      std::printf("cheb F %lld B 16 theta first, %s: %.3f ms, %.1f GB/s (%.0f %% of triad)\n", (long long)F,
+                  what.c_str(), 1e3 * t.seconds, t.gbs(), 100.0 * t.gbs() / triad[2]);
+      md += "| " + what + fmt(" | %g | %g | %.3f | %.1f | %.0f %% |\n", double(2 * half + 1), double(F), 1e3 * t.seconds,
+                              t.gbs(), 100.0 * t.gbs() / triad[2]);
+    }
   }
   if (write) bench::update_results_section(std::string(MESHGRAD_SOURCE_DIR) + "/bench/RESULTS.md", "roofline", md);
   return 0;
