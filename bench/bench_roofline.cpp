@@ -197,17 +197,16 @@ int main(int argc, char** argv) {
         "slot passes), h = 3 has the ICT graph's 7 non-zeros a row:\n\n"
         "| operator | non-zeros a row | F | fwd+bwd ms | effective GB/s | fraction of the 2-thread triad |\n"
         "|---|---|---|---|---|---|\n";
-  for (int64_t half : {0, 1, 3, 6}) {
-    const nn::ChebGraph<float> band = banded(half);
-    for (int64_t F : {64, 128}) {
-      if (half != 0 && F != 128) continue;
-      const bench::SparseTiming t = bench::time_sparse(band, 16, F, true, reps);
-      const std::string what = half == 0 ? "diagonal" : "band h = " + std::to_string(half);
-      std::printf("cheb F %lld B 16 theta first, %s: %.3f ms, %.1f GB/s (%.0f %% of triad)\n", (long long)F,
-                  what.c_str(), 1e3 * t.seconds, t.gbs(), 100.0 * t.gbs() / triad[2]);
-      md += "| " + what + fmt(" | %g | %g | %.3f | %.1f | %.0f %% |\n", double(2 * half + 1), double(F), 1e3 * t.seconds,
-                              t.gbs(), 100.0 * t.gbs() / triad[2]);
-    }
+  struct BandCase {
+    int64_t half, F;
+  };
+  for (const BandCase c : {BandCase{0, 64}, BandCase{0, 128}, BandCase{1, 128}, BandCase{3, 128}, BandCase{6, 128}}) {
+    const bench::SparseTiming t = bench::time_sparse(banded(c.half), 16, c.F, true, reps);
+    const std::string what = c.half == 0 ? "diagonal" : "band h = " + std::to_string(c.half);
+    std::printf("cheb F %lld B 16 theta first, %s: %.3f ms, %.1f GB/s (%.0f %% of triad)\n", (long long)c.F,
+                what.c_str(), 1e3 * t.seconds, t.gbs(), 100.0 * t.gbs() / triad[2]);
+    md += "| " + what + fmt(" | %g | %g | %.3f | %.1f | %.0f %% |\n", double(2 * c.half + 1), double(c.F),
+                            1e3 * t.seconds, t.gbs(), 100.0 * t.gbs() / triad[2]);
   }
   if (write) bench::update_results_section(std::string(MESHGRAD_SOURCE_DIR) + "/bench/RESULTS.md", "roofline", md);
   return 0;
