@@ -35,13 +35,14 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # GCC 12 reports false "may be used uninitialized" inside Eigen's AVX-512 kernels.
   add_compile_options(-Wno-maybe-uninitialized)
 endif()
-# Checkpoints record the revision they were trained at.
-execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                OUTPUT_VARIABLE MESHGRAD_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT MESHGRAD_GIT_REVISION)
-  set(MESHGRAD_GIT_REVISION unknown)
-endif()
-add_compile_definitions(MESHGRAD_GIT_REVISION="${MESHGRAD_GIT_REVISION}")
+# Checkpoints record the revision they were trained at: one generated source (layers/build_revision.hpp),
+# rewritten at each build when HEAD has moved. (As a compile definition on every file, each commit
+# recompiled the whole tree after the next configure, and the revision went stale without one.)
+set(MESHGRAD_REVISION_CPP ${PROJECT_BINARY_DIR}/generated/build_revision.cpp)
+set(MESHGRAD_WRITE_REVISION ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${MESHGRAD_REVISION_CPP}
+    -P ${PROJECT_SOURCE_DIR}/cmake/WriteRevision.cmake)
+execute_process(COMMAND ${MESHGRAD_WRITE_REVISION})
+add_custom_target(meshgrad_revision COMMAND ${MESHGRAD_WRITE_REVISION} BYPRODUCTS ${MESHGRAD_REVISION_CPP} VERBATIM)
 if(MESHGRAD_NATIVE)
   add_compile_options(-march=native)
 endif()

@@ -12,11 +12,8 @@
 #include <nlohmann/json.hpp>
 
 #include "layers/adam.hpp"
+#include "layers/build_revision.hpp"
 #include "layers/safetensors.hpp"
-
-#ifndef MESHGRAD_GIT_REVISION
-#define MESHGRAD_GIT_REVISION "unknown"
-#endif
 
 namespace mg::nn {
 
@@ -26,7 +23,7 @@ struct CheckpointMeta {
   nlohmann::json config = nlohmann::json::object();
   int64_t step = 0, epoch = 0;
   uint64_t seed = 0;
-  std::string git_revision = MESHGRAD_GIT_REVISION;  // on save: this build's; on load: the file's
+  std::string git_revision = build_revision();  // on save: this build's; on load: the file's
 };
 
 template <typename T>

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "autograd/error.hpp"
+#include "layers/build_revision.hpp"
 #include "models/cli/args.hpp"
 
 namespace {
@@ -32,7 +33,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (name == "--version") {
-    std::printf("meshgrad %s (%s)\n", MESHGRAD_VERSION, MESHGRAD_GIT_REVISION);
+    std::printf("meshgrad %s (%s)\n", MESHGRAD_VERSION, mg::build_revision());
     return 0;
   }
   for (auto* c : mg::cli::commands()) {

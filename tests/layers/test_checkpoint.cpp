@@ -72,7 +72,10 @@ TEST_CASE("checkpoint: round trip is bit-identical for parameters and Adam state
   CHECK(got.step == 1234);
   CHECK(got.epoch == 7);
   CHECK(got.seed == 42);
-  CHECK(got.git_revision == MESHGRAD_GIT_REVISION);
+  CHECK(got.git_revision == mg::build_revision());
+  // The build's revision: 12 hex digits from git, or "unknown" outside a checkout (never empty).
+  const std::string rev = mg::build_revision();
+  CHECK((rev == "unknown" || (rev.size() == 12 && rev.find_first_not_of("0123456789abcdef") == std::string::npos)));
   REQUIRE(extra2.count("norm.min") == 1);
   CHECK(extra2["norm.min"][2] == -1.5f);
 
