@@ -3,7 +3,7 @@
 //     as STREAM reports; bytes = 3 arrays, no write-allocate counted)
 //   - FP32 GEMM rate of ag::gemm (OpenBLAS in the default build; Eigen's own for reference): 2048^3
 //     and the ChebConv 128 -> 128 shape (V x 384 · 384 x 128, V = 9409),
-//     plus the strided per-mesh GEMM exactly as layers/cheb_conv.hpp issues it (B = 16)
+//     plus the three GEMMs of a theta-first ChebConv 128 -> 128 and 64 -> 64 as the layer issues them (B = 16)
 //   - our sparse Chebyshev kernels (one K = 3 layer, both evaluation orders) on the ICT face graph:
 //     effective bandwidth = bytes they must move / time, as a fraction of the 2-thread triad.
 //     Bytes: 5 slot passes forward (read T0, write T1; read T1, T0, write T2) + 8 backward
@@ -72,17 +72,23 @@ double gemm_gflops(int threads, int reps, int64_t m, int64_t k, int64_t n, bool 
   return 2.0 * double(m * k * n) / bench::median(t) / 1e9;
 }
 
-// The ChebConv forward GEMMs as cheb_conv issues them: per mesh b, Tcat_b (V x KF, outer stride
-// B*KF) times theta [KF, Fout].
-double cheb_gemm_gflops(int reps, int64_t V, int64_t B, int64_t KF, int64_t Fout) {
-  Mat tcat = Mat::Random(V, B * KF), th = Mat::Random(KF, Fout), Y(B * V, Fout);
+// Median GFLOP/s of the three products of one theta-first ChebConv Fin -> Fout (K = 3) forward +
+// backward, as layers/cheb_conv_nodes.hpp issues them: U = x [Theta_0|Theta_1|Theta_2] and
+// dx += dU W a group of meshes at a time (cheb_group), dTheta = x^T dU over the whole batch.
+double theta_first_gemm_gflops(int reps, int64_t V, int64_t B, int64_t Fin, int64_t Fout) {
+  using CMap = Eigen::Map<const Mat>;
+  const int64_t KF = 3 * Fout, R = B * V, G = nn::cheb_group(B, V, KF, sizeof(float));
+  Mat X = Mat::Random(R, Fin), DU = Mat::Random(R, KF), cat = Mat::Random(Fin, KF), W = Mat::Random(KF, Fin);
+  Mat U(G * V, KF), dX = Mat::Zero(R, Fin), dT(Fin, KF);
   auto t = bench::time_runs(1, reps, [&] {
-    for (int64_t b = 0; b < B; ++b) {
-      nn::detail::ConstStridedMap<float> Tb(tcat.data() + b * KF, V, KF, Eigen::OuterStride<>(B * KF));
-      ag::gemm(Y.middleRows(b * V, V), Tb, th, false);
+    for (int64_t b0 = 0; b0 < B; b0 += G) {
+      const int64_t rows = std::min(G, B - b0) * V;
+      ag::gemm(U.topRows(rows), CMap(X.data() + b0 * V * Fin, rows, Fin), cat, false);
+      ag::gemm(dX.middleRows(b0 * V, rows), CMap(DU.data() + b0 * V * KF, rows, KF), W, true);
     }
+    ag::gemm(dT, X.transpose(), DU, false);
   });
-  return 2.0 * double(B * V * KF * Fout) / bench::median(t) / 1e9;
+  return 3 * 2.0 * double(R * Fin * KF) / bench::median(t) / 1e9;
 }
 
 std::string fmt(const char* f, double a, double b = 0, double c = 0, double d = 0, double e = 0) {
@@ -136,8 +142,13 @@ int main(int argc, char** argv) {
                   gemm[g][th]);
     }
   omp_set_num_threads(2);
-  const double strided16 = cheb_gemm_gflops(reps, 9409, 16, 384, 128);
-  std::printf("cheb_conv strided GEMMs B = 16, 128->128, 2 threads: %.1f GFLOP/s\n", strided16);
+  const int64_t layer_shapes[][2] = {{128, 128}, {64, 64}};
+  double layer_gemm[2];
+  for (int l = 0; l < 2; ++l) {
+    layer_gemm[l] = theta_first_gemm_gflops(reps, 9409, 16, layer_shapes[l][0], layer_shapes[l][1]);
+    std::printf("ChebConv %lld->%lld theta first, its 3 GEMMs, V = 9409, B = 16, 2 threads: %.1f GFLOP/s\n",
+                (long long)layer_shapes[l][0], (long long)layer_shapes[l][1], layer_gemm[l]);
+  }
 
   mesh::Mesh m = mesh::read_mesh(std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face/neutral.obj");
   Csr<double> L = mesh::normalized_laplacian(mesh::adjacency(int(m.V.rows()), m.F));
@@ -153,8 +164,10 @@ int main(int argc, char** argv) {
   for (int k = 0; k < 3; ++k)
     md += std::string("| ") + (gemms[k].eigen ? "FP32 GEMM, Eigen 3.4's own product and threads " : ours) +
           gemms[k].what + fmt(" | %.1f GFLOP/s | %.1f GFLOP/s |\n", gemm[k][1], gemm[k][2]);
-  md += fmt("| cheb_conv's strided per-mesh GEMMs, B = 16, 128->128 | | %.1f GFLOP/s (%.0f %% of GEMM 2048^3) |\n",
-            strided16, 100.0 * strided16 / gemm[0][2]);
+  for (int l = 0; l < 2; ++l)
+    md += fmt("| ChebConv %g -> %g (theta first), its three GEMMs as the layer issues them, V = 9409, B = 16 (U and dx a "
+              "mesh at a time, dTheta over the batch) | | %.1f GFLOP/s (%.0f %% of GEMM 2048^3) |\n",
+              double(layer_shapes[l][0]), double(layer_shapes[l][1]), layer_gemm[l], 100.0 * layer_gemm[l] / gemm[0][2]);
   md += "\nOur sparse Chebyshev kernels (one K = 3 layer forward + backward, each evaluation order), ICT face graph "
         "V = " + std::to_string(V) + " (nnz " + std::to_string(nnz) + "), 2 threads, median of " + std::to_string(reps) +
         "; effective bandwidth = the slot passes + CSR reads they must make / time (bench/bench_sparse.hpp):\n\n"
