@@ -56,6 +56,15 @@ Var<T> cheb_conv(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>&
 
 // The module: owns theta (Glorot-uniform per Theta_k block, fan Fin -> Fout, as PyTorch
 // Geometric's ChebConv) and a zero bias, registered as NAME.theta and NAME.bias.
+// Instantiated once, in layers/cheb_conv.cpp, not in every file that uses the layer: the two
+// instantiations pull in the layer's GEMM, Eigen product and kernel templates, and compiled for 71 s
+// at -O3 (31 s of them before any code generation) in each such file.
+extern template Var<float> cheb_conv<float>(const std::shared_ptr<const ChebGraph<float>>&, const Var<float>&,
+                                            const Var<float>&, const Var<float>&, BiasKind, ChebOrder, const float*);
+extern template Var<double> cheb_conv<double>(const std::shared_ptr<const ChebGraph<double>>&, const Var<double>&,
+                                              const Var<double>&, const Var<double>&, BiasKind, ChebOrder,
+                                              const double*);
+
 template <typename T>
 class ChebConv {
  public:
