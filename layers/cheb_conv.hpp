@@ -54,8 +54,6 @@ Var<T> cheb_conv(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>&
                      : detail::cheb_conv_expand_first(graph, x, theta, bias, kind, act, K);
 }
 
-// The module: owns theta (Glorot-uniform per Theta_k block, fan Fin -> Fout, as PyTorch
-// Geometric's ChebConv) and a zero bias, registered as NAME.theta and NAME.bias.
 // Instantiated once, in layers/cheb_conv.cpp, not in every file that uses the layer: the two
 // instantiations pull in the layer's GEMM, Eigen product and kernel templates, and compiled for 71 s
 // at -O3 (31 s of them before any code generation) in each such file.
@@ -65,6 +63,8 @@ extern template Var<double> cheb_conv<double>(const std::shared_ptr<const ChebGr
                                               const Var<double>&, const Var<double>&, BiasKind, ChebOrder,
                                               const double*);
 
+// The module: owns theta (Glorot-uniform per Theta_k block, fan Fin -> Fout, as PyTorch
+// Geometric's ChebConv) and a zero bias, registered as NAME.theta and NAME.bias.
 template <typename T>
 class ChebConv {
  public:
