@@ -13,12 +13,16 @@
 namespace mg::data {
 
 // Purposes (the first split of the seed); never renumber: files on disk depend on them.
-enum class Stream : uint64_t { SynthIdentity = 1, SynthRecipe = 2, Augment = 3, Shuffle = 4 };
+enum class Stream : uint64_t { SynthIdentity = 1, SynthRecipe = 2, Augment = 3, Shuffle = 4, SynthIntensity = 5 };
 
 class DataRng {
  public:
   static DataRng stream(uint64_t seed, Stream purpose, uint64_t index) {
     return DataRng(ag::Rng(seed).split(uint64_t(purpose)).split(index));
+  }
+  // A stream keyed by two indices, e.g. (identity, expression).
+  static DataRng stream(uint64_t seed, Stream purpose, uint64_t index, uint64_t index2) {
+    return DataRng(ag::Rng(seed).split(uint64_t(purpose)).split(index).split(index2));
   }
 
   double uniform() { return r_.uniform(); }

@@ -9,13 +9,26 @@ namespace {
 
 const char* kUsage =
     "usage: meshgrad synth --out DIR [--identities N] [--expressions E] [--seed S] [--vertices T]\n"
+    "                      [--identity-modes K] [--intensity-jitter J] [--jaw-hinge DEG]\n"
     "                      [--model ICT_DIR] [--threads T] [--quiet]\n"
     "Writes DIR/Tester_{i}/Blendshape/shape_{j}.obj (i = 1..N, j = 0..E-1, shape_0 neutral) in\n"
-    "millimetres, and DIR/meta.json. Identities are random ICT identities (w ~ N(0,1) over all modes);\n"
-    "shape_j, j >= 1, is a fixed blendshape recipe transferred to each identity (docs/data.md).\n"
+    "millimetres, DIR/meta.json and DIR/front_face.txt (the vertices in front of the ears, without\n"
+    "neck and scalp: 0-based, ascending, one per line). Identities are random ICT identities\n"
+    "(w ~ N(0,1) per mode); shape_j, j >= 1, is a fixed blendshape recipe transferred to each\n"
+    "identity (docs/data.md), varied per performer as below.\n"
     "  --identities N   default 20      --expressions E  default 10 (including the neutral)\n"
     "  --seed S         default 1       --vertices T     decimate the template once to T vertices\n"
     "                   (T >= 100; exactly T when reachable, at most 5 % more, else an error)\n"
+    "Performer variation (makes the data not bilinear; --intensity-jitter 0 --jaw-hinge 0 gives\n"
+    "the recipe-only data, every performer the same intensity and only the blendshape's jaw):\n"
+    "  --identity-modes K    default 100   identities use the first K of the 100 ICT identity modes\n"
+    "  --intensity-jitter J  default 0.3   J in [0, 1): identity i does expression j with intensity\n"
+    "                        f_ij ~ U(1-J, 1+J), scaling every blendshape weight of the recipe (and\n"
+    "                        the jaw angle); recorded in meta.json\n"
+    "  --jaw-hinge DEG       default 15    DEG in [0, 60]: for recipes with jawOpen weight w the jaw\n"
+    "                        region also turns by f_ij * w * DEG degrees about the identity's own\n"
+    "                        left-right hinge axis in front of the ears (chin and lower lip rigidly,\n"
+    "                        smooth falloff to the cheeks); 0 = off\n"
     "  --model DIR      the ICT model folder (default: data/ict-face next to the binary's source tree)\n"
     "  --threads T      OpenMP threads (does not change the output)\n";
 
@@ -30,6 +43,9 @@ int run(int argc, char** argv) {
   if (seed < 0) throw mg::UsageError(mg::msg("meshgrad synth: --seed must be >= 0, got ", seed));
   o.seed = uint64_t(seed);
   o.vertices = a.get_int32("--vertices", 0);
+  o.identity_modes = a.get_int32("--identity-modes", o.identity_modes);
+  o.intensity_jitter = a.get_double("--intensity-jitter", o.intensity_jitter);
+  o.jaw_hinge_deg = a.get_double("--jaw-hinge", o.jaw_hinge_deg);
   o.model_dir = a.get("--model", "");
   o.threads = a.get_int32("--threads", 0);
   o.quiet = a.flag("--quiet");
