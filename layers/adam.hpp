@@ -43,21 +43,21 @@ class Adam {
     v_ = Tensor<T>(Shape{n});
     steps_.assign(store_.entries().size(), 0);
     trainable_.assign(store_.entries().size(), true);
+    weight_decay_.assign(store_.entries().size(), cfg_.weight_decay);
   }
 
   // Parameter groups by name prefix ("id.enc." freezes the identity encoder); returns how many matched.
   size_t set_trainable(const std::string& prefix, bool on) {
-    size_t count = 0;
-    const auto& es = store_.entries();
-    for (size_t i = 0; i < es.size(); ++i)
-      if (es[i].name.compare(0, prefix.size(), prefix) == 0) {
-        trainable_[i] = on;
-        ++count;
-      }
-    if (count == 0) throw Error(msg("Adam: no parameter name starts with '", prefix, "'"));
-    return count;
+    return for_prefix(prefix, [&](size_t i) { trainable_[i] = on; });
   }
   bool trainable(size_t index) const { return trainable_.at(index); }
+
+  // Weight decay of a parameter group by name prefix (per-module L2, e.g. "id." 1e-5, "exp." 1e-6);
+  // returns how many matched. The constructor gives every parameter AdamConfig::weight_decay.
+  size_t set_weight_decay(const std::string& prefix, double wd) {
+    return for_prefix(prefix, [&](size_t i) { weight_decay_[i] = wd; });
+  }
+  double weight_decay(size_t index) const { return weight_decay_.at(index); }
 
   void set_lr(double lr) { cfg_.lr = lr; }
   double lr() const { return cfg_.lr; }
@@ -72,7 +72,7 @@ class Adam {
       if (!trainable_[i]) continue;
       const int64_t t = ++steps_[i];
       const double bc1 = 1.0 - std::pow(cfg_.beta1, double(t)), bc2 = 1.0 - std::pow(cfg_.beta2, double(t));
-      const T b1 = T(cfg_.beta1), b2 = T(cfg_.beta2), wd = T(cfg_.weight_decay), eps = T(cfg_.eps);
+      const T b1 = T(cfg_.beta1), b2 = T(cfg_.beta2), wd = T(weight_decay_[i]), eps = T(cfg_.eps);
       const T step_size = T(cfg_.lr / bc1), inv_sqrt_bc2 = T(1.0 / std::sqrt(bc2));
       const int64_t off = es[i].offset, n = es[i].numel;
       T *pp = p + off, *mm = m_.data() + off, *vv = v_.data() + off;
@@ -98,11 +98,26 @@ class Adam {
   const ParamStore<T>& store() const { return store_; }
 
  private:
+  // f(i) for every parameter whose name starts with prefix; throws when none does.
+  template <typename F>
+  size_t for_prefix(const std::string& prefix, F f) {
+    size_t count = 0;
+    const auto& es = store_.entries();
+    for (size_t i = 0; i < es.size(); ++i)
+      if (es[i].name.compare(0, prefix.size(), prefix) == 0) {
+        f(i);
+        ++count;
+      }
+    if (count == 0) throw Error(msg("Adam: no parameter name starts with '", prefix, "'"));
+    return count;
+  }
+
   ParamStore<T> store_;
   AdamConfig cfg_;
   Tensor<T> m_, v_;
   std::vector<int64_t> steps_;
   std::vector<bool> trainable_;
+  std::vector<double> weight_decay_;
 };
 
 }  // namespace mg::nn

@@ -4,7 +4,8 @@
 // training stage. The "meshae" variant is one branch ("ae.*") on the whole face, target = input.
 // Without fusion (ablation), G = Ḡ + D_id + D_exp: in un-normalised units g = u_id + u_exp − ū;
 // since the min–max map n = (u − lo)/s − 0.9 is affine with the same lo, s for all three, this is
-// exactly n = n_id + n_exp − n̄ in normalised units, which is what reconstruct() computes.
+// exactly n = n_id + n_exp − n̄ in normalised units, which is what reconstruct() computes. With
+// fusion the same composite is the fusion net's skip term, F(G_cat) = tanh(...) + Ĝ_id + Ĝ_exp − Ḡ.
 #include <memory>
 #include <string>
 #include <utility>
@@ -82,7 +83,7 @@ class DrNet {
 
   // Ĝ = F(G_cat) with fusion, else Ĝ_id + Ĝ_exp − Ḡ (see the file comment). mean_face [B, V, d].
   Var<T> reconstruct(const Var<T>& G_id_hat, const Var<T>& G_exp_hat, const Tensor<T>& mean_face) const {
-    if (cfg_.fusion) return fusion_(G_id_hat, G_exp_hat);
+    if (cfg_.fusion) return fusion_(G_id_hat, G_exp_hat, mean_face);
     return ag::sub(ag::add(G_id_hat, G_exp_hat), ag::constant(mean_face));
   }
 
@@ -122,7 +123,7 @@ class DrNet {
           id_hat = id_.decode(id_.encode(G).mu).value().clone();
           exp_hat = exp_.decode(exp_.encode(G).mu).value().clone();
         }
-        L.L_rec = nn::l1(fusion_(ag::constant(id_hat), ag::constant(exp_hat)), G);
+        L.L_rec = nn::l1(fusion_(ag::constant(id_hat), ag::constant(exp_hat), mean_face), G);
         L.L_total = L.L_rec;
         return L;
       }

@@ -66,7 +66,9 @@ ModelConfig parse_model(JsonFields f) {
   return m;
 }
 
-StageConfig parse_stage(JsonFields f, const StageConfig& d) {
+// modules: the parameter-name prefixes of the variant ("id", "exp", "fusion" or "ae"), the keys
+// weight_decay may have.
+StageConfig parse_stage(JsonFields f, const StageConfig& d, const std::vector<std::string>& modules) {
   StageConfig s;
   s.epochs = f.get("epochs", d.epochs);
   f.check(s.epochs >= 0 && s.epochs <= kMaxEpochs, "epochs", msg("an integer in [0, ", kMaxEpochs, "]"));
@@ -76,6 +78,15 @@ StageConfig parse_stage(JsonFields f, const StageConfig& d) {
   f.check(s.gamma > 0 && s.gamma <= 1, "gamma", "a decay factor in (0, 1]");
   s.every = positive(f, "every", d.every, kMaxEpochs);
   s.batch = positive(f, "batch", d.batch, kMaxBatch);
+  {
+    auto w = f.section("weight_decay");
+    for (const std::string& module : modules) {
+      const double wd = w.get(module, 0.0);
+      w.check(wd >= 0 && wd < 1, module, "a weight decay in [0, 1)");
+      if (wd > 0) s.weight_decay[module] = wd;
+    }
+    w.finish();
+  }
   f.finish();
   return s;
 }
@@ -97,6 +108,7 @@ TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
   f.check(nf == "stop" || nf == "skip", "on_nonfinite", "\"stop\" or \"skip\"");
   t.skip_nonfinite = nf == "skip";
   t.augmented = f.get("augmented", t.augmented);
+  t.augmented_expressions = f.get("augmented_expressions", t.augmented_expressions);
   {
     auto a = f.section("adam");
     t.beta1 = a.get("beta1", t.beta1);
@@ -109,7 +121,10 @@ TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
   }
   auto st = f.section("stages");
   const auto names = stage_names(m);
-  for (auto& n : names) t.stages[n] = parse_stage(st.section(n), defaults);
+  std::vector<std::string> modules{"ae"};
+  if (m.variant == Variant::Disentangled) modules = m.fusion ? std::vector<std::string>{"id", "exp", "fusion"}
+                                                             : std::vector<std::string>{"id", "exp"};
+  for (auto& n : names) t.stages[n] = parse_stage(st.section(n), defaults, modules);
   // A stage of another variant is a mistake worth naming (e.g. "fusion" with fusion off).
   st.finish();
   f.finish();
@@ -154,14 +169,17 @@ nlohmann::json to_json(const Config& c) {
                           {"init_seed", m.init_seed}};
   const TrainConfig& t = c.train;
   nlohmann::json stages = nlohmann::json::object();
-  for (auto& [name, s] : t.stages)
+  for (auto& [name, s] : t.stages) {
     stages[name] = {{"epochs", s.epochs}, {"lr", s.lr}, {"gamma", s.gamma}, {"every", s.every}, {"batch", s.batch}};
+    if (!s.weight_decay.empty()) stages[name]["weight_decay"] = s.weight_decay;
+  }
   nlohmann::json train = {{"seed", t.seed},
                           {"validation_fraction", t.validation_fraction},
                           {"alpha_id_kld", t.alpha_id_kld},
                           {"alpha_exp_kld", t.alpha_exp_kld},
                           {"on_nonfinite", t.skip_nonfinite ? "skip" : "stop"},
                           {"augmented", t.augmented},
+                          {"augmented_expressions", t.augmented_expressions},
                           {"adam", {{"beta1", t.beta1}, {"beta2", t.beta2}, {"eps", t.eps}}},
                           {"stages", stages}};
   return {{"model", model}, {"train", train}};

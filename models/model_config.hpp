@@ -13,8 +13,10 @@
 //                "fusion_residual": 3, "fusion_post": [64], "init_seed": 1 },
 //     "train": { "seed": 1, "batch": 1, "validation_fraction": 0.1, "alpha_id_kld": 1e-5,
 //                "alpha_exp_kld": 1e-5, "on_nonfinite": "stop" | "skip", "augmented": true,
+//                "augmented_expressions": true,
 //                "adam": { "beta1": 0.9, "beta2": 0.999, "eps": 1e-8 },
-//                "stages": { "id": {"epochs": 50, "lr": 1e-4, "gamma": 0.6, "every": 10, "batch": 1}, "exp": ..., "fusion": ..., "e2e": ..., "ae": ... } }
+//                "stages": { "id": {"epochs": 50, "lr": 1e-4, "gamma": 0.6, "every": 10, "batch": 1,
+//                                   "weight_decay": {"id": 0}}, "exp": ..., "fusion": ..., "e2e": ..., "ae": ... } }
 //   }
 #include <cstdint>
 #include <map>
@@ -58,6 +60,10 @@ struct StageConfig {
   double lr = 1e-4, gamma = 0.6;
   int every = 10;  // lr x gamma every `every` epochs
   int batch = 1;
+  // L2 weight decay per module trained in this stage, by parameter-name prefix "id", "exp",
+  // "fusion": Adam's gradient becomes g + wd·p (torch.optim.Adam's convention; the authors' Keras
+  // term λ Σ w² is wd = 2λ). Absent modules get 0. docs/model.md "Weight decay".
+  std::map<std::string, double> weight_decay;
 };
 
 struct TrainConfig {
@@ -66,6 +72,10 @@ struct TrainConfig {
   double alpha_id_kld = 1e-5, alpha_exp_kld = 1e-5;
   bool skip_nonfinite = false;  // "on_nonfinite": "stop" (default) or "skip"
   bool augmented = true;        // the identity stage also trains on the augmented identities
+  // Each augmented identity is shown with a random training expression added in DR space (its
+  // DR + M_exp − Ḡ of a random training mesh's expression target), its neutral as the target, as
+  // the authors train the identity branch; false: shown as a neutral face (input = target).
+  bool augmented_expressions = true;
   double beta1 = 0.9, beta2 = 0.999, eps = 1e-8;
   std::map<std::string, StageConfig> stages;  // by stage name, every stage of the variant present
 };

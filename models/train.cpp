@@ -188,6 +188,7 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
     adam.set_trainable("", false);
     adam.set_trainable(prefix, true);
   }
+  for (auto& [module, wd] : sc.weight_decay) adam.set_weight_decay(module + ".", wd);
   Resumable r;
   if (resume && fs::exists(last)) {
     auto meta = nn::load_checkpoint(last, store, &adam);
@@ -206,6 +207,9 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
 
   const StageSamples samples = stage_samples(prep_, stage, val_ids_, cfg_.train.augmented);
   if (samples.train.empty()) throw UsageError(msg("stage ", name, ": no training samples"));
+  const bool augmented_expressions =
+      cfg_.train.augmented_expressions &&
+      std::any_of(samples.train.begin(), samples.train.end(), [](const Sample& s) { return s.augmented; });
   const size_t B = size_t(sc.batch), steps_per_epoch = (samples.train.size() + B - 1) / B;
   nn::StepDecay decay{sc.lr, sc.gamma, sc.every};
   const uint64_t seed = cfg_.train.seed;
@@ -220,6 +224,12 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
     const auto t_epoch = Clock::now();
     adam.set_lr(decay.lr(epoch));
     ag::Rng rng = ag::Rng(seed).split(100 + index).split(uint64_t(epoch));  // the epoch's only randomness
+    // The augmented identities' expressions come from a stream of their own, split off without
+    // advancing rng, so the shuffle and ε of a run without them are the same draws.
+    ag::Rng expression_rng = rng.split(1);
+    const std::vector<Sample> epoch_samples = augmented_expressions
+                                                  ? with_augmented_expressions(samples.train, expression_rng)
+                                                  : samples.train;
     std::vector<size_t> order(samples.train.size());
     for (size_t i = 0; i < order.size(); ++i) order[i] = i;
     shuffle(order, rng);
@@ -228,7 +238,7 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
     for (size_t s = 0; s < steps_per_epoch; ++s) {
       const auto t_step = Clock::now();
       const size_t first = s * B, n = std::min(B, order.size() - first);
-      pack_batch(src_, samples.train, order, first, n, batch);
+      pack_batch(src_, epoch_samples, order, first, n, batch);
       batch.eps_id = ag::randn<float>({int64_t(n), net_.latent_id()}, rng);
       if (net_.latent_exp()) batch.eps_exp = ag::randn<float>({int64_t(n), net_.latent_exp()}, rng);
       auto mean = mean_face_batch(src_, int64_t(n));
@@ -246,7 +256,7 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
           bad = "gradient of L_total in tensor " + nonfinite_gradient(store);
       } else {
         ag::clear_tape<float>();
-        bad += " from " + nonfinite_source(batch, samples.train, order, first);
+        bad += " from " + nonfinite_source(batch, epoch_samples, order, first);
       }
       if (!bad.empty()) {
         if (!cfg_.train.skip_nonfinite)

@@ -17,6 +17,16 @@ StageSamples stage_samples(const data::PreparedData& prep, Stage stage, const st
   return s;
 }
 
+std::vector<Sample> with_augmented_expressions(std::vector<Sample> samples, ag::Rng& rng) {
+  std::vector<int> meshes;
+  for (const Sample& s : samples)
+    if (!s.augmented) meshes.push_back(s.index);
+  if (meshes.empty()) throw Error("augmented expressions: the stage has no training mesh to take an expression from");
+  for (Sample& s : samples)
+    if (s.augmented) s.expression = meshes[size_t(rng.uniform() * double(meshes.size())) % meshes.size()];
+  return samples;
+}
+
 void pack_batch(const FeatureSource& src, const std::vector<Sample>& samples, const std::vector<size_t>& order,
                 size_t first, size_t n, Batch<float>& b) {
   const int64_t V = src.vertices(), d = src.dim(), row = src.row();
@@ -26,11 +36,20 @@ void pack_batch(const FeatureSource& src, const std::vector<Sample>& samples, co
     b.G_id = ag::Tensor<float>(shape);
     b.G_exp = ag::Tensor<float>(shape);
   }
+  std::vector<float> mean;  // Ḡ, read once when an augmented expression needs it
   for (size_t i = 0; i < n; ++i) {
     const Sample& s = samples[order[first + i]];
     float *g = b.G.data() + int64_t(i) * row, *gi = b.G_id.data() + int64_t(i) * row,
           *ge = b.G_exp.data() + int64_t(i) * row;
-    if (s.augmented) {  // a new neutral identity: its own M_id; its expression (neutral) on the mean face is Ḡ
+    if (s.augmented && s.expression >= 0) {  // a new identity with a training expression: G_aug + G_exp − Ḡ
+      src.G_aug(s.index, gi);
+      src.G_exp(s.expression, ge);
+      if (mean.empty()) {
+        mean.resize(size_t(row));
+        src.G_mean(mean.data());
+      }
+      for (int64_t v = 0; v < row; ++v) g[v] = gi[v] + (ge[v] - mean[size_t(v)]);
+    } else if (s.augmented) {  // a new neutral identity: its own M_id; its expression (neutral) on the mean face is Ḡ
       src.G_aug(s.index, g);
       std::copy(g, g + row, gi);
       src.G_mean(ge);

@@ -11,10 +11,14 @@
 
 namespace mg::model {
 
-// A training sample: a prepared mesh (its triplet) or an augmented identity (G = G_id).
+// A training sample: a prepared mesh (its triplet) or an augmented identity. An augmented
+// identity is shown as a neutral face (G = G_id) or, with `expression` ≥ 0, with that training
+// mesh's expression added in feature space: G = G_aug + G_exp(expression) − Ḡ, target G_id = G_aug
+// (DR offsets add; docs/model.md "Identity stage").
 struct Sample {
   bool augmented = false;
-  int index = 0;  // mesh index, or augmented index
+  int index = 0;        // mesh index, or augmented index
+  int expression = -1;  // augmented only: the prepared training mesh whose expression target is added
 };
 
 struct StageSamples {
@@ -25,6 +29,11 @@ struct StageSamples {
 // id stage when `augmented`); validation: every mesh of the validation identities.
 StageSamples stage_samples(const data::PreparedData& prep, Stage stage, const std::vector<int>& validation_ids,
                            bool augmented);
+
+// The epoch's expression for every augmented sample: a uniformly drawn non-augmented sample of
+// `samples` (a training mesh, so expressions come in the training data's proportions). Draws only
+// from rng, one per augmented sample in list order.
+std::vector<Sample> with_augmented_expressions(std::vector<Sample> samples, ag::Rng& rng);
 
 // Fills b.G, b.G_id, b.G_exp [n, V, d] with samples[order[first .. first+n)].
 void pack_batch(const FeatureSource& src, const std::vector<Sample>& samples, const std::vector<size_t>& order,

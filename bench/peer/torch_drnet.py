@@ -146,7 +146,7 @@ class Branch:
 
 
 class Fusion:
-    """models/fusion.hpp: ChebConv 2d->256->128, 3 residual 128->128, 128->64, 64->d (tanh), + skip."""
+    """models/fusion.hpp: ChebConv 2d->256->128, 3 residual 128->128, 128->64, 64->d (tanh), + G_id + G_exp - G_bar."""
 
     def __init__(self, store, L, net):
         V, d, K = net["V"], net["d"], net["K"]
@@ -166,12 +166,12 @@ class Fusion:
             add(w)
         add(d)
 
-    def __call__(self, g_id, g_exp):  # [B, V, d] each
+    def __call__(self, g_id, g_exp, mean):  # [B, V, d] each
         x = torch.cat([g_id, g_exp], dim=2).permute(1, 0, 2).contiguous()  # G_cat
         for i, c in enumerate(self.convs):
             fx = torch.tanh(c(x)) if i + 1 == len(self.convs) else leaky(c(x))
             x = fx + x if i in self.res else fx
-        return x.permute(1, 0, 2) + g_id + g_exp
+        return x.permute(1, 0, 2) + ((g_id + g_exp) - mean)
 
 
 def l1(a, b):
@@ -209,7 +209,7 @@ class DrNet:
         elif stage == "fusion":  # eq. (4) on the frozen branches' outputs decoded from mu
             with torch.no_grad():
                 id_hat, exp_hat = self.id.decode(self.id.encode(G)[0]), self.exp.decode(self.exp.encode(G)[0])
-            L["L_rec"] = L["L_total"] = l1(self.fusion(id_hat, exp_hat), G)
+            L["L_rec"] = L["L_total"] = l1(self.fusion(id_hat, exp_hat, b["mean"]), G)
         else:  # e2e, eq. (6)
             mu_i, lv_i = self.id.encode(G)
             mu_e, lv_e = self.exp.encode(G)
@@ -217,7 +217,7 @@ class DrNet:
             g_exp_hat = self.exp.decode(z(mu_e, lv_e, b["eps_exp"]))
             L["L_id"], L["L_exp"] = l1(g_id_hat, b["G_id"]), l1(g_exp_hat, b["G_exp"])
             L["L_id_kld"], L["L_exp_kld"] = kl(mu_i, lv_i), kl(mu_e, lv_e)
-            L["L_rec"] = l1(self.fusion(g_id_hat, g_exp_hat), G)
+            L["L_rec"] = l1(self.fusion(g_id_hat, g_exp_hat, b["mean"]), G)
             L["L_dis"] = (l1(self.exp.decode(self.exp.encode(g_id_hat)[0]), b["mean"]) +
                           l1(self.id.decode(self.id.encode(g_exp_hat)[0]), b["mean"]))  # eq. (5)
             L["L_total"] = ((L["L_rec"] + L["L_dis"]) + (L["L_id"] + L["L_exp"])) + \

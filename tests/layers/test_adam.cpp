@@ -115,3 +115,24 @@ TEST_CASE("param store: one arena, aligned views, duplicate names and late addit
   CHECK_THROWS_WITH_AS(store.add("m.c", Tensor<float>({1})), doctest::Contains("already allocated"), mg::Error);
   CHECK_THROWS_WITH_AS(store.var("m.zz"), doctest::Contains("no parameter named 'm.zz'"), mg::Error);
 }
+
+TEST_CASE("adam: weight decay per parameter group decays only that group") {
+  nn::ParamStore<double> store;
+  store.add("id.w", Tensor<double>::from({2}, {1.0, -1.0}));
+  store.add("exp.w", Tensor<double>::from({2}, {1.0, -1.0}));
+  nn::AdamConfig cfg;
+  cfg.lr = 0.1;
+  nn::Adam<double> adam(store, cfg);
+  CHECK(adam.set_weight_decay("id.", 0.5) == 1);
+  CHECK(adam.weight_decay(0) == 0.5);
+  CHECK(adam.weight_decay(1) == 0.0);
+  store.zero_grad();  // no loss gradient: only the decay moves a parameter
+  adam.step();
+  // id.w: g = 0.5 p, the first step is lr * sign(p); exp.w stays where it is.
+  CHECK(store.var("id.w").value()[0] == doctest::Approx(1.0 - 0.1 * 0.5 / (0.5 + 1e-8)).epsilon(1e-14));
+  CHECK(store.var("id.w").value()[1] == doctest::Approx(-1.0 + 0.1 * 0.5 / (0.5 + 1e-8)).epsilon(1e-14));
+  CHECK(store.var("exp.w").value()[0] == 1.0);
+  CHECK(store.var("exp.w").value()[1] == -1.0);
+  CHECK_THROWS_WITH_AS(adam.set_weight_decay("fusion.", 1e-5), doctest::Contains("no parameter name starts with 'fusion.'"),
+                       mg::Error);
+}

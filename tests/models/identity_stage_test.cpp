@@ -1,0 +1,128 @@
+// The fusion output's −Ḡ offset, the identity stage's augmented expressions, and the per-module
+// weight decay of the training configuration (docs/model.md "Fusion output", "Identity stage",
+// "Weight decay").
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <set>
+
+#include "models/cheb_graph.hpp"
+#include "models/dr_net.hpp"
+#include "models/train.hpp"
+#include "models/train_stage.hpp"
+#include "tests/models/grid_fixture.hpp"
+#include "tests/models/train_fixture.hpp"
+
+using namespace mg;
+using namespace mg::model;
+
+TEST_CASE("models: with a zero fusion residual the fusion output is exactly the w/o-fusion composite") {
+  ModelConfig c;
+  c.latent_id = 3;
+  c.latent_exp = 2;
+  c.enc_channels = {3};
+  c.id_bottleneck = 2;
+  c.hidden = 5;
+  c.fusion_pre = {4};
+  c.fusion_residual = 1;
+  c.fusion_post = {3};
+  auto g = test::grid_mesh(4, 4);
+  auto graph = make_cheb_graph<double>(16, g.F);
+  DrNet<double> with(c, graph);
+  c.fusion = false;
+  DrNet<double> without(c, graph);
+  // Same branches in both (same init seed and layer order); the fusion net's last ChebConv zeroed,
+  // so tanh(0) = 0 is its whole residual.
+  for (auto& e : without.store().entries()) {
+    auto src = with.store().var(e.name).value();
+    std::copy(src.data(), src.data() + e.numel, without.store().values() + e.offset);
+  }
+  const std::string last = "fusion.cheb3";
+  for (const char* part : {".theta", ".bias"}) {
+    auto& e = with.store().entries()[with.store().index(last + part)];
+    std::fill(with.store().values() + e.offset, with.store().values() + e.offset + e.numel, 0.0);
+  }
+  ag::Rng rng(3);
+  auto G = ag::rand_uniform<double>({2, 16, 9}, -0.8, 0.8, rng);
+  auto mean = ag::rand_uniform<double>({2, 16, 9}, -0.8, 0.8, rng);
+  auto a = with.predict(G, mean), b = without.predict(G, mean);
+  REQUIRE(a.G_hat.numel() == b.G_hat.numel());
+  CHECK(std::equal(a.G_hat.data(), a.G_hat.data() + a.G_hat.numel(), b.G_hat.data()));
+  // And the composite is Ĝ_id + Ĝ_exp − Ḡ, not Ĝ_id + Ĝ_exp: the offset is really there.
+  double offset = 0;
+  for (int64_t i = 0; i < a.G_hat.numel(); ++i)
+    offset = std::max(offset, std::abs(a.G_hat[i] - (a.G_id_hat[i] + a.G_exp_hat[i] - mean[i])));
+  CHECK(offset < 1e-15);
+}
+
+TEST_CASE("models: augmented identities are shown with a training expression and their neutral as target") {
+  const data::PreparedData prep = data::PreparedData::open(test::tiny_prep());
+  REQUIRE(prep.augmented() == 8);
+  const FeatureSource src(prep, FeatureKind::DR);
+  const auto val = validation_identities(prep.train_identities(), 0.1);
+  const StageSamples s = stage_samples(prep, Stage::Id, val, true);
+  ag::Rng r1(11), r2(11);
+  const auto a = with_augmented_expressions(s.train, r1), b = with_augmented_expressions(s.train, r2);
+  std::set<int> train_meshes, drawn;
+  for (auto& x : s.train)
+    if (!x.augmented) train_meshes.insert(x.index);
+  size_t augmented = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    CHECK(a[i].expression == b[i].expression);  // the same stream draws the same expressions
+    if (!a[i].augmented) {
+      CHECK(a[i].expression == -1);
+      continue;
+    }
+    ++augmented;
+    CHECK(train_meshes.count(a[i].expression) == 1);  // a training mesh of a non-validation identity
+    drawn.insert(a[i].expression);
+  }
+  CHECK(augmented == 8);
+  CHECK(drawn.size() > 1);
+
+  // Packed: G = G_aug + G_exp(k) − Ḡ (normalised), G_id = G_aug, G_exp = G_exp(k).
+  std::vector<size_t> order;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (a[i].augmented) order.push_back(i);
+  Batch<float> batch;
+  pack_batch(src, a, order, 0, 2, batch);
+  const int64_t row = src.row();
+  std::vector<float> aug(static_cast<size_t>(row)), ex(aug.size()), mean(aug.size());
+  src.G_mean(mean.data());
+  double worst = 0, moved = 0;
+  for (size_t i = 0; i < 2; ++i) {
+    const Sample& smp = a[order[i]];
+    src.G_aug(smp.index, aug.data());
+    src.G_exp(smp.expression, ex.data());
+    for (int64_t v = 0; v < row; ++v) {
+      const int64_t k = int64_t(i) * row + v;
+      CHECK(batch.G_id[k] == aug[size_t(v)]);
+      CHECK(batch.G_exp[k] == ex[size_t(v)]);
+      worst = std::max(worst, double(std::abs(batch.G[k] - (aug[size_t(v)] + (ex[size_t(v)] - mean[size_t(v)])))));
+      moved = std::max(moved, double(std::abs(batch.G[k] - batch.G_id[k])));
+    }
+  }
+  CHECK(worst == 0.0);
+  CHECK(moved > 0.01);  // the input really carries an expression
+}
+
+TEST_CASE("models: weight decay is configured per module and stage, and names the key when wrong") {
+  auto j = test::tiny_config(1);
+  j["train"]["stages"]["e2e"]["weight_decay"] = {{"id", 3e-5}, {"exp", 1e-6}, {"fusion", 1e-5}};
+  const Config c = parse_config(j, "wd.json");
+  CHECK(c.train.stages.at("e2e").weight_decay.at("id") == 3e-5);
+  CHECK(c.train.stages.at("e2e").weight_decay.at("fusion") == 1e-5);
+  CHECK(c.train.stages.at("id").weight_decay.empty());
+  CHECK(parse_config(to_json(c), "again.json").train.stages.at("e2e").weight_decay == c.train.stages.at("e2e").weight_decay);
+  CHECK(c.train.augmented_expressions);
+  j["train"]["augmented_expressions"] = false;
+  CHECK_FALSE(parse_config(j, "wd.json").train.augmented_expressions);
+
+  auto bad = test::tiny_config(1, "dr", false);
+  bad["train"]["stages"]["id"]["weight_decay"] = {{"fusion", 1e-5}};  // no fusion net in this model
+  CHECK_THROWS_WITH_AS(parse_config(bad, "wd.json"), doctest::Contains("train.stages.id.weight_decay.fusion"),
+                       UsageError);
+  bad = test::tiny_config(1);
+  bad["train"]["stages"]["id"]["weight_decay"] = {{"id", -1e-5}};
+  CHECK_THROWS_WITH_AS(parse_config(bad, "wd.json"), doctest::Contains("train.stages.id.weight_decay.id"), UsageError);
+}
