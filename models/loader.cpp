@@ -60,6 +60,22 @@ void check_indices(const std::vector<int>& v, int64_t bound, const std::string& 
       throw Error(msg(path, ": ", what, "[", k, "] = ", v[k], " is out of range [0, ", bound, ")"));
 }
 
+// PREP/front_face.npy when the manifest lists it: 1-D <i4, ascending, in [0, V), at least 3.
+std::vector<int> front_face_mask(const Manifest& m, const std::string& dir, int64_t V) {
+  const json& arrays = m.at(m.j, "arrays", "");
+  if (!arrays.contains("front_face")) return {};
+  const auto shape = m.list<int64_t>(m.at(arrays, "front_face", "arrays."), "shape", "arrays.front_face.");
+  if (shape.size() != 1) throw Error(msg(m.path, ": key 'arrays.front_face.shape' must be one-dimensional"));
+  std::vector<int> v = m.array<int32_t>(dir, "front_face", "<i4", shape);
+  const std::string file = dir + "/" + m.at(arrays, "front_face", "arrays.").value("file", "front_face.npy");
+  if (v.size() < 3) throw Error(msg(file, ": ", v.size(), " front-face vertices, at least 3 are needed"));
+  check_indices(v, V, "front_face.npy", m.path);
+  for (size_t k = 1; k < v.size(); ++k)
+    if (v[k] <= v[k - 1])
+      throw Error(msg(file, ": not strictly ascending at entry ", k, " (", v[k - 1], " then ", v[k], ")"));
+  return v;
+}
+
 }  // namespace
 
 void Normalisation::normalise(const float* x, float* out, int64_t rows) const {
@@ -148,6 +164,8 @@ PreparedData PreparedData::open(const std::string& dir) {
   for (size_t d = 0; d < p.row_; ++d)
     if (!(p.norm_.min[d] <= p.norm_.max[d]))
       throw Error(msg(dir, "/norm_min.npy: dimension ", d, " has min ", p.norm_.min[d], " > max ", p.norm_.max[d]));
+
+  p.front_face_ = front_face_mask(m, dir, V);
 
   for (int k = 0; k < int(M); ++k) (p.is_test_identity(p.mesh_identity_[size_t(k)]) ? p.test_meshes_ : p.train_meshes_).push_back(k);
   return p;

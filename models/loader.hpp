@@ -83,6 +83,11 @@ class PreparedData {
 
   const Normalisation& normalisation() const { return norm_; }
 
+  // Optional front-face mask (PREP/front_face.npy, from the dataset's front_face.txt): vertex
+  // indices, ascending, in [0, V), at least 3. Empty when PREP has none. Used by the authors'
+  // evaluation protocol (docs/evaluation.md).
+  const std::vector<int>& front_face() const { return front_face_; }
+
  private:
   std::string dir_, layout_;
   int n_vertices_ = 0, n_meshes_ = 0, n_aug_ = 0, n_targets_ = 0;
@@ -90,7 +95,7 @@ class PreparedData {
   bool grid_ = false;
   std::vector<std::string> identity_names_, expression_names_;
   std::vector<int> train_ids_, test_ids_, train_meshes_, test_meshes_;
-  std::vector<int> mesh_identity_, mesh_expression_, identity_mesh_, mesh_exp_target_;
+  std::vector<int> mesh_identity_, mesh_expression_, identity_mesh_, mesh_exp_target_, front_face_;
   mesh::Vertices reference_;
   mesh::Faces faces_;
   std::vector<double> meshes_, meshes_exp_;  // (meshes, V, 3), (targets, V, 3)

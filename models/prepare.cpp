@@ -1,7 +1,10 @@
 #include "models/prepare.hpp"
 
 #include <algorithm>
+#include <filesystem>
+#include <fstream>
 #include <limits>
+#include <sstream>
 
 #include "autograd/error.hpp"
 #include "autograd/progress.hpp"
@@ -50,6 +53,48 @@ std::vector<int> iota(int n) {
   return v;
 }
 
+// DATA/front_face.txt (optional): 0-based vertex indices of the dataset's topology, one per line,
+// any order (the authors' front_part_v.txt is not sorted; CRLF is fine). Sorted and deduplicated,
+// then mapped through the decimation's kept-vertex list (indices of removed vertices are dropped).
+// Returns {} when the file is absent; throws mg::Error naming the file otherwise.
+std::vector<int32_t> read_front_face(const std::string& data_dir, const FaceDataset& d, int& listed) {
+  const std::string path = data_dir + "/front_face.txt";
+  if (!std::filesystem::exists(path)) return {};
+  std::ifstream in(path);
+  if (!in) throw Error(msg(path, ": cannot be read"));
+  std::vector<int32_t> idx;
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    std::istringstream ls(line);
+    long long v;
+    std::string rest;
+    if (!(ls >> v)) {
+      if (line.find_first_not_of(" \t\r") == std::string::npos) continue;  // blank line
+      throw Error(msg(path, ": line ", n, " is not a vertex index: '", printable(line, 80), "'"));
+    }
+    if (ls >> rest) throw Error(msg(path, ": line ", n, " holds more than one value: '", printable(line, 80), "'"));
+    if (v < 0 || v >= d.original_vertices)
+      throw Error(msg(path, ": line ", n, ": vertex ", v, " is out of range [0, ", d.original_vertices, ")"));
+    idx.push_back(int32_t(v));
+  }
+  std::sort(idx.begin(), idx.end());
+  idx.erase(std::unique(idx.begin(), idx.end()), idx.end());
+  listed = int(idx.size());
+  if (!d.kept_vertices.empty()) {
+    std::vector<int32_t> to_new(size_t(d.original_vertices), -1);
+    for (size_t n = 0; n < d.kept_vertices.size(); ++n) to_new[size_t(d.kept_vertices[n])] = int32_t(n);
+    std::vector<int32_t> mapped;
+    for (int32_t v : idx)
+      if (to_new[size_t(v)] >= 0) mapped.push_back(to_new[size_t(v)]);
+    std::sort(mapped.begin(), mapped.end());
+    idx = std::move(mapped);
+  }
+  if (idx.size() < 3)
+    throw Error(msg(path, ": ", idx.size(), " front-face vertices", d.kept_vertices.empty() ? "" : " survive the decimation",
+                    ", at least 3 are needed for a rigid fit"));
+  return idx;
+}
+
 }  // namespace
 
 std::vector<int> test_split(int n, int k) {
@@ -79,6 +124,7 @@ PrepareResult prepare(const PrepareOptions& o) {
   FaceDataset& d = a.data;
   const int N = int(d.identities.size()), M = int(d.items.size()), V = int(d.V[0].rows());
   const size_t row = size_t(V) * D;
+  a.front_face = read_front_face(o.data, d, a.front_face_listed);
   a.test_ids = test_split(N, o.test_identities);
   for (int i = 0; i < N - int(a.test_ids.size()); ++i) a.train_ids.push_back(i);
   std::vector<bool> is_train(size_t(N), false);

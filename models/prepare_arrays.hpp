@@ -24,6 +24,8 @@ struct PrepArrays {
   int aug_m = 0;
   std::vector<double> norm_min, norm_max;     // V·9, training split only
   std::vector<std::string> stats_from;        // which arrays entered the statistics (for the manifest)
+  std::vector<int32_t> front_face;            // K, ascending: the optional front-face mask (empty: none)
+  int front_face_listed = 0;                  // distinct indices in DATA/front_face.txt (before decimation)
 };
 
 // Writes every array and manifest.json into dir (the staging folder).

@@ -71,6 +71,7 @@ void write_prep(const std::string& dir, const PrepArrays& a, const PrepareOption
   w("aug_coefficients", {A, m}, a.aug_coefficients);
   w("norm_min", {V * 9}, a.norm_min);
   w("norm_max", {V * 9}, a.norm_max);
+  if (!a.front_face.empty()) w("front_face", {int64_t(a.front_face.size())}, a.front_face);  // optional
   mesh::write_mesh(dir + "/reference.obj", mesh::Mesh{a.reference, d.F, {}});
 
   json files = json::array();
@@ -106,6 +107,11 @@ void write_prep(const std::string& dir, const PrepArrays& a, const PrepareOption
                      {"command_line", o.command_line}}},
       {"arrays", arrays},
   };
+  if (!a.front_face.empty())
+    manifest["front_face"] = {{"file", "front_face.npy"}, {"source", "front_face.txt of the dataset"},
+                              {"listed", a.front_face_listed}, {"vertices", a.front_face.size()},
+                              {"definition", "vertices of the front face (0-based, ascending) for the authors' "
+                                             "evaluation protocol; optional"}};
   write_file_atomic(dir + "/manifest.json", manifest.dump(1) + "\n");
 }
 
