@@ -15,6 +15,20 @@ double average_vertex_distance(const Vertices& V_orig, const Vertices& V_rec) {
   return (V_orig - V_rec).rowwise().norm().mean();
 }
 
+double average_vertex_distance(const Vertices& V_orig, const Vertices& V_rec, const std::vector<int>& subset) {
+  if (subset.empty()) return average_vertex_distance(V_orig, V_rec);
+  if (V_orig.rows() != V_rec.rows())
+    throw Error(msg("E_avd: original has ", V_orig.rows(), " vertices but reconstruction has ", V_rec.rows()));
+  double sum = 0.0;
+  for (size_t k = 0; k < subset.size(); ++k) {
+    const int v = subset[k];
+    if (v < 0 || v >= V_orig.rows())
+      throw Error(msg("E_avd: subset[", k, "] = ", v, " is out of range [0, ", V_orig.rows(), ")"));
+    sum += (V_orig.row(v) - V_rec.row(v)).norm();
+  }
+  return sum / double(subset.size());
+}
+
 double group_vertex_spread(const std::vector<Vertices>& group) {
   if (group.empty()) throw Error("group_vertex_spread: empty group");
   const long nv = group[0].rows();

@@ -13,6 +13,11 @@ namespace mg::mesh {
 // Throws mg::Error on mismatched shapes or an empty mesh.
 double average_vertex_distance(const Vertices& V_orig, const Vertices& V_rec);
 
+// E_avd over a vertex subset: (1/|S|) Σ_{v ∈ S} ‖v − v'‖₂ (the authors' front-face E_avd,
+// src/measurement.py compute_distance). An empty subset means every vertex.
+// Throws mg::Error on mismatched shapes, an empty mesh or an index out of range.
+double average_vertex_distance(const Vertices& V_orig, const Vertices& V_rec, const std::vector<int>& subset);
+
 // Spread of one group of meshes (paper eq. 9, "σ with vertex distance"): for each vertex v,
 // the RMS distance of its K positions to their mean, sqrt((1/K) Σ_k ‖v_k − v̄‖²); then the mean
 // over vertices. Same units as the positions.

@@ -72,6 +72,13 @@ BilinearModel fit_bilinear(const Eigen::MatrixXd& meshes, int n_id, int n_exp, c
   m.U_id = leading_eigenvectors(G_id, m.rank_id);
   m.U_exp = leading_eigenvectors(G_exp, m.rank_exp);
 
+  m.mean_id = m.U_id.colwise().mean().transpose();
+  m.gauge = m.U_exp.transpose() * Eigen::VectorXd::Ones(n_exp);
+  m.neutral_exp = m.U_exp.row(0).transpose();
+  double s0 = m.gauge.dot(m.neutral_exp);
+  if (std::abs(s0) > 1e-12 * m.gauge.norm() * m.neutral_exp.norm()) m.neutral_exp /= s0;
+  if (!opt.with_core) return m;
+
   // C_r = T x_2 U_id^T x_3 U_exp^T: first Z_j = T[:, :, j] U_id (3V x r_id), then sum over j.
   m.core = Eigen::MatrixXd::Zero(D, Eigen::Index(m.rank_id) * m.rank_exp);
   Eigen::MatrixXd Z(D, m.rank_id);
@@ -81,11 +88,6 @@ BilinearModel fit_bilinear(const Eigen::MatrixXd& meshes, int n_id, int n_exp, c
     for (int a = 0; a < m.rank_id; ++a)
       for (int b = 0; b < m.rank_exp; ++b) m.core.col(Eigen::Index(a) * m.rank_exp + b) += m.U_exp(j, b) * Z.col(a);
   }
-  m.mean_id = m.U_id.colwise().mean().transpose();
-  m.gauge = m.U_exp.transpose() * Eigen::VectorXd::Ones(n_exp);
-  m.neutral_exp = m.U_exp.row(0).transpose();
-  double s0 = m.gauge.dot(m.neutral_exp);
-  if (std::abs(s0) > 1e-12 * m.gauge.norm() * m.neutral_exp.norm()) m.neutral_exp /= s0;
   m.core_gram = m.core.transpose() * m.core;
   return m;
 }
@@ -141,6 +143,23 @@ BilinearFit fit_bilinear_mesh(const BilinearModel& m, const Eigen::VectorXd& mes
   }
   fit.iterations = std::min(fit.iterations, m.max_iterations);
   return fit;
+}
+
+double bilinear_projection_residual(const BilinearModel& m, const Eigen::MatrixXd& meshes) {
+  const Eigen::Index n_id = m.U_id.rows(), n_exp = m.U_exp.rows();
+  if (meshes.cols() != n_id * n_exp || meshes.rows() != 3 * Eigen::Index(m.n_vertices))
+    throw Error(msg("bilinear_projection_residual: meshes is ", meshes.rows(), " x ", meshes.cols(), ", expected ",
+                    3 * Eigen::Index(m.n_vertices), " x ", n_id * n_exp));
+  const Eigen::MatrixXd P_id = m.U_id * m.U_id.transpose(), P_exp = m.U_exp * m.U_exp.transpose();
+  // Identity i's block of the projection: (sum_k P_id(i, k) T_k) P_exp, T_k = identity k's 3V x N_exp block.
+  Eigen::MatrixXd B(meshes.rows(), n_exp);
+  double sq = 0.0;
+  for (Eigen::Index i = 0; i < n_id; ++i) {
+    B.setZero();
+    for (Eigen::Index k = 0; k < n_id; ++k) B += P_id(i, k) * meshes.middleCols(k * n_exp, n_exp);
+    sq += (meshes.middleCols(i * n_exp, n_exp) - B * P_exp).squaredNorm();
+  }
+  return std::sqrt(sq);
 }
 
 Eigen::VectorXd bilinear_reconstruct(const BilinearModel& m, const Eigen::VectorXd& alpha_id, const Eigen::VectorXd& alpha_exp) {

@@ -28,6 +28,7 @@ struct BilinearOptions {
   int rank_id = 50, rank_exp = 25;  // clamped to N_id and N_exp
   int max_iterations = 100;         // ALS sweeps (alpha_id then alpha_exp) per fitted mesh
   double tolerance = 1e-12;         // stop when the weights' product alpha_id (x) alpha_exp moves less (relative)
+  bool with_core = true;            // false: factors U_id, U_exp only (no core, no ALS), for bilinear_projection_residual
 };
 
 struct BilinearModel {
@@ -57,6 +58,12 @@ BilinearModel fit_bilinear(const Eigen::MatrixXd& meshes, int n_id, int n_exp, c
 // Alternating least squares for one mesh (3V): init alpha_id = mean_id and alpha_exp = the mean of
 // U_exp's rows, then sweeps of exact least-squares updates until the tolerance or max_iterations.
 BilinearFit fit_bilinear_mesh(const BilinearModel& m, const Eigen::VectorXd& mesh);
+
+// ||T - T x_2 (U_id U_id^T) x_3 (U_exp U_exp^T)||_F: the residual of the truncated HOSVD on its
+// own training tensor T (the layout of fit_bilinear; the model's factors must come from T's shape).
+// Mesh (i, j) of the projection is C_r x_2 U_id(i, :) x_3 U_exp(j, :), the model with the training
+// weights. Exact (rounding only) at full ranks. Cost O(3V N_exp N_id (N_id + N_exp)); needs no core.
+double bilinear_projection_residual(const BilinearModel& m, const Eigen::MatrixXd& meshes);
 
 // C_r x_2 alpha_id x_3 alpha_exp (3V).
 Eigen::VectorXd bilinear_reconstruct(const BilinearModel& m, const Eigen::VectorXd& alpha_id, const Eigen::VectorXd& alpha_exp);

@@ -5,12 +5,16 @@
 //   EvalOptions o; o.runs = {"RUN", "RUN_wo_dr"}; o.baselines = {"bilinear", "linear"};
 //   nlohmann::json metrics = run_eval(o);   // writes OUT/metrics.json, OUT/report.md, OUT/*.png
 //
-// Alignment (docs/evaluation.md): every mesh — original, reconstruction, identity and expression
-// mesh, of every method — is compared after subtracting its own vertex centroid. DR decode fixes
-// only the centroid (to the reference's), so translation is the one gauge that is not learnt; no
-// rotation or scale is fitted, so a model that tilts or shrinks a face is charged for it.
+// Two alignment protocols, both reported (docs/evaluation.md): "authors" (their src/measurement.py,
+// the paper's §4.2 numbers): each reconstruction rigidly aligned (Kabsch, rotation + translation)
+// to its target over the front-face vertices and E_avd measured there; each identity / expression
+// group aligned to its first mesh over all vertices before E_id / E_exp. "centroid": every mesh
+// minus its own vertex centroid, all vertices, nothing else fitted. Each mean has a 95 % bootstrap
+// interval over test identities.
 // Units: the prepared meshes are in millimetres, so E_avd, E_id and E_exp are in mm; E_sed is
 // relative (dimensionless), as in the paper's eq. (7)-(8).
+#include <array>
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -55,14 +59,68 @@ std::string recorded_prep(const std::string& run);
 std::string run_label(const std::string& run);
 
 // Methods: a trained run (reads RUN, throws mg::Error naming the path when it is not a run) and
-// the baselines, fitted on prep's training identities with the first run's latent sizes.
+// the baselines, fitted on the identities `train_ids` (the ones the network trains on:
+// baseline_identities) with the first run's latent sizes as ranks, clamped to the data. The
+// baselines' labels carry the ranks used: "Bilinear (8 x 4)".
 MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep);
-MethodOutputs bilinear_outputs(const data::PreparedData& prep, int rank_id, int rank_exp);
-MethodOutputs linear_outputs(const data::PreparedData& prep, int rank_id, int rank_exp);
+MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id, int rank_exp);
+MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id, int rank_exp);
 
-// The metrics object of one method (SPEC §6): per-mesh E_avd / E_sed, per-group E_id / E_exp,
-// with mean and median of each ("E_id"/"E_exp" are null when the method does not decompose).
-nlohmann::json method_metrics(const MethodOutputs& m, const data::PreparedData& prep);
+// The identities the network's gradient steps see: prep's training identities minus the
+// validation identities training holds out (model::validation_identities with `fraction`).
+std::vector<int> baseline_identities(const data::PreparedData& prep, double validation_fraction);
+
+// Training tensor of the baselines, 3V by (|ids| * E): column i * E + j = mesh (ids[i], expression
+// j), flattened x0 y0 z0 x1 ... (mm). Throws mg::Error unless prep is a full grid (fwh layout).
+Eigen::MatrixXd training_tensor(const data::PreparedData& prep, const std::vector<int>& ids);
+
+// Bootstrap intervals (docs/evaluation.md): test identities resampled with replacement, the same
+// draws for every metric and method, percentile interval at `level`.
+struct Bootstrap {
+  int resamples = 2000;
+  uint64_t seed = 2019;
+  double level = 0.95;
+};
+using Interval = std::array<double, 2>;  // {lo, hi}
+// resamples rows of n identity slots in [0, n), deterministic in the seed.
+std::vector<std::vector<int>> bootstrap_draws(int n, const Bootstrap& b);
+// Percentile interval of a set of bootstrap statistics (linear interpolation between order
+// statistics): {q((1 - level)/2), q((1 + level)/2)}.
+Interval percentile_interval(std::vector<double> stats, double level);
+// The statistic is the mean of `values` over the items of the drawn slots (owner[k] = slot of
+// item k, counted once per time it is drawn). A constant sample gives exactly {c, c}.
+Interval grouped_mean_interval(const std::vector<double>& values, const std::vector<int>& owner,
+                               const std::vector<std::vector<int>>& draws, double level);
+// E_exp: groups[e] = {(slot, index into parts)} of expression e; per draw, each expression's
+// spread (paper eq. 9) over its drawn meshes counted with multiplicity, then the mean over the
+// expressions that have a drawn mesh.
+Interval expression_spread_interval(const std::vector<mesh::Vertices>& parts,
+                                    const std::vector<std::vector<std::pair<int, int>>>& groups,
+                                    const std::vector<std::vector<int>>& draws, double level);
+
+// The two protocols of metrics.json.
+enum class Protocol { Authors, Centroid };
+const char* protocol_key(Protocol p);  // "authors", "centroid"
+
+// One method's metrics under one protocol: {E_avd, E_sed, E_id, E_exp}, each {mean, median,
+// ci95: [lo, hi], values[] (per test mesh / identity / expression)}, E_avd and E_sed with
+// per_identity[] (mean over each test identity's meshes), E_id / E_exp with groups[] (names);
+// E_id / E_exp null when the method does not decompose.
+nlohmann::json protocol_metrics(const MethodOutputs& m, const data::PreparedData& prep, Protocol p,
+                                const std::vector<std::vector<int>>& draws, double level);
+
+// The metrics object of one method: label, kind, source, config and both protocols.
+nlohmann::json method_metrics(const MethodOutputs& m, const data::PreparedData& prep, const Bootstrap& b = {});
+
+// metrics.json "protocols": what each protocol aligns and over which vertices (the front face's
+// size, or that PREP has no mask and the authors' protocol uses every vertex); and "bootstrap".
+nlohmann::json protocol_description(const data::PreparedData& prep, const Bootstrap& b);
+
+// Linearity diagnostic (docs/evaluation.md): relative residuals of bilinear fits at the given
+// ranks, at (50, 25) and at full rank, and of the additive fit a_i + b_j, on the training tensor
+// of `train_ids` and on the test identities' meshes.
+nlohmann::json linearity_diagnostic(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id,
+                                    int rank_exp);
 
 // The data description block of metrics.json.
 nlohmann::json data_description(const data::PreparedData& prep);

@@ -1,4 +1,5 @@
 // The methods of Table 1 on the test meshes: trained runs and the two baselines (SPEC §7).
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -9,6 +10,7 @@
 #include "models/evaluate.hpp"
 #include "models/latent_ops.hpp"
 #include "models/linear_model.hpp"
+#include "models/train.hpp"
 #include "models/trained_model.hpp"
 
 namespace fs = std::filesystem;
@@ -47,11 +49,11 @@ mesh::Vertices unflat(const Eigen::VectorXd& x) {
   return Eigen::Map<const mesh::Vertices>(x.data(), x.size() / 3, 3);
 }
 
-// Training tensor of the baselines: column i * E + j = mesh (training identity i, expression j).
-Eigen::MatrixXd training_tensor(const data::PreparedData& prep) {
+}  // namespace
+
+Eigen::MatrixXd training_tensor(const data::PreparedData& prep, const std::vector<int>& ids) {
   if (!prep.grid())
     throw Error(msg(prep.dir(), ": the baselines need every expression of every identity (an fwh-layout prep)"));
-  const auto& ids = prep.train_identities();
   const int E = prep.expressions(), V = prep.vertices();
   Eigen::MatrixXd T(3 * V, int(ids.size()) * E);
   for (size_t i = 0; i < ids.size(); ++i)
@@ -59,7 +61,14 @@ Eigen::MatrixXd training_tensor(const data::PreparedData& prep) {
   return T;
 }
 
-}  // namespace
+std::vector<int> baseline_identities(const data::PreparedData& prep, double validation_fraction) {
+  const auto& train = prep.train_identities();
+  const std::vector<int> val = model::validation_identities(train, validation_fraction);
+  std::vector<int> out;
+  for (int i : train)
+    if (std::find(val.begin(), val.end(), i) == val.end()) out.push_back(i);
+  return out;
+}
 
 std::string recorded_prep(const std::string& run) {
   require_run(run);
@@ -109,18 +118,23 @@ MethodOutputs network_outputs(const std::string& run, const data::PreparedData& 
   return m;
 }
 
-MethodOutputs bilinear_outputs(const data::PreparedData& prep, int rank_id, int rank_exp) {
+static std::string rank_label(const std::string& name, int rank_id, int rank_exp) {
+  return name + " (" + std::to_string(rank_id) + " × " + std::to_string(rank_exp) + ")";
+}
+
+MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector<int>& ids, int rank_id, int rank_exp) {
   models::BilinearOptions o;
   o.rank_id = rank_id;
   o.rank_exp = rank_exp;
   auto b = std::make_shared<models::BilinearModel>(
-      models::fit_bilinear(training_tensor(prep), int(prep.train_identities().size()), prep.expressions(), o));
+      models::fit_bilinear(training_tensor(prep, ids), int(ids.size()), prep.expressions(), o));
   MethodOutputs m;
-  m.label = "Bilinear";
+  m.label = rank_label("Bilinear", b->rank_id, b->rank_exp);
   m.kind = "bilinear";
   m.source = "HOSVD of the training identities x expressions, ALS fit per test mesh";
   m.config = {{"rank_id", b->rank_id}, {"rank_exp", b->rank_exp}, {"requested_rank_id", rank_id},
-              {"requested_rank_exp", rank_exp}, {"max_iterations", b->max_iterations}};
+              {"requested_rank_exp", rank_exp}, {"max_iterations", b->max_iterations},
+              {"identities", ids.size()}, {"expressions", prep.expressions()}};
   for (int k : prep.test_meshes()) {
     const auto fit = models::fit_bilinear_mesh(*b, flat(prep.mesh(k)));
     m.full.push_back(centred(unflat(models::bilinear_reconstruct(*b, fit.alpha_id, fit.alpha_exp))));
@@ -135,18 +149,18 @@ MethodOutputs bilinear_outputs(const data::PreparedData& prep, int rank_id, int 
   return m;
 }
 
-MethodOutputs linear_outputs(const data::PreparedData& prep, int rank_id, int rank_exp) {
+MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<int>& ids, int rank_id, int rank_exp) {
   models::LinearOptions o;
   o.rank_id = rank_id;
   o.rank_exp = rank_exp;
   auto l = std::make_shared<models::LinearModel>(
-      models::fit_linear(training_tensor(prep), int(prep.train_identities().size()), prep.expressions(), o));
+      models::fit_linear(training_tensor(prep, ids), int(ids.size()), prep.expressions(), o));
   MethodOutputs m;
-  m.label = "Linear composite";
+  m.label = rank_label("Linear composite", l->rank_id, l->rank_exp);
   m.kind = "linear";
   m.source = "PCA of training neutrals + PCA of expression residuals, joint least squares per test mesh";
   m.config = {{"rank_id", l->rank_id}, {"rank_exp", l->rank_exp}, {"requested_rank_id", rank_id},
-              {"requested_rank_exp", rank_exp}};
+              {"requested_rank_exp", rank_exp}, {"identities", ids.size()}, {"expressions", prep.expressions()}};
   for (int k : prep.test_meshes()) {
     const auto fit = models::fit_linear_mesh(*l, flat(prep.mesh(k)));
     m.full.push_back(centred(unflat(models::linear_reconstruct(*l, fit.a, fit.b))));

@@ -1,4 +1,4 @@
-// Table 1's numbers (SPEC §6) and the eval command's driver.
+// The eval command's driver: methods, metrics.json (both protocols, baselines, linearity), report.
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -15,59 +15,6 @@
 namespace fs = std::filesystem;
 
 namespace mg::eval {
-
-namespace {
-
-nlohmann::json summary(const std::vector<double>& v) {
-  return {{"mean", mesh::mean_of(v)}, {"median", mesh::median_of(v)}, {"values", v}};
-}
-
-// E_id / E_exp (paper eq. 9) over groups of mesh indices into `parts`.
-nlohmann::json spread(const std::vector<mesh::Vertices>& parts, const std::vector<std::vector<int>>& groups,
-                      const std::vector<std::string>& names) {
-  std::vector<std::vector<mesh::Vertices>> g;
-  for (auto& idx : groups) {
-    g.emplace_back();
-    for (int i : idx) g.back().push_back(parts[size_t(i)]);
-  }
-  const mesh::GroupSpread s = mesh::decomposition_error(g);
-  nlohmann::json j = summary(s.per_group);
-  j["groups"] = names;
-  return j;
-}
-
-}  // namespace
-
-nlohmann::json method_metrics(const MethodOutputs& m, const data::PreparedData& prep) {
-  const auto& tm = prep.test_meshes();
-  if (m.full.size() != tm.size()) throw Error(msg("eval: ", m.label, ": ", m.full.size(), " reconstructions for ", tm.size(), " test meshes"));
-  std::vector<double> avd, sed;
-  for (size_t t = 0; t < tm.size(); ++t) {
-    const mesh::Vertices orig = centred(prep.mesh(tm[t]));
-    avd.push_back(mesh::average_vertex_distance(orig, m.full[t]));                        // E_avd, mm
-    sed.push_back(mesh::spatial_edge_difference(orig, m.full[t], prep.faces()).mean);   // E_sed, eq. (8)
-  }
-  nlohmann::json j = {{"label", m.label}, {"kind", m.kind}, {"source", m.source}, {"config", m.config},
-                      {"E_avd", summary(avd)}, {"E_sed", summary(sed)}};
-  if (!m.decomposes) {
-    j["E_id"] = nullptr;
-    j["E_exp"] = nullptr;
-    return j;
-  }
-  // Groups: E_id per test identity over its expressions; E_exp per expression over test identities.
-  std::map<int, std::vector<int>> by_id, by_exp;
-  for (size_t t = 0; t < tm.size(); ++t) {
-    by_id[prep.mesh_identity(tm[t])].push_back(int(t));
-    by_exp[prep.mesh_expression(tm[t])].push_back(int(t));
-  }
-  std::vector<std::vector<int>> gi, ge;
-  std::vector<std::string> ni, ne;
-  for (auto& [id, v] : by_id) gi.push_back(v), ni.push_back(prep.identity_names()[size_t(id)]);
-  for (auto& [e, v] : by_exp) ge.push_back(v), ne.push_back(prep.expression_names()[size_t(e)]);
-  j["E_id"] = spread(m.identity, gi, ni);
-  j["E_exp"] = spread(m.expression, ge, ne);
-  return j;
-}
 
 nlohmann::json data_description(const data::PreparedData& prep) {
   std::vector<std::string> train, test;
@@ -86,7 +33,8 @@ nlohmann::json data_description(const data::PreparedData& prep) {
           {"vertices", prep.vertices()},
           {"faces", prep.faces().rows()},
           {"units", "mm (E_avd, E_id, E_exp); E_sed is relative (dimensionless)"},
-          {"alignment", "every mesh minus its own vertex centroid; no rotation or scale fitted"}};
+          {"front_face_vertices", prep.front_face().size()},
+          {"alignment", "two protocols, see \"protocols\": authors' (Kabsch over the front face) and centroid"}};
 }
 
 namespace {
@@ -138,13 +86,15 @@ nlohmann::json run_eval(const EvalOptions& opt) {
     progress.update(double(i) / double(opt.runs.size() + opt.baselines.size()), msg("run ", opt.runs[i]));
     methods.push_back(network_outputs(opt.runs[i], prep));
   }
-  // Baselines get the first run's latent sizes (Table 1: 50 / 25 for all methods).
+  // Baselines on equal terms: the first run's latent sizes as ranks (Table 1: 50 / 25 for all
+  // methods) and exactly the identities its gradient steps saw (training minus validation).
   const model::Config c0 = model::load_config(opt.runs[0] + "/config.json");
   const int rid = c0.model.variant == model::Variant::MeshAE ? 50 : c0.model.latent_id;
   const int rexp = c0.model.variant == model::Variant::MeshAE ? 25 : c0.model.latent_exp;
+  const std::vector<int> fit_ids = baseline_identities(prep, c0.train.validation_fraction);
   for (auto& b : opt.baselines) {
     progress.update(double(methods.size()) / double(opt.runs.size() + opt.baselines.size()), msg("baseline ", b));
-    methods.push_back(b == "bilinear" ? bilinear_outputs(prep, rid, rexp) : linear_outputs(prep, rid, rexp));
+    methods.push_back(b == "bilinear" ? bilinear_outputs(prep, fit_ids, rid, rexp) : linear_outputs(prep, fit_ids, rid, rexp));
   }
   // Two runs with one configuration get their directory names appended, so rows stay distinct.
   std::map<std::string, int> seen;
@@ -152,8 +102,21 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   for (auto& m : methods)
     if (seen[m.label] > 1 && m.kind == "network") m.label += " (" + fs::path(m.source).filename().string() + ")";
 
-  nlohmann::json metrics = {{"data", data_description(prep)}, {"methods", nlohmann::json::array()}};
-  for (auto& m : methods) metrics["methods"].push_back(method_metrics(m, prep));
+  const Bootstrap boot;
+  nlohmann::json metrics = {{"data", data_description(prep)}, {"protocols", protocol_description(prep, boot)},
+                            {"methods", nlohmann::json::array()}};
+  for (auto& m : methods) metrics["methods"].push_back(method_metrics(m, prep, boot));
+  std::vector<std::string> fit_names;
+  for (int i : fit_ids) fit_names.push_back(prep.identity_names()[size_t(i)]);
+  metrics["baselines"] = {{"identities", fit_names}, {"requested_rank_id", rid}, {"requested_rank_exp", rexp},
+                          {"validation_fraction", c0.train.validation_fraction},
+                          {"rule", "training identities minus the validation identities of the first run's config"}};
+  if (prep.grid()) {
+    progress.update(0.85, "linearity");
+    metrics["linearity"] = linearity_diagnostic(prep, fit_ids, rid, rexp);
+  } else {
+    metrics["linearity"] = nullptr;
+  }
   metrics["flame"] = "FLAME (Li et al. 2017) is not evaluated: its model is licence-gated and not available here.";
   nlohmann::json runs = nlohmann::json::array();
   for (size_t i = 0; i < opt.runs.size(); ++i)

@@ -4,30 +4,14 @@
 
 #include "autograd/error.hpp"
 #include "models/evaluate.hpp"
+#include "models/evaluate_report.hpp"
 
 namespace mg::eval {
 
 namespace {
 
 using json = nlohmann::json;
-
-std::string num(const json& v) {
-  if (!v.is_number()) return "-";
-  char b[32];
-  std::snprintf(b, sizeof b, "%.4g", v.get<double>());
-  return b;
-}
-
-std::string cells(const json& metric) {
-  if (metric.is_null()) return " - | - |";
-  return " " + num(metric.at("mean")) + " | " + num(metric.at("median")) + " |";
-}
-
-const json* find_kind(const json& methods, const std::string& kind) {
-  for (auto& m : methods)
-    if (m.at("kind") == kind) return &m;
-  return nullptr;
-}
+using namespace report;
 
 std::string list(const json& a) {
   std::string s;
@@ -68,40 +52,15 @@ std::string render_report(const json& metrics) {
     << " layout): " << d.at("test_meshes").get<int>() << " test meshes of " << d.at("test_identities").size()
     << " identities, " << d.at("vertices").get<int>() << " vertices. All methods use the same split.\n\n";
 
-  r << "## Table 1\n\n";
-  r << "| Method | E_avd mean | E_avd median | E_sed mean | E_sed median | E_id mean | E_id median | E_exp mean | E_exp median |\n";
-  r << "|---|---|---|---|---|---|---|---|---|\n";
-  for (auto& m : methods)
-    r << "| " << m.at("label").get<std::string>() << " |" << cells(m.at("E_avd")) << cells(m.at("E_sed"))
-      << cells(m.at("E_id")) << cells(m.at("E_exp")) << "\n";
-  r << "| FLAME | n/a | n/a | n/a | n/a | n/a | n/a | n/a | n/a |\n\n";
-  r << "E_avd, E_id and E_exp in mm; E_sed is relative (dimensionless, paper eq. 7-8). Mean and median over "
-       "the test meshes (E_avd, E_sed), the test identities (E_id) and the expressions (E_exp). "
-       "Every mesh is compared after removing its own centroid (no rotation or scale fitted). "
-       "\"-\": the method has no identity/expression decomposition (MeshAE, as in the paper).\n\n";
+  table1(r, metrics, "authors");
+  table1(r, metrics, "centroid");
+  per_identity_table(r, metrics);
   r << "FLAME: " << metrics.at("flame").get<std::string>() << "\n\n";
+  baseline_section(r, metrics);
+  linearity_section(r, metrics);
+  verdict(r, metrics);
 
-  // The paper's central claim, stated from the numbers above.
   const json& ours = methods.at(0);
-  const json* bil = find_kind(methods, "bilinear");
-  r << "## Decomposition against the bilinear model\n\n";
-  if (!bil) {
-    r << "The bilinear baseline was not run (`--baselines bilinear`), so the paper's central comparison is not made.\n\n";
-  } else if (ours.at("E_id").is_null()) {
-    r << ours.at("label").get<std::string>() << " has no decomposition, so E_id / E_exp cannot be compared.\n\n";
-  } else {
-    for (const char* key : {"E_id", "E_exp"}) {
-      const double a = ours.at(key).at("mean").get<double>(), b = bil->at(key).at("mean").get<double>();
-      r << "- " << key << ": " << ours.at("label").get<std::string>() << " " << num(ours.at(key).at("mean")) << " mm vs bilinear "
-        << num(bil->at(key).at("mean")) << " mm — "
-        << (a < b ? "ours is lower, as the paper claims."
-                  : "**ours is NOT lower than the bilinear baseline's** on these test identities; the paper's claim "
-                    "is not reproduced by this run.")
-        << "\n";
-    }
-    r << "\nThe numbers are not tuned on the test identities (training selects checkpoints on held-out training identities only).\n\n";
-  }
-
   const json& transfer = metrics.at("figures").at("transfer");
   if (!transfer.empty()) {
     r << "## Expression transfer (paper §5.1)\n\n| Method | Source | Target | E_avd to ground truth (mm) |\n|---|---|---|---|\n";

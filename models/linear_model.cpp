@@ -100,4 +100,43 @@ Eigen::VectorXd linear_expression_mesh(const LinearModel& m, const Eigen::Vector
   return linear_reconstruct(m, Eigen::VectorXd::Zero(m.rank_id), b);
 }
 
+namespace {
+
+void check_grid(const Eigen::MatrixXd& meshes, int n_id, int n_exp, const char* what) {
+  if (n_id < 1 || n_exp < 1 || meshes.cols() != Eigen::Index(n_id) * n_exp || meshes.rows() == 0 || meshes.rows() % 3 != 0)
+    throw Error(msg(what, ": meshes is ", meshes.rows(), " x ", meshes.cols(), ", expected 3V x ", n_id, " * ", n_exp));
+}
+
+}  // namespace
+
+AdditiveModel fit_additive(const Eigen::MatrixXd& meshes, int n_id, int n_exp) {
+  check_grid(meshes, n_id, n_exp, "fit_additive");
+  AdditiveModel m;
+  m.b = Eigen::MatrixXd::Zero(meshes.rows(), n_exp);
+  for (int i = 0; i < n_id; ++i) m.b += meshes.middleCols(Eigen::Index(i) * n_exp, n_exp);
+  m.b /= double(n_id);                             // column means
+  m.b.colwise() -= m.b.rowwise().mean();           // minus the grand mean: sum_j b_j = 0
+  return m;
+}
+
+Eigen::MatrixXd additive_identity_terms(const AdditiveModel& m, const Eigen::MatrixXd& meshes, int n_id) {
+  const int n_exp = int(m.b.cols());
+  check_grid(meshes, n_id, n_exp, "additive_identity_terms");
+  if (meshes.rows() != m.b.rows())
+    throw Error(msg("additive_identity_terms: meshes have ", meshes.rows(), " rows, the model ", m.b.rows()));
+  Eigen::MatrixXd a(meshes.rows(), n_id);
+  const Eigen::VectorXd b_mean = m.b.rowwise().mean();  // 0 up to rounding for a fitted model
+  for (int i = 0; i < n_id; ++i) a.col(i) = meshes.middleCols(Eigen::Index(i) * n_exp, n_exp).rowwise().mean() - b_mean;
+  return a;
+}
+
+double additive_residual(const AdditiveModel& m, const Eigen::MatrixXd& meshes, int n_id) {
+  const Eigen::MatrixXd a = additive_identity_terms(m, meshes, n_id);
+  const int n_exp = int(m.b.cols());
+  double sq = 0.0;
+  for (int i = 0; i < n_id; ++i)
+    sq += ((meshes.middleCols(Eigen::Index(i) * n_exp, n_exp) - m.b).colwise() - a.col(i)).squaredNorm();
+  return std::sqrt(sq);
+}
+
 }  // namespace mg::models

@@ -44,4 +44,18 @@ Eigen::VectorXd linear_reconstruct(const LinearModel& m, const Eigen::VectorXd& 
 Eigen::VectorXd linear_identity_mesh(const LinearModel& m, const Eigen::VectorXd& a);
 Eigen::VectorXd linear_expression_mesh(const LinearModel& m, const Eigen::VectorXd& b);
 
+// Additive model T(i, j) ~ a_i + b_j (an identity term plus an expression term; the linearity
+// diagnostic of docs/evaluation.md). Least squares with the gauge sum_j b_j = 0:
+//   b_j = mean_i T(i, j) - mean of all, a_i = mean_j T(i, j)
+// so the fit is row mean + column mean - grand mean. Layout of `meshes` as above.
+struct AdditiveModel {
+  Eigen::MatrixXd b;  // 3V by N_exp, columns sum to 0
+};
+AdditiveModel fit_additive(const Eigen::MatrixXd& meshes, int n_id, int n_exp);
+// a_i of n_id (new) identities given b: the least-squares a_i = mean_j (T(i, j) - b_j) over all
+// N_exp meshes of identity i. Returns 3V by n_id.
+Eigen::MatrixXd additive_identity_terms(const AdditiveModel& m, const Eigen::MatrixXd& meshes, int n_id);
+// || T - (a_i + b_j) ||_F over the n_id x N_exp meshes, a from additive_identity_terms.
+double additive_residual(const AdditiveModel& m, const Eigen::MatrixXd& meshes, int n_id);
+
 }  // namespace mg::models

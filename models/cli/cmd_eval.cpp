@@ -13,9 +13,11 @@ const char* kUsage =
     "usage: meshgrad eval --run RUN [--run RUN2 ...] [--prep PREP] [--baselines bilinear,linear]\n"
     "                     [--out DIR] [--figure-meshes N] [--quiet]\n"
     "Evaluates every run (the first is the trained model, the others ablations, each labelled from its\n"
-    "config) and the baselines (fitted on the same training split with the first run's latent sizes) on\n"
-    "the test identities of PREP (default: the prep recorded in the first run). Writes DIR/metrics.json,\n"
-    "DIR/report.md and the figures (default DIR: RUN/eval). --baselines none skips the baselines.\n";
+    "config) and the baselines (fitted on the identities the first run trains on, its latent sizes as\n"
+    "ranks) on the test identities of PREP (default: the prep recorded in the first run), under the\n"
+    "authors' protocol (Kabsch over PREP's front face) and the centroid protocol, with 95% bootstrap\n"
+    "intervals. Writes DIR/metrics.json, DIR/report.md and the figures (default DIR: RUN/eval).\n"
+    "--baselines none skips the baselines.\n";
 
 int run(int argc, char** argv) {
   mg::cli::Args a(argc, argv, kUsage);

@@ -104,3 +104,14 @@ TEST_CASE("metrics: mean and median of a set") {
   CHECK_THROWS_AS(mean_of({}), mg::Error);
   CHECK_THROWS_AS(median_of({}), mg::Error);
 }
+
+TEST_CASE("metrics: E_avd over a vertex subset counts only those vertices") {
+  Vertices A = Vertices::Zero(4, 3), B = Vertices::Zero(4, 3);
+  B(0, 0) = 1.0;  // vertex 0 moves by 1
+  B(3, 1) = 3.0;  // vertex 3 by 3
+  CHECK(average_vertex_distance(A, B, {}) == doctest::Approx(1.0));           // empty: all vertices
+  CHECK(average_vertex_distance(A, B, {0, 1}) == doctest::Approx(0.5));
+  CHECK(average_vertex_distance(A, B, {1, 2}) == 0.0);
+  CHECK(average_vertex_distance(A, B, {0, 3}) == doctest::Approx(2.0));
+  CHECK_THROWS_AS(average_vertex_distance(A, B, {0, 4}), mg::Error);
+}

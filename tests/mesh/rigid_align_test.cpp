@@ -100,3 +100,27 @@ TEST_CASE("rigid_align: bad input is an error") {
   line << 0, 0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3;
   CHECK_THROWS_WITH_AS(rigid_align(line, line), doctest::Contains("collinear"), mg::Error);
 }
+
+TEST_CASE("rigid_align: random proper rotations and translations at face scale, all points and a front-face subset") {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    Vertices X = 90.0 * random_points(200, 100 + unsigned(trial));  // a face-sized cloud, mm
+    RigidTransform truth;
+    truth.R = Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
+    truth.t << 50.0 * g(rng), 50.0 * g(rng), 50.0 * g(rng);
+    REQUIRE(truth.R.determinant() == doctest::Approx(1.0));
+    Vertices Y = apply_rigid(truth, X);
+    std::vector<int> front;
+    for (int i = 0; i < 200; ++i)
+      if (X(i, 2) > 0) front.push_back(i);  // the half in front
+      else Y.row(i) += Eigen::RowVector3d(g(rng), g(rng), g(rng));  // the rest moves on its own
+    const RigidTransform T = rigid_align(X, Y, front);
+    CHECK((T.R - truth.R).cwiseAbs().maxCoeff() < 1e-9);
+    CHECK((T.t - truth.t).cwiseAbs().maxCoeff() < 1e-9);
+    const Vertices clean = apply_rigid(truth, X);
+    const RigidTransform A = rigid_align(X, clean);
+    CHECK((A.R - truth.R).cwiseAbs().maxCoeff() < 1e-9);
+    CHECK((A.t - truth.t).cwiseAbs().maxCoeff() < 1e-9);
+  }
+}

@@ -176,3 +176,54 @@ TEST_CASE("baselines: linear composite ranks clamp and bad shapes throw") {
   CHECK_THROWS_WITH_AS(linear_reconstruct(m, Eigen::VectorXd::Zero(1), Eigen::VectorXd::Zero(8)), doctest::Contains("expected 3 and 8"),
                        mg::Error);
 }
+
+TEST_CASE("baselines: the additive fit a_i + b_j is exact on additive data, and not on bilinear data") {
+  const int D = 45, n_id = 7, n_exp = 5;
+  std::mt19937 rng(4);
+  const Eigen::MatrixXd a = gaussian(D, n_id, rng), b = gaussian(D, n_exp, rng);
+  Eigen::MatrixXd meshes(D, n_id * n_exp);
+  for (int i = 0; i < n_id; ++i)
+    for (int j = 0; j < n_exp; ++j) meshes.col(i * n_exp + j) = a.col(i) + b.col(j);
+  const AdditiveModel m = fit_additive(meshes, n_id, n_exp);
+  CHECK(m.b.rowwise().sum().cwiseAbs().maxCoeff() < 1e-12);  // the gauge: sum_j b_j = 0
+  CHECK(additive_residual(m, meshes, n_id) < 1e-12 * meshes.norm());
+  // New identities with the same expression terms: a_i from their meshes given b, still exact.
+  const Eigen::MatrixXd a2 = gaussian(D, 2, rng);
+  Eigen::MatrixXd test(D, 2 * n_exp);
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < n_exp; ++j) test.col(i * n_exp + j) = a2.col(i) + b.col(j);
+  CHECK(additive_residual(m, test, 2) < 1e-12 * test.norm());
+  // Bilinear data is not additive.
+  const BilinearTruth t(3);
+  const AdditiveModel mb = fit_additive(t.meshes, t.n_id, t.n_exp);
+  CHECK(additive_residual(mb, t.meshes, t.n_id) > 1e-3 * t.meshes.norm());
+  CHECK_THROWS_WITH_AS(fit_additive(meshes, 3, 3), doctest::Contains("expected 3V x 3 * 3"), mg::Error);
+}
+
+TEST_CASE("baselines: the HOSVD projection residual is 0 at full rank and grows as the ranks shrink") {
+  const BilinearTruth t(5);
+  BilinearOptions o;
+  o.with_core = false;
+  o.rank_id = t.n_id, o.rank_exp = t.n_exp;  // full rank: the projection is the identity
+  const BilinearModel full = fit_bilinear(t.meshes, t.n_id, t.n_exp, o);
+  CHECK(full.core.size() == 0);
+  CHECK(bilinear_projection_residual(full, t.meshes) < 1e-12 * t.meshes.norm());
+  o.rank_id = t.r_id, o.rank_exp = t.r_exp;  // the generating ranks: still exact
+  CHECK(bilinear_projection_residual(fit_bilinear(t.meshes, t.n_id, t.n_exp, o), t.meshes) < 1e-10 * t.meshes.norm());
+  o.rank_id = 2, o.rank_exp = 2;
+  const double r22 = bilinear_projection_residual(fit_bilinear(t.meshes, t.n_id, t.n_exp, o), t.meshes);
+  o.rank_id = 1, o.rank_exp = 1;
+  const double r11 = bilinear_projection_residual(fit_bilinear(t.meshes, t.n_id, t.n_exp, o), t.meshes);
+  CHECK(r22 > 1e-3 * t.meshes.norm());
+  CHECK(r11 > r22);
+  // Same residual as the model's own reconstruction with the training weights (rows of U).
+  o.with_core = true;
+  o.rank_id = 2, o.rank_exp = 2;
+  const BilinearModel m = fit_bilinear(t.meshes, t.n_id, t.n_exp, o);
+  double sq = 0;
+  for (int i = 0; i < t.n_id; ++i)
+    for (int j = 0; j < t.n_exp; ++j)
+      sq += (t.meshes.col(i * t.n_exp + j) - bilinear_reconstruct(m, m.U_id.row(i).transpose(), m.U_exp.row(j).transpose()))
+                .squaredNorm();
+  CHECK(std::sqrt(sq) == doctest::Approx(r22).epsilon(1e-9));
+}

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "mesh/metrics.hpp"
+#include "models/loader.hpp"
 #include "models/evaluate.hpp"
 #include "models/plot.hpp"
 #include "tests/models/eval_check.hpp"
@@ -44,34 +45,63 @@ TEST_CASE("eval: metrics.json, Table 1 from it, baselines, MeshAE dashes, figure
   CHECK(d["test_meshes"] == 10);  // 2 identities x 5 expressions
   CHECK(d["vertices"].get<int>() > 0);
 
-  // Every number is finite and non-negative; the decomposing methods have one E_id value per test
-  // identity and one E_exp value per expression.
-  for (auto& m : metrics["methods"]) {
-    CHECK(m["E_avd"]["values"].size() == 10);
-    CHECK(m["E_avd"]["mean"].get<double>() >= 0);
-    CHECK(std::isfinite(m["E_sed"]["mean"].get<double>()));
-    if (m["label"] == "MeshAE") {
-      CHECK(m["E_id"].is_null());
-      continue;
+  // Both protocols; every number finite; intervals around the mean; per-identity values; the
+  // decomposing methods have one E_id value per test identity and one E_exp value per expression.
+  for (auto& m : metrics["methods"])
+    for (const char* p : {"authors", "centroid"}) {
+      const auto& x = m[p];
+      CHECK(x["E_avd"]["values"].size() == 10);
+      CHECK(x["E_avd"]["per_identity"].size() == 2);
+      CHECK(x["E_sed"]["per_identity"].size() == 2);
+      CHECK(x["E_avd"]["mean"].get<double>() >= 0);
+      CHECK(std::isfinite(x["E_sed"]["mean"].get<double>()));
+      for (const char* k : {"E_avd", "E_sed", "E_id", "E_exp"}) {
+        if (x[k].is_null()) continue;
+        const double lo = x[k]["ci95"][0], hi = x[k]["ci95"][1], mean = x[k]["mean"];
+        CHECK_MESSAGE((lo <= mean + 1e-12 && mean <= hi + 1e-12), m["label"], " ", p, " ", k);  // 2 identities: always
+      }
+      if (m["label"] == "MeshAE") {
+        CHECK(x["E_id"].is_null());
+        continue;
+      }
+      CHECK(x["E_id"]["values"].size() == 2);
+      CHECK(x["E_exp"]["values"].size() == 5);
+      std::vector<double> v = x["E_exp"]["values"];
+      CHECK(x["E_exp"]["median"].get<double>() == doctest::Approx(mesh::median_of(v)));
     }
-    CHECK(m["E_id"]["values"].size() == 2);
-    CHECK(m["E_exp"]["values"].size() == 5);
-    std::vector<double> v = m["E_exp"]["values"];
-    CHECK(m["E_exp"]["median"].get<double>() == doctest::Approx(mesh::median_of(v)));
-  }
+  CHECK(metrics["protocols"]["bootstrap"]["resamples"] == 2000);
+  CHECK(metrics["protocols"]["authors"]["front_face"].is_null() == data::PreparedData::open(o.prep).front_face().empty());
 
   const auto labels = test::check_table_against_metrics(report, metrics);
-  for (const char* l : {"Ours", "MeshAE", "Bilinear", "Linear composite", "FLAME"})
+  for (const char* l : {"Ours", "MeshAE", "Bilinear (8 × 4)", "Linear composite (8 × 4)", "FLAME"})
     CHECK_MESSAGE(std::find(labels.begin(), labels.end(), l) != labels.end(), l);
   CHECK(report.find("licence-gated") != std::string::npos);
+  CHECK(report.find("## Decomposition against the bilinear model (authors' protocol)") != std::string::npos);
 
-  // Baselines get the first run's latent sizes (8, 4), clamped to the training identities.
-  const int n_train = int(d["train_identities"].size());
+  // Baselines: fitted on the 12 training identities minus the 2 that training validates on
+  // (validation_fraction 0.1), the first run's latent sizes (8, 4) as ranks.
+  CHECK(metrics["baselines"]["identities"].size() == 10);
   for (auto& m : metrics["methods"])
-    if (m["kind"] == "bilinear") {
-      CHECK(m["config"]["rank_id"] == std::min(8, n_train));
+    if (m["kind"] != "network") {
+      CHECK(m["config"]["rank_id"] == 8);
       CHECK(m["config"]["rank_exp"] == 4);
+      CHECK(m["config"]["identities"] == 10);
     }
+  const auto ranks = test::table_rows(report, "## Baselines' ranks");
+  REQUIRE(ranks.size() == 2);
+  CHECK(ranks[0][1] == "8");
+  CHECK(ranks[0][2] == "4");
+
+  // Linearity: the full-rank bilinear projection reproduces the training tensor; the additive fit
+  // leaves a residual in (0, 1].
+  const auto& fits = metrics["linearity"]["fits"];
+  REQUIRE(fits.size() == 4);
+  CHECK(fits[2]["rank_id"] == 10);
+  CHECK(fits[2]["rank_exp"] == 5);
+  CHECK(fits[2]["train"].get<double>() < 1e-9);
+  CHECK(fits[3]["train"].get<double>() > 0);
+  CHECK(fits[3]["train"].get<double>() <= 1);
+  for (auto& f : fits) CHECK(f["test"].get<double>() > 0);
 
   const auto& files = metrics["figures"]["files"];
   for (const char* f : {"decomposition", "interpolation", "transfer", "reconstruction_error", "curves_0", "curves_1"}) {
@@ -88,29 +118,45 @@ TEST_CASE("eval: metrics.json, Table 1 from it, baselines, MeshAE dashes, figure
   CHECK(metrics["figures"]["transfer"].size() >= 2);
 }
 
-TEST_CASE("eval: report verdict follows the numbers in metrics.json") {
+TEST_CASE("eval: report verdict follows the numbers in metrics.json, with the intervals") {
   // A hand-made metrics object: the report must state plainly when ours is not lower.
-  nlohmann::json stat = {{"mean", 0.5}, {"median", 0.4}, {"values", {0.5}}};
-  nlohmann::json worse = {{"mean", 0.9}, {"median", 0.8}, {"values", {0.9}}};
+  auto stat = [](double mean, double lo, double hi) {
+    return nlohmann::json{{"mean", mean}, {"median", mean}, {"ci95", {lo, hi}}, {"values", {mean}}, {"per_identity", {mean}}};
+  };
+  const auto good = stat(0.5, 0.4, 0.6), worse = stat(0.9, 0.7, 1.1), near = stat(0.55, 0.45, 0.65);
   nlohmann::json net_cfg = {{"model", {{"variant", "disentangled"}, {"features", "dr"}, {"fusion", true},
                                        {"latent_id", 8}, {"latent_exp", 4}, {"latent_ae", 75}, {"cheb_order", 3}}},
                             {"train", {{"stages", {{"id", {{"epochs", 1}, {"lr", 1e-3}, {"batch", 1}}}}}}}};
+  nlohmann::json proto_ours = {{"E_avd", near}, {"E_sed", good}, {"E_id", worse}, {"E_exp", good}};
+  nlohmann::json proto_bil = {{"E_avd", good}, {"E_sed", good}, {"E_id", good}, {"E_exp", worse}};
+  nlohmann::json describe = {{"E_avd", "a"}, {"E_sed", "b"}, {"E_id_E_exp", "c"}};
   nlohmann::json m = {
       {"data", {{"prep", "P"}, {"layout", "fwh"}, {"identities", 3}, {"expressions", 2}, {"meshes", 6},
                 {"train_identities", {"a", "b"}}, {"test_identities", {"c"}}, {"test_meshes", 2},
-                {"augmented_identities", 0}, {"vertices", 10}, {"faces", 12}, {"units", "mm"}, {"alignment", "centroid"}}},
+                {"augmented_identities", 0}, {"vertices", 10}, {"faces", 12}, {"units", "mm"}, {"alignment", "two"}}},
+      {"protocols", {{"authors", describe}, {"centroid", describe},
+                     {"bootstrap", {{"resamples", 2000}, {"seed", 2019}, {"statistics", "s"}}}}},
       {"methods",
-       {{{"label", "Ours"}, {"kind", "network"}, {"source", "R"}, {"config", net_cfg}, {"E_avd", stat},
-         {"E_sed", stat}, {"E_id", worse}, {"E_exp", stat}},
-        {{"label", "Bilinear"}, {"kind", "bilinear"}, {"source", "B"},
-         {"config", {{"rank_id", 2}, {"rank_exp", 2}, {"requested_rank_id", 8}, {"requested_rank_exp", 4}}},
-         {"E_avd", stat}, {"E_sed", stat}, {"E_id", stat}, {"E_exp", worse}}}},
+       {{{"label", "Ours"}, {"kind", "network"}, {"source", "R"}, {"config", net_cfg}, {"authors", proto_ours},
+         {"centroid", proto_ours}},
+        {{"label", "Bilinear (2 × 2)"}, {"kind", "bilinear"}, {"source", "B"},
+         {"config", {{"rank_id", 2}, {"rank_exp", 2}, {"requested_rank_id", 8}, {"requested_rank_exp", 4},
+                     {"identities", 2}, {"expressions", 2}}},
+         {"authors", proto_bil}, {"centroid", proto_bil}}}},
+      {"baselines", {{"identities", {"a", "b"}}, {"requested_rank_id", 8}, {"requested_rank_exp", 4}, {"rule", "r"},
+                     {"validation_fraction", 0.1}}},
       {"flame", "not available"},
       {"runs", nlohmann::json::array()},
       {"figures", {{"files", nlohmann::json::object()}, {"transfer", nlohmann::json::array()}}}};
+  m["protocols"]["authors"]["front_face"] = nullptr;
   const std::string r = eval::render_report(m);
-  CHECK(r.find("E_id: Ours 0.9 mm vs bilinear 0.5 mm — **ours is NOT lower") != std::string::npos);
-  CHECK(r.find("E_exp: Ours 0.5 mm vs bilinear 0.9 mm — ours is lower") != std::string::npos);
+  CHECK(r.find("E_id: Ours 0.9 [0.7, 1.1] vs bilinear 0.5 [0.4, 0.6] — **ours is NOT lower") != std::string::npos);
+  CHECK(r.find("the 95% intervals do not overlap") != std::string::npos);
+  CHECK(r.find("E_exp: Ours 0.5 [0.4, 0.6] vs bilinear 0.9 [0.7, 1.1] — ours is lower") != std::string::npos);
+  CHECK(r.find("E_avd: Ours 0.55 [0.45, 0.65] vs bilinear 0.5 [0.4, 0.6] — **ours is NOT lower") != std::string::npos);
+  CHECK(r.find("the 95% intervals overlap") != std::string::npos);
+  CHECK(r.find("Kabsch over the whole face, no front-face mask") != std::string::npos);
+  CHECK(r.find("| Bilinear (2 × 2) | 2 | 2 | 8 x 4 | 2 identities x 2 expressions |") != std::string::npos);
   test::check_table_against_metrics(r, m);
 }
 
