@@ -25,6 +25,7 @@ class JsonFields {
   }
 
   bool has(const std::string& key) const { return j_.contains(key); }
+  bool is_boolean(const std::string& key) const { return j_.contains(key) && j_.at(key).is_boolean(); }
 
   template <typename T>
   T get(const std::string& key, const T& fallback) {
@@ -85,6 +86,14 @@ class JsonFields {
       for (auto& e : v) {
         if (!e.is_number_integer()) bad(key, "an array of integers", v);
         out.push_back(integer<int>(e, key, v));
+      }
+      return out;
+    } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
+      if (!v.is_array()) bad(key, "an array of strings", v);
+      std::vector<std::string> out;
+      for (auto& e : v) {
+        if (!e.is_string()) bad(key, "an array of strings", v);
+        out.push_back(e.get<std::string>());
       }
       return out;
     } else {

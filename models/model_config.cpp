@@ -93,6 +93,7 @@ StageConfig parse_stage(JsonFields f, const StageConfig& d, const std::vector<st
 
 TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
   TrainConfig t;
+  const auto names = stage_names(m);
   int64_t seed = f.get<int64_t>("seed", 1);
   f.check(seed >= 0, "seed", "an integer >= 0");
   t.seed = uint64_t(seed);
@@ -107,7 +108,17 @@ TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
   std::string nf = f.get<std::string>("on_nonfinite", "stop");
   f.check(nf == "stop" || nf == "skip", "on_nonfinite", "\"stop\" or \"skip\"");
   t.skip_nonfinite = nf == "skip";
-  t.augmented = f.get("augmented", t.augmented);
+  // Default (and true): the identity stage, as in the paper (§3.4); MeshAE has none by default.
+  const std::vector<std::string> id_stage =
+      m.variant == Variant::Disentangled ? std::vector<std::string>{"id"} : std::vector<std::string>{};
+  if (f.is_boolean("augmented")) {
+    t.augmented = f.get("augmented", true) ? id_stage : std::vector<std::string>{};
+  } else {
+    t.augmented = f.get("augmented", id_stage);
+    for (auto& s : t.augmented)
+      f.check(std::find(names.begin(), names.end(), s) != names.end(), "augmented",
+              "true, false or a list of this model's stage names");
+  }
   t.augmented_expressions = f.get("augmented_expressions", t.augmented_expressions);
   {
     auto a = f.section("adam");
@@ -120,7 +131,6 @@ TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
     a.finish();
   }
   auto st = f.section("stages");
-  const auto names = stage_names(m);
   std::vector<std::string> modules{"ae"};
   if (m.variant == Variant::Disentangled) modules = m.fusion ? std::vector<std::string>{"id", "exp", "fusion"}
                                                              : std::vector<std::string>{"id", "exp"};

@@ -12,7 +12,7 @@
 //                "exp_bottleneck": 1, "hidden": 300, "fusion_pre": [256, 128],
 //                "fusion_residual": 3, "fusion_post": [64], "init_seed": 1 },
 //     "train": { "seed": 1, "batch": 1, "validation_fraction": 0.1, "alpha_id_kld": 1e-5,
-//                "alpha_exp_kld": 1e-5, "on_nonfinite": "stop" | "skip", "augmented": true,
+//                "alpha_exp_kld": 1e-5, "on_nonfinite": "stop" | "skip", "augmented": ["id"],
 //                "augmented_expressions": true,
 //                "adam": { "beta1": 0.9, "beta2": 0.999, "eps": 1e-8 },
 //                "stages": { "id": {"epochs": 50, "lr": 1e-4, "gamma": 0.6, "every": 10, "batch": 1,
@@ -71,7 +71,10 @@ struct TrainConfig {
   double validation_fraction = 0.1;  // of the training identities (at least 1), for "best"
   double alpha_id_kld = 1e-5, alpha_exp_kld = 1e-5;
   bool skip_nonfinite = false;  // "on_nonfinite": "stop" (default) or "skip"
-  bool augmented = true;        // the identity stage also trains on the augmented identities
+  // The stages that also train on the augmented identities ("augmented": a list of stage names;
+  // true = ["id"], false = []; the meshae variant's default is []). The authors' code uses them in the identity, fusion and end-to-end
+  // stages (docs/model.md "Augmented identities").
+  std::vector<std::string> augmented{"id"};
   // Each augmented identity is shown with a random training expression added in DR space (its
   // DR + M_exp − Ḡ of a random training mesh's expression target), its neutral as the target, as
   // the authors train the identity branch; false: shown as a neutral face (input = target).

@@ -12,7 +12,7 @@ StageSamples stage_samples(const data::PreparedData& prep, Stage stage, const st
     const bool val = std::binary_search(validation_ids.begin(), validation_ids.end(), prep.mesh_identity(k));
     (val ? s.validation : s.train).push_back({false, k});
   }
-  if (stage == Stage::Id && augmented)
+  if (augmented)
     for (int n = 0; n < prep.augmented(); ++n) s.train.push_back({true, n});
   return s;
 }

@@ -25,8 +25,9 @@ struct StageSamples {
   std::vector<Sample> train, validation;
 };
 
-// train: the training meshes of the non-validation identities (+ the augmented identities for the
-// id stage when `augmented`); validation: every mesh of the validation identities.
+// train: the training meshes of the non-validation identities (+ the augmented identities when
+// `augmented`, i.e. the stage is listed in train.augmented); validation: every mesh of the
+// validation identities.
 StageSamples stage_samples(const data::PreparedData& prep, Stage stage, const std::vector<int>& validation_ids,
                            bool augmented);
 

@@ -106,7 +106,7 @@ TEST_CASE("models: augmented identities are shown with a training expression and
   CHECK(moved > 0.01);  // the input really carries an expression
 }
 
-TEST_CASE("models: weight decay is configured per module and stage, and names the key when wrong") {
+TEST_CASE("models: weight decay per module and stage, and the augmented stages, name the key when wrong") {
   auto j = test::tiny_config(1);
   j["train"]["stages"]["e2e"]["weight_decay"] = {{"id", 3e-5}, {"exp", 1e-6}, {"fusion", 1e-5}};
   const Config c = parse_config(j, "wd.json");
@@ -118,7 +118,16 @@ TEST_CASE("models: weight decay is configured per module and stage, and names th
   j["train"]["augmented_expressions"] = false;
   CHECK_FALSE(parse_config(j, "wd.json").train.augmented_expressions);
 
+  CHECK(c.train.augmented == std::vector<std::string>{"id"});
+  j["train"]["augmented"] = {"id", "e2e"};
+  CHECK(parse_config(j, "wd.json").train.augmented == std::vector<std::string>{"id", "e2e"});
+  j["train"]["augmented"] = false;
+  CHECK(parse_config(j, "wd.json").train.augmented.empty());
+
   auto bad = test::tiny_config(1, "dr", false);
+  bad["train"]["augmented"] = {"id", "fusion"};  // a stage this model does not have
+  CHECK_THROWS_WITH_AS(parse_config(bad, "wd.json"), doctest::Contains("train.augmented"), UsageError);
+  bad = test::tiny_config(1, "dr", false);
   bad["train"]["stages"]["id"]["weight_decay"] = {{"fusion", 1e-5}};  // no fusion net in this model
   CHECK_THROWS_WITH_AS(parse_config(bad, "wd.json"), doctest::Contains("train.stages.id.weight_decay.fusion"),
                        UsageError);
