@@ -119,7 +119,7 @@ MethodOutputs network_outputs(const std::string& run, const data::PreparedData& 
 }
 
 static std::string rank_label(const std::string& name, int rank_id, int rank_exp) {
-  return name + " (" + std::to_string(rank_id) + " × " + std::to_string(rank_exp) + ")";
+  return name + " (" + std::to_string(rank_id) + " x " + std::to_string(rank_exp) + ")";
 }
 
 MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector<int>& ids, int rank_id, int rank_exp) {

@@ -115,6 +115,22 @@ json protocol_metrics(const MethodOutputs& m, const data::PreparedData& prep, Pr
     j["E_id"] = j["E_exp"] = nullptr;
     return j;
   }
+  // Accuracy of the parts: each identity mesh against the test identity's true neutral M_id, each
+  // expression mesh against the true expression on the mean face M_exp, aligned as E_avd is.
+  // Not in the paper's Table 1; it says which part a reconstruction error comes from.
+  std::vector<double> avd_id, avd_exp;
+  for (size_t t = 0; t < tm.size(); ++t) {
+    const mesh::Vertices id_true = centred(prep.identity_mesh_vertices(tm[t]));
+    const mesh::Vertices exp_true = centred(prep.exp_mesh(prep.exp_target(tm[t])));
+    const mesh::Vertices id_rec = authors ? mesh::align_to(m.identity[t], id_true, front) : m.identity[t];
+    const mesh::Vertices exp_rec = authors ? mesh::align_to(m.expression[t], exp_true, front) : m.expression[t];
+    avd_id.push_back(authors ? mesh::average_vertex_distance(id_true, id_rec, front)
+                             : mesh::average_vertex_distance(id_true, id_rec));
+    avd_exp.push_back(authors ? mesh::average_vertex_distance(exp_true, exp_rec, front)
+                              : mesh::average_vertex_distance(exp_true, exp_rec));
+  }
+  j["E_avd_identity"] = stat(avd_id, grouped_mean_interval(avd_id, x.slot, draws, level));
+  j["E_avd_expression"] = stat(avd_exp, grouped_mean_interval(avd_exp, x.slot, draws, level));
   const auto id_parts = authors ? align_groups(m.identity, x.by_id) : m.identity;
   const auto exp_parts = authors ? align_groups(m.expression, x.by_exp) : m.expression;
   j["E_id"] = spread(id_parts, x.by_id, x.id_names, draws, level, nullptr);

@@ -55,6 +55,7 @@ std::string render_report(const json& metrics) {
   table1(r, metrics, "authors");
   table1(r, metrics, "centroid");
   per_identity_table(r, metrics);
+  parts_table(r, metrics);
   r << "FLAME: " << metrics.at("flame").get<std::string>() << "\n\n";
   baseline_section(r, metrics);
   linearity_section(r, metrics);

@@ -16,6 +16,9 @@ const nlohmann::json* find_kind(const nlohmann::json& methods, const std::string
 void table1(std::ostream& r, const nlohmann::json& metrics, const std::string& protocol);
 // Per test identity, E_avd (mean over its meshes) and E_id, authors' protocol.
 void per_identity_table(std::ostream& r, const nlohmann::json& metrics);
+// Per method, E_avd of the identity meshes against M_id and of the expression meshes against
+// M_exp (authors' protocol).
+void parts_table(std::ostream& r, const nlohmann::json& metrics);
 // The baselines' identities and the ranks used (requested, clamped).
 void baseline_section(std::ostream& r, const nlohmann::json& metrics);
 // metrics.linearity as a table.

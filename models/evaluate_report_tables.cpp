@@ -97,6 +97,22 @@ void per_identity_table(std::ostream& r, const json& metrics) {
   r << "\nE_avd of an identity: the mean over its test meshes; E_id: its spread (paper eq. 9).\n\n";
 }
 
+void parts_table(std::ostream& r, const json& metrics) {
+  r << "### Accuracy of the parts (authors' protocol, mm)\n\n"
+       "E_avd of each test mesh's identity mesh against its identity's true neutral (M_id), and of its expression "
+       "mesh against the true expression on the mean face (M_exp), aligned and measured like E_avd above. Not a "
+       "paper metric: it says which part a reconstruction error comes from.\n\n"
+       "| Method | identity mesh mean | 95% CI | expression mesh mean | 95% CI | whole face (E_avd) |\n|---|---|---|---|---|---|\n";
+  for (auto& m : metrics.at("methods")) {
+    const json& x = m.at("authors");
+    if (!x.contains("E_avd_identity")) continue;
+    r << "| " << m.at("label").get<std::string>() << " | " << num(x.at("E_avd_identity").at("mean")) << " | "
+      << interval(x.at("E_avd_identity")) << " | " << num(x.at("E_avd_expression").at("mean")) << " | "
+      << interval(x.at("E_avd_expression")) << " | " << num(x.at("E_avd").at("mean")) << " |\n";
+  }
+  r << "\n";
+}
+
 void baseline_section(std::ostream& r, const json& metrics) {
   if (!metrics.contains("baselines")) return;
   const json& b = metrics.at("baselines");

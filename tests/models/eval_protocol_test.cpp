@@ -122,10 +122,10 @@ TEST_CASE("eval baselines: fitted on the network's identities, ranks clamped to 
   CHECK(b.config["rank_id"] == 10);   // clamped to the 10 identities
   CHECK(b.config["rank_exp"] == 5);   // and the 5 expressions
   CHECK(b.config["requested_rank_id"] == 50);
-  CHECK(b.label == "Bilinear (10 × 5)");
+  CHECK(b.label == "Bilinear (10 x 5)");
   const auto l = eval::linear_outputs(prep, ids, 50, 25);
   CHECK(l.config["rank_id"] == 9);    // N_id - 1 centred neutrals
   CHECK(l.config["rank_exp"] == 25);  // <= N_id (N_exp - 1) = 40: as requested
-  CHECK(l.label == "Linear composite (9 × 25)");
+  CHECK(l.label == "Linear composite (9 x 25)");
   CHECK(b.full.size() == prep.test_meshes().size());
 }

@@ -73,7 +73,7 @@ TEST_CASE("eval: metrics.json, Table 1 from it, baselines, MeshAE dashes, figure
   CHECK(metrics["protocols"]["authors"]["front_face"].is_null() == data::PreparedData::open(o.prep).front_face().empty());
 
   const auto labels = test::check_table_against_metrics(report, metrics);
-  for (const char* l : {"Ours", "MeshAE", "Bilinear (8 × 4)", "Linear composite (8 × 4)", "FLAME"})
+  for (const char* l : {"Ours", "MeshAE", "Bilinear (8 x 4)", "Linear composite (8 x 4)", "FLAME"})
     CHECK_MESSAGE(std::find(labels.begin(), labels.end(), l) != labels.end(), l);
   CHECK(report.find("licence-gated") != std::string::npos);
   CHECK(report.find("## Decomposition against the bilinear model (authors' protocol)") != std::string::npos);
@@ -139,7 +139,7 @@ TEST_CASE("eval: report verdict follows the numbers in metrics.json, with the in
       {"methods",
        {{{"label", "Ours"}, {"kind", "network"}, {"source", "R"}, {"config", net_cfg}, {"authors", proto_ours},
          {"centroid", proto_ours}},
-        {{"label", "Bilinear (2 × 2)"}, {"kind", "bilinear"}, {"source", "B"},
+        {{"label", "Bilinear (2 x 2)"}, {"kind", "bilinear"}, {"source", "B"},
          {"config", {{"rank_id", 2}, {"rank_exp", 2}, {"requested_rank_id", 8}, {"requested_rank_exp", 4},
                      {"identities", 2}, {"expressions", 2}}},
          {"authors", proto_bil}, {"centroid", proto_bil}}}},
@@ -156,7 +156,7 @@ TEST_CASE("eval: report verdict follows the numbers in metrics.json, with the in
   CHECK(r.find("E_avd: Ours 0.55 [0.45, 0.65] vs bilinear 0.5 [0.4, 0.6] — **ours is NOT lower") != std::string::npos);
   CHECK(r.find("the 95% intervals overlap") != std::string::npos);
   CHECK(r.find("Kabsch over the whole face, no front-face mask") != std::string::npos);
-  CHECK(r.find("| Bilinear (2 × 2) | 2 | 2 | 8 x 4 | 2 identities x 2 expressions |") != std::string::npos);
+  CHECK(r.find("| Bilinear (2 x 2) | 2 | 2 | 8 x 4 | 2 identities x 2 expressions |") != std::string::npos);
   test::check_table_against_metrics(r, m);
 }
 
