@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # The README's main command: install what is missing, build Release, run the main job on the
 # embedded data (synth -> prepare -> train all stages -> eval) and print where its report is.
-#   scripts/demo.sh [--out DIR]     (default: demo-out/)
+#   scripts/demo.sh [--out DIR] [--seed S]     (default: demo-out/, seed 1: data, augmentation, training)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=demo-out
+seed=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out="$2"; shift ;;
+    --seed) seed="$2"; shift ;;
     -h|--help) sed -n '2,4p' "$0"; exit 0 ;;
     *) echo "demo.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
@@ -25,12 +27,15 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
 # The engine on its own first: a small MLP on a toy regression, printing the falling loss (seconds).
 "$mg" toy --out "$out/toy"
 
-# The embedded ICT face model at reduced resolution (docs/model.md: sizing of the demo).
+# The embedded ICT face model at reduced resolution, with synth's performer variation (its
+# defaults: all 100 identity modes, intensity jitter 0.3, jaw hinge 15 degrees; docs/data.md):
+# 60 identities x 20 expressions, the last 10 identities for test, 2000 augmented identities
+# (docs/model.md: sizing of the demo).
 t0=$(date +%s)
-"$mg" synth --out "$out/synth" --identities 20 --expressions 10 --vertices 1000 --seed 1 --quiet
-"$mg" prepare --data "$out/synth" --layout fwh --out "$out/prep" --test-identities 2 --augment 40 --quiet
+"$mg" synth --out "$out/synth" --identities 60 --expressions 20 --vertices 1000 --seed "$seed" --quiet
+"$mg" prepare --data "$out/synth" --layout fwh --out "$out/prep" --test-identities 10 --augment 2000 --seed "$seed" --quiet
 t1=$(date +%s)
-"$mg" train --prep "$out/prep" --config configs/demo.json --out "$out/run"
+"$mg" train --prep "$out/prep" --config configs/demo.json --out "$out/run" --seed "$seed"
 t2=$(date +%s)
 echo "demo: data $((t1 - t0)) s, training $((t2 - t1)) s"
 
@@ -44,7 +49,7 @@ for ab in wo_fusion wo_dr wo_both meshae; do
   est=$(( (t2 - t1) * 32 / 100 ))
   if [ $(( $(date +%s) - start + est + eval_reserve )) -lt "$budget" ]; then
     ta=$(date +%s)
-    "$mg" train --prep "$out/prep" --config "configs/demo_$ab.json" --out "$out/run_$ab" --quiet
+    "$mg" train --prep "$out/prep" --config "configs/demo_$ab.json" --out "$out/run_$ab" --seed "$seed" --quiet
     echo "demo: ablation $ab trained in $(( $(date +%s) - ta )) s"
     runs+=(--run "$out/run_$ab")
   else
