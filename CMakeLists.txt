@@ -7,6 +7,7 @@ option(MESHGRAD_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitiz
 option(MESHGRAD_BUILD_TESTS "Build the doctest suite" ON)
 option(MESHGRAD_BLAS "Run dense products through OpenBLAS (libopenblas-openmp-dev) instead of Eigen's GEMM" ON)
 option(MESHGRAD_BUILD_BENCH "Build the benchmarks in bench/ (needs libbenchmark-dev)" OFF)
+option(MESHGRAD_PYTHON "Build the Python module meshgrad (pybind11-dev, python3-dev; skipped when not found)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -55,6 +56,7 @@ add_subdirectory(autograd)
 add_subdirectory(layers)
 add_subdirectory(mesh)
 add_subdirectory(models)
+include(MeshgradPython)  # python/: the module meshgrad (pybind11), when found
 
 # The umbrella target other projects link: find_package(meshgrad) + meshgrad::meshgrad.
 add_library(meshgrad INTERFACE)

@@ -6,7 +6,8 @@
 #   scripts/install-deps.sh --fuzz     also clang + libFuzzer runtime (for scripts/fuzz.sh)
 set -euo pipefail
 
-pkgs=(cmake g++ make libeigen3-dev libopenblas-openmp-dev libopenmesh-dev nlohmann-json3-dev doctest-dev libstb-dev)
+pkgs=(cmake g++ make libeigen3-dev libopenblas-openmp-dev libopenmesh-dev nlohmann-json3-dev doctest-dev libstb-dev
+      pybind11-dev python3-dev python3-numpy python3-pytest)  # the last four: the Python module (docs/python.md)
 for arg in "$@"; do
   case "$arg" in
     --bench) pkgs+=(libbenchmark-dev python3-torch python3-numpy libopenblas0-openmp libjemalloc2) ;;

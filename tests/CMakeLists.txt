@@ -49,3 +49,18 @@ add_test(NAME "install: find_package(meshgrad) consumer"
   COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${PROJECT_BINARY_DIR}
           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer-check -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check.cmake)
 set_tests_properties("install: find_package(meshgrad) consumer" PROPERTIES TIMEOUT 600)
+
+# The Python module (python/, docs/python.md): pytest files run by the interpreter it was built for,
+# importing it from the build tree; they also run the CLI to compare against it.
+if(MESHGRAD_PYTHON_TESTS)
+  file(GLOB py_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+  foreach(file ${py_tests})
+    get_filename_component(name ${file} NAME_WE)
+    string(REGEX REPLACE "^test_" "" name ${name})
+    add_test(NAME "python: ${name}"
+      COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+              --basetemp=${CMAKE_CURRENT_BINARY_DIR}/python-tmp-${name} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${name}.py)
+    set_tests_properties("python: ${name}" PROPERTIES TIMEOUT 300 ENVIRONMENT
+      "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;MESHGRAD_CLI=$<TARGET_FILE:meshgrad_cli>;MESHGRAD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  endforeach()
+endif()
