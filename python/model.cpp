@@ -61,7 +61,7 @@ class PyModel {
     if (!(ze.ndim() == zi.ndim() && ze.shape(ze.ndim() - 1) == le() && (!batch || ze.shape(0) == zi.shape(0))))
       throw mg::UsageError(mg::msg(w, ": z_exp has shape ", shape_of(ze), ", expected ",
                                    batch ? "(" + std::to_string(zi.shape(0)) + ", " + std::to_string(le()) + ")"
-                                         : code_shape(le()),
+                                         : "(" + std::to_string(le()) + ",)",
                                    " to go with z_id of shape ", shape_of(zi)));
     const py::ssize_t B = batch ? zi.shape(0) : 1, V = n();
     std::vector<Codes> codes(static_cast<size_t>(B));
