@@ -107,3 +107,18 @@ def test_errors(model, run, tmp_path):
     assert str(e.value) == r.stderr.strip().removeprefix("error: "), (str(e.value), r.stderr)
     with pytest.raises(meshgrad.Error, match=r"nope.safetensors"):
         meshgrad.TrainedModel(str(run / "run"), checkpoint="nope.safetensors")
+
+
+def test_docs_example_runs(run, tmp_path, monkeypatch, capsys):
+    """The 15-line example of docs/python.md, on the tiny run."""
+    text = (SOURCE / "docs" / "python.md").read_text()
+    code = text.split("<!-- example:", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    assert len(code.strip().splitlines()) <= 16
+    code = (code.replace('"RUN"', repr(str(run / "run")))
+                .replace('"face.obj"', repr(str(mesh_path(run, 13, 0))))
+                .replace('"smile.obj"', repr(str(mesh_path(run, 14, 3)))))
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "docs/python.md", "exec"), {})
+    V, F = meshgrad.read_mesh(str(tmp_path / "edited.obj"))
+    assert V.shape == (300, 3)
+    assert float(capsys.readouterr().out) < 1e-3 * diameter(V)  # decode(encode(M)) is M
