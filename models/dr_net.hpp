@@ -73,6 +73,12 @@ class DrNet {
                           cfg.cheb_order, rng);
   }
 
+  // L1 terms in the features' own units (DR units, or mm for Euclidean features) instead of the
+  // normalised ones: scale [V·d] = half_range / 0.9 of the normalisation, as the authors' losses
+  // multiply by (max − min) / 1.8 (docs/model.md "Loss units"). Empty: normalised units.
+  void set_loss_scale(Tensor<T> scale) { l1_ = nn::ScaledL1<T>(std::move(scale)); scaled_ = true; }
+  bool loss_scaled() const { return scaled_; }
+
   nn::ParamStore<T>& store() { return store_; }
   const ModelConfig& config() const { return cfg_; }
   bool is_meshae() const { return cfg_.variant == Variant::MeshAE; }
@@ -96,21 +102,21 @@ class DrNet {
       case Stage::AE: {  // MeshAE: L_rec = ||D(E(G)) - G||_1 + alpha KL
         if (!is_meshae()) throw Error("stage ae belongs to the meshae variant");
         auto e = id_.encode(G);
-        L.L_rec = nn::l1(id_.decode(z_of(e, b.eps_id)), G);
+        L.L_rec = l1(id_.decode(z_of(e, b.eps_id)), G);
         L.L_id_kld = nn::gaussian_kl(e.mu, e.logvar);
         L.L_total = ag::add(L.L_rec, ag::scale(L.L_id_kld, T(alpha_id_)));
         return L;
       }
       case Stage::Id: {  // eq. (3): L_id + alpha_id L_id_kld
         auto e = id_.encode(G);
-        L.L_id = nn::l1(id_.decode(z_of(e, b.eps_id)), ag::constant(b.G_id));
+        L.L_id = l1(id_.decode(z_of(e, b.eps_id)), ag::constant(b.G_id));
         L.L_id_kld = nn::gaussian_kl(e.mu, e.logvar);
         L.L_total = ag::add(L.L_id, ag::scale(L.L_id_kld, T(alpha_id_)));
         return L;
       }
       case Stage::Exp: {
         auto e = exp_.encode(G);
-        L.L_exp = nn::l1(exp_.decode(z_of(e, b.eps_exp)), ag::constant(b.G_exp));
+        L.L_exp = l1(exp_.decode(z_of(e, b.eps_exp)), ag::constant(b.G_exp));
         L.L_exp_kld = nn::gaussian_kl(e.mu, e.logvar);
         L.L_total = ag::add(L.L_exp, ag::scale(L.L_exp_kld, T(alpha_exp_)));
         return L;
@@ -123,7 +129,7 @@ class DrNet {
           id_hat = id_.decode(id_.encode(G).mu).value().clone();
           exp_hat = exp_.decode(exp_.encode(G).mu).value().clone();
         }
-        L.L_rec = nn::l1(fusion_(ag::constant(id_hat), ag::constant(exp_hat), mean_face), G);
+        L.L_rec = l1(fusion_(ag::constant(id_hat), ag::constant(exp_hat), mean_face), G);
         L.L_total = L.L_rec;
         return L;
       }
@@ -131,15 +137,15 @@ class DrNet {
         auto e_id = id_.encode(G), e_exp = exp_.encode(G);
         auto G_id_hat = id_.decode(z_of(e_id, b.eps_id));     // D_id(z_id)
         auto G_exp_hat = exp_.decode(z_of(e_exp, b.eps_exp));  // D_exp(z_exp)
-        L.L_id = nn::l1(G_id_hat, ag::constant(b.G_id));
-        L.L_exp = nn::l1(G_exp_hat, ag::constant(b.G_exp));
+        L.L_id = l1(G_id_hat, ag::constant(b.G_id));
+        L.L_exp = l1(G_exp_hat, ag::constant(b.G_exp));
         L.L_id_kld = nn::gaussian_kl(e_id.mu, e_id.logvar);
         L.L_exp_kld = nn::gaussian_kl(e_exp.mu, e_exp.logvar);
-        L.L_rec = nn::l1(reconstruct(G_id_hat, G_exp_hat, mean_face), G);
+        L.L_rec = l1(reconstruct(G_id_hat, G_exp_hat, mean_face), G);
         // eq. (5): the expression branch sees no expression in Ĝ_id, the identity branch no identity in Ĝ_exp.
         auto Gbar = ag::constant(mean_face);
-        L.L_dis = ag::add(nn::l1(exp_.decode(exp_.encode(G_id_hat).mu), Gbar),
-                          nn::l1(id_.decode(id_.encode(G_exp_hat).mu), Gbar));
+        L.L_dis = ag::add(l1(exp_.decode(exp_.encode(G_id_hat).mu), Gbar),
+                          l1(id_.decode(id_.encode(G_exp_hat).mu), Gbar));
         L.L_total = ag::add(ag::add(ag::add(L.L_rec, L.L_dis), ag::add(L.L_id, L.L_exp)),
                             ag::add(ag::scale(L.L_id_kld, T(alpha_id_)), ag::scale(L.L_exp_kld, T(alpha_exp_))));
         return L;
@@ -208,7 +214,13 @@ class DrNet {
   }
 
  private:
+  Var<T> l1(const Var<T>& pred, const Var<T>& target) const {
+    return scaled_ ? l1_(pred, target) : nn::l1(pred, target);
+  }
+
   ModelConfig cfg_;
+  nn::ScaledL1<T> l1_;
+  bool scaled_ = false;
   double alpha_id_, alpha_exp_;
   nn::ParamStore<T> store_;
   Branch<T> id_, exp_;

@@ -120,6 +120,9 @@ TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
               "true, false or a list of this model's stage names");
   }
   t.augmented_expressions = f.get("augmented_expressions", t.augmented_expressions);
+  const std::string units = f.get<std::string>("loss_units", "normalised");
+  f.check(units == "normalised" || units == "raw", "loss_units", "\"normalised\" or \"raw\"");
+  t.raw_loss = units == "raw";
   {
     auto a = f.section("adam");
     t.beta1 = a.get("beta1", t.beta1);
@@ -190,6 +193,7 @@ nlohmann::json to_json(const Config& c) {
                           {"on_nonfinite", t.skip_nonfinite ? "skip" : "stop"},
                           {"augmented", t.augmented},
                           {"augmented_expressions", t.augmented_expressions},
+                          {"loss_units", t.raw_loss ? "raw" : "normalised"},
                           {"adam", {{"beta1", t.beta1}, {"beta2", t.beta2}, {"eps", t.eps}}},
                           {"stages", stages}};
   return {{"model", model}, {"train", train}};

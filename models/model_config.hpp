@@ -13,7 +13,7 @@
 //                "fusion_residual": 3, "fusion_post": [64], "init_seed": 1 },
 //     "train": { "seed": 1, "batch": 1, "validation_fraction": 0.1, "alpha_id_kld": 1e-5,
 //                "alpha_exp_kld": 1e-5, "on_nonfinite": "stop" | "skip", "augmented": ["id"],
-//                "augmented_expressions": true,
+//                "augmented_expressions": true, "loss_units": "normalised" | "raw",
 //                "adam": { "beta1": 0.9, "beta2": 0.999, "eps": 1e-8 },
 //                "stages": { "id": {"epochs": 50, "lr": 1e-4, "gamma": 0.6, "every": 10, "batch": 1,
 //                                   "weight_decay": {"id": 0}}, "exp": ..., "fusion": ..., "e2e": ..., "ae": ... } }
@@ -79,6 +79,9 @@ struct TrainConfig {
   // DR + M_exp − Ḡ of a random training mesh's expression target), its neutral as the target, as
   // the authors train the identity branch; false: shown as a neutral face (input = target).
   bool augmented_expressions = true;
+  // "loss_units": "normalised" (L1 of the [−0.9, 0.9] features) or "raw" (L1 in the features'
+  // own units, DR units or mm, as the authors' losses; docs/model.md "Loss units").
+  bool raw_loss = false;
   double beta1 = 0.9, beta2 = 0.999, eps = 1e-8;
   std::map<std::string, StageConfig> stages;  // by stage name, every stage of the variant present
 };

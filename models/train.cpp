@@ -159,6 +159,10 @@ class Trainer {
         src_(prep, cfg.model.features),
         net_(cfg.model, make_cheb_graph<float>(prep.vertices(), prep.faces()), cfg.train),
         val_ids_(validation_identities(prep.train_identities(), cfg.train.validation_fraction)) {
+    if (cfg.train.raw_loss) {
+      const std::vector<float> s = src_.normalisation().scale();
+      net_.set_loss_scale(ag::Tensor<float>::from({int64_t(s.size())}, s));
+    }
     write_run_assets(run_, resolved_, src_);
   }
 

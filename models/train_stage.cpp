@@ -114,7 +114,7 @@ std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage st
   for (auto& [name, s] : sums) {
     out[name] = s.plain / count;
     out[name + "_units"] = s.units / count;
-    objective += s.plain / count;
+    objective += (net.loss_scaled() ? s.units : s.plain) / count;
   }
   out["objective"] = objective;
   return out;

@@ -34,7 +34,7 @@ ModelConfig tiny_config(bool fusion, FeatureKind kind) {
 ag::Tensor<double> rand_features(ag::Shape s, ag::Rng& rng) { return ag::rand_uniform<double>(s, -0.8, 0.8, rng); }
 
 // max over parameters of |analytic - numeric| / max(1, |a|, |n|) (the gradcheck.hpp formula).
-double check_model(const ModelConfig& cfg, Stage stage, int B) {
+double check_model(const ModelConfig& cfg, Stage stage, int B, bool raw_units = false) {
   auto g = test::grid_mesh(4, 4);
   auto graph = make_cheb_graph<double>(int(g.V.rows()), g.F);
   TrainConfig tc;
@@ -43,6 +43,7 @@ double check_model(const ModelConfig& cfg, Stage stage, int B) {
   DrNet<double> net(cfg, graph, tc);
   const int64_t V = 16, d = cfg.feature_dim();
   ag::Rng rng(7);
+  if (raw_units) net.set_loss_scale(ag::rand_uniform<double>({V * d}, 0.05, 2.0, rng));  // "loss_units": "raw"
   Batch<double> b;
   b.G = rand_features({B, V, d}, rng);
   b.G_id = rand_features({B, V, d}, rng);
@@ -103,6 +104,11 @@ TEST_CASE("models: gradient check of L_total without fusion on Euclidean feature
   ae.variant = Variant::MeshAE;
   ae.latent_ae = 4;
   CHECK(check_model(ae, Stage::AE, 2) < 1e-6);
+}
+
+TEST_CASE("models: gradient check of L_total with every L1 term in raw feature units") {
+  CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::E2E, 2, true) < 1e-6);
+  CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::Id, 2, true) < 1e-6);
 }
 
 TEST_CASE("models: parameters are named and laid out in one arena") {

@@ -106,7 +106,7 @@ TEST_CASE("models: augmented identities are shown with a training expression and
   CHECK(moved > 0.01);  // the input really carries an expression
 }
 
-TEST_CASE("models: weight decay per module and stage, and the augmented stages, name the key when wrong") {
+TEST_CASE("models: weight decay, augmented stages and loss units are configured, and name the key when wrong") {
   auto j = test::tiny_config(1);
   j["train"]["stages"]["e2e"]["weight_decay"] = {{"id", 3e-5}, {"exp", 1e-6}, {"fusion", 1e-5}};
   const Config c = parse_config(j, "wd.json");
@@ -131,6 +131,12 @@ TEST_CASE("models: weight decay per module and stage, and the augmented stages, 
   bad["train"]["stages"]["id"]["weight_decay"] = {{"fusion", 1e-5}};  // no fusion net in this model
   CHECK_THROWS_WITH_AS(parse_config(bad, "wd.json"), doctest::Contains("train.stages.id.weight_decay.fusion"),
                        UsageError);
+  CHECK_FALSE(c.train.raw_loss);
+  j["train"]["loss_units"] = "raw";
+  CHECK(parse_config(to_json(parse_config(j, "wd.json")), "again.json").train.raw_loss);
+  bad = test::tiny_config(1);
+  bad["train"]["loss_units"] = "mm";
+  CHECK_THROWS_WITH_AS(parse_config(bad, "wd.json"), doctest::Contains("train.loss_units"), UsageError);
   bad = test::tiny_config(1);
   bad["train"]["stages"]["id"]["weight_decay"] = {{"id", -1e-5}};
   CHECK_THROWS_WITH_AS(parse_config(bad, "wd.json"), doctest::Contains("train.stages.id.weight_decay.id"), UsageError);
