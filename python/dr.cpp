@@ -110,7 +110,7 @@ class PyDrReference {
 
 void bind_dr(py::module_& m) {
   py::class_<PyDrReference>(m, "DrReference",
-                            "The deformation representation (DR, SPEC §3; docs/dr.md) relative to a reference mesh.\n\n"
+                            "The deformation representation (DR, paper §3.1; docs/dr.md) relative to a reference mesh.\n\n"
                             "DrReference(V, F, normal_term=True): V float64 (#V, 3), F integer (#F, 3). The 1-rings,\n"
                             "cotangent weights and per-vertex 3x3 inverses are computed once here; the Laplacian used\n"
                             "by decode is factored once, at the first decode. Raises meshgrad.Error on a defective\n"
@@ -131,7 +131,7 @@ void bind_dr(py::module_& m) {
       .def_property_readonly("V", &PyDrReference::V, "The reference positions, (#V, 3) float64 (read-only view).")
       .def_property_readonly("F", &PyDrReference::F, "The reference faces, (#F, 3) int32 (read-only view).")
       .def_property_readonly("n_vertices", &PyDrReference::n, "Number of vertices #V.")
-      .def_property_readonly("normal_term", &PyDrReference::normal_term, "Whether the normal term of SPEC §3 is on.")
+      .def_property_readonly("normal_term", &PyDrReference::normal_term, "Whether the normal term of docs/dr.md is on.")
       .def("__repr__", [](const PyDrReference& r) {
         return mg::msg("DrReference(n_vertices=", r.n(), ", normal_term=", r.normal_term() ? "True" : "False", ")");
       });

@@ -50,7 +50,7 @@ class DrReference:
         """Number of vertices #V."""
     @property
     def normal_term(self) -> bool:
-        """Whether the normal term of SPEC §3 is on."""
+        """Whether the normal term of docs/dr.md is on."""
 
 class InterpolationCell(TypedDict):
     i: int

@@ -1,4 +1,4 @@
-// synth's performer variation (SPEC §2, docs/data.md): identity modes, intensity per (identity,
+// synth's performer variation (docs/data.md): identity modes, intensity per (identity,
 // expression), the jaw hinge, front_face.txt; all on a few identities at 300 vertices.
 #include <doctest/doctest.h>
 
