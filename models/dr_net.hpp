@@ -10,6 +10,7 @@
 #include <string>
 #include <utility>
 
+#include "layers/adam.hpp"
 #include "layers/losses.hpp"
 #include "models/branch.hpp"
 #include "models/fusion.hpp"
@@ -185,6 +186,29 @@ class DrNet {
     Tensor<T> zi = id_.encode(x).mu.value().clone();
     if (is_meshae()) return {zi, Tensor<T>()};
     return {zi, exp_.encode(x).mu.value().clone()};
+  }
+
+  // Codes fitted to G (analysis by synthesis, as ALS fits the bilinear model's weights to each
+  // mesh): from z_id0, z_exp0 [B, latent], `steps` Adam steps of learning rate lr on
+  // L1(reconstruct(D_id(z_id), D_exp(z_exp)), G), the network's parameters fixed (their gradients
+  // are left in the store's arena, which inference never reads). Disentangled variant only.
+  std::pair<Tensor<T>, Tensor<T>> fit_codes(const Tensor<T>& G, const Tensor<T>& z_id0, const Tensor<T>& z_exp0,
+                                            const Tensor<T>& mean_face, int steps, double lr) const {
+    if (is_meshae()) throw Error("fit_codes: a meshae model has no identity and expression codes");
+    nn::ParamStore<T> codes;
+    codes.add("z.id", z_id0.clone());
+    codes.add("z.exp", z_exp0.clone());
+    nn::AdamConfig ac;
+    ac.lr = lr;
+    nn::Adam<T> adam(codes, ac);
+    auto target = ag::constant(G);
+    for (int s = 0; s < steps; ++s) {
+      codes.zero_grad();
+      auto L = l1(reconstruct(id_.decode(codes.var("z.id")), exp_.decode(codes.var("z.exp")), mean_face), target);
+      ag::backward(L);
+      adam.step();
+    }
+    return {codes.var("z.id").value().clone(), codes.var("z.exp").value().clone()};
   }
 
   // Codes -> Ĝ (the full face through fusion), Ĝ_id, Ĝ_exp. mean_face [B, V, d].

@@ -32,6 +32,7 @@ struct EvalOptions {
   std::vector<std::string> baselines;  // "bilinear", "linear"
   std::string out;                     // empty: RUN/eval of the first run
   int figure_meshes = 4;               // test meshes shown in the decomposition / error figures
+  int fit_codes = 0;                   // > 0: also the first run with codes fitted per test mesh (Adam steps)
   bool quiet = false;
 };
 
@@ -62,7 +63,9 @@ std::string run_label(const std::string& run);
 // the baselines, fitted on the identities `train_ids` (the ones the network trains on:
 // baseline_identities) with the first run's latent sizes as ranks, clamped to the data. The
 // baselines' labels carry the ranks used: "Bilinear (8 x 4)".
-MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep);
+// fit_steps > 0: each test mesh's codes are the encoder's refined by that many Adam steps on the
+// reconstruction (TrainedModel::fit), labelled "... (codes fitted, N steps)".
+MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep, int fit_steps = 0);
 MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id, int rank_exp);
 MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id, int rank_exp);
 

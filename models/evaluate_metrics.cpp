@@ -86,6 +86,12 @@ nlohmann::json run_eval(const EvalOptions& opt) {
     progress.update(double(i) / double(opt.runs.size() + opt.baselines.size()), msg("run ", opt.runs[i]));
     methods.push_back(network_outputs(opt.runs[i], prep));
   }
+  // After the runs, so that methods[i] is still run i: the first run with its codes fitted to each
+  // test mesh, the analysis-by-synthesis counterpart of the baselines' per-mesh fits.
+  if (opt.fit_codes > 0 && methods[0].decomposes) {
+    progress.update(0.5, msg("run ", opt.runs[0], ", codes fitted"));
+    methods.push_back(network_outputs(opt.runs[0], prep, opt.fit_codes));
+  }
   // Baselines on equal terms: the first run's latent sizes as ranks (Table 1: 50 / 25 for all
   // methods) and exactly the identities its gradient steps saw (training minus validation).
   const model::Config c0 = model::load_config(opt.runs[0] + "/config.json");

@@ -86,6 +86,19 @@ std::vector<Codes> TrainedModel::encode(const std::vector<mesh::Vertices>& meshe
 
 Codes TrainedModel::encode(const mesh::Vertices& V) const { return encode(std::vector<mesh::Vertices>{V})[0]; }
 
+Codes TrainedModel::fit(const mesh::Vertices& V, int steps, double lr) const {
+  Codes c = encode(V);
+  if (steps <= 0 || net_->is_meshae()) return c;
+  const int64_t n = ref_V_.rows(), d = cfg_.model.feature_dim();
+  auto G = ag::Tensor<float>::from({1, n, d}, features(V));
+  auto mean = ag::Tensor<float>::from({1, n, d}, mean_);
+  auto [zi, ze] = net_->fit_codes(G, ag::Tensor<float>::from({1, int64_t(c.z_id.size())}, c.z_id),
+                                  ag::Tensor<float>::from({1, int64_t(c.z_exp.size())}, c.z_exp), mean, steps, lr);
+  c.z_id.assign(zi.data(), zi.data() + zi.numel());
+  c.z_exp.assign(ze.data(), ze.data() + ze.numel());
+  return c;
+}
+
 std::vector<mesh::Vertices> TrainedModel::decode_parts(const Codes& c) const {
   const int64_t V = ref_V_.rows(), d = cfg_.model.feature_dim(), li = net_->latent_id(), le = net_->latent_exp();
   if (int64_t(c.z_id.size()) != li || int64_t(c.z_exp.size()) != le)

@@ -37,6 +37,8 @@ class TrainedModel {
 
   Codes encode(const mesh::Vertices& V) const;
   std::vector<Codes> encode(const std::vector<mesh::Vertices>& meshes) const;  // batched
+  // The encoder's codes refined by `steps` Adam steps (lr) to reconstruct V (DrNet::fit_codes).
+  Codes fit(const mesh::Vertices& V, int steps, double lr = 0.02) const;
   mesh::Vertices decode(const Codes& c) const;
   mesh::Vertices decode_identity(const Codes& c) const;    // Ĝ_id -> mesh
   mesh::Vertices decode_expression(const Codes& c) const;  // Ĝ_exp -> mesh

@@ -11,13 +11,15 @@ namespace {
 
 const char* kUsage =
     "usage: meshgrad eval --run RUN [--run RUN2 ...] [--prep PREP] [--baselines bilinear,linear]\n"
-    "                     [--out DIR] [--figure-meshes N] [--quiet]\n"
+    "                     [--out DIR] [--figure-meshes N] [--fit-codes N] [--quiet]\n"
     "Evaluates every run (the first is the trained model, the others ablations, each labelled from its\n"
     "config) and the baselines (fitted on the identities the first run trains on, its latent sizes as\n"
     "ranks) on the test identities of PREP (default: the prep recorded in the first run), under the\n"
     "authors' protocol (Kabsch over PREP's front face) and the centroid protocol, with 95% bootstrap\n"
     "intervals. Writes DIR/metrics.json, DIR/report.md and the figures (default DIR: RUN/eval).\n"
-    "--baselines none skips the baselines.\n";
+    "--baselines none skips the baselines. --fit-codes N (1..10000) also evaluates the first run with\n"
+    "each test mesh's codes refined by N Adam steps on its reconstruction, as ALS fits the bilinear\n"
+    "weights to each mesh (a row of its own; docs/evaluation.md).\n";
 
 int run(int argc, char** argv) {
   mg::cli::Args a(argc, argv, kUsage);
@@ -28,10 +30,12 @@ int run(int argc, char** argv) {
   const std::string b = a.get("--baselines", "bilinear,linear");
   o.out = a.get("--out", "");
   o.figure_meshes = int(a.get_int("--figure-meshes", 4));
+  o.fit_codes = int(a.get_int("--fit-codes", 0));
   o.quiet = a.flag("--quiet");
   a.finish();
   if (o.runs.empty()) throw mg::UsageError("eval: --run RUN is required");
   if (o.figure_meshes < 1 || o.figure_meshes > 16) throw mg::UsageError("eval: --figure-meshes must be in 1..16");
+  if (o.fit_codes < 0 || o.fit_codes > 10000) throw mg::UsageError("eval: --fit-codes must be in 0..10000");
   if (b != "none") {
     std::stringstream ss(b);
     std::string item;

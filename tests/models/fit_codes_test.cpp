@@ -1,0 +1,43 @@
+// Codes fitted to a mesh (DrNet::fit_codes, TrainedModel::fit, eval --fit-codes): the fit lowers
+// the reconstruction loss it descends, zero steps is the encoder, and the network is unchanged.
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+#include "models/loader.hpp"
+#include "models/trained_model.hpp"
+#include "tests/models/eval_fixture.hpp"
+
+using namespace mg;
+
+namespace {
+
+// Mean |Ĝ − G| of the network's reconstruction from codes c (normalised units).
+double reconstruction_l1(const model::TrainedModel& m, const mesh::Vertices& V, const model::Codes& c) {
+  const int64_t n = m.vertices(), d = m.config().model.feature_dim();
+  auto G = m.features(V), mean = m.features(m.reference());
+  auto p = m.net().decode(ag::Tensor<float>::from({1, int64_t(c.z_id.size())}, c.z_id),
+                          ag::Tensor<float>::from({1, int64_t(c.z_exp.size())}, c.z_exp),
+                          ag::Tensor<float>::from({1, n, d}, mean));
+  double s = 0;
+  for (int64_t i = 0; i < n * d; ++i) s += std::abs(double(p.G_hat[i]) - double(G[size_t(i)]));
+  return s / double(n * d);
+}
+
+}  // namespace
+
+TEST_CASE("models: fitted codes lower the reconstruction loss, zero steps is the encoder, the weights stay") {
+  const auto m = model::TrainedModel::open(test::tiny_run());
+  const auto prep = data::PreparedData::open(test::tiny_prep());
+  const mesh::Vertices V = prep.mesh(prep.test_meshes().back());
+  const model::Codes enc = m.encode(V), zero = m.fit(V, 0), fitted = m.fit(V, 40);
+  CHECK(zero.z_id == enc.z_id);
+  CHECK(zero.z_exp == enc.z_exp);
+  CHECK(fitted.z_id != enc.z_id);
+  const double before = reconstruction_l1(m, V, enc), after = reconstruction_l1(m, V, fitted);
+  MESSAGE("reconstruction L1 " << before << " -> " << after);
+  CHECK(after < before);
+  // The network itself is not trained by a fit: encoding again gives the same codes.
+  CHECK(m.encode(V).z_id == enc.z_id);
+  CHECK(m.fit(V, 40).z_id == fitted.z_id);  // deterministic
+}
