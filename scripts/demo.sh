@@ -58,7 +58,8 @@ for ab in wo_fusion wo_dr wo_both meshae; do
 done
 
 if "$mg" eval --help >/dev/null 2>&1; then
-  "$mg" eval "${runs[@]}" --prep "$out/prep" --baselines bilinear,linear --out "$out/report"
+  # --fit-codes 50: also our model with its codes fitted to each test mesh, as the baselines fit theirs.
+  "$mg" eval "${runs[@]}" --prep "$out/prep" --baselines bilinear,linear --fit-codes 50 --out "$out/report"
   echo "demo: report at $out/report/report.md"
 else
   echo "demo: (meshgrad eval is not built yet; final validation losses per stage are in $out/run/<stage>/log.jsonl)"
