@@ -210,7 +210,7 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
   std::vector<std::string> log_lines = resume ? read_log(log_path, r.epoch) : std::vector<std::string>{};
 
   const auto& aug = cfg_.train.augmented;
-  const StageSamples samples = stage_samples(prep_, stage, val_ids_, std::find(aug.begin(), aug.end(), name) != aug.end());
+  const StageSamples samples = stage_samples(prep_, val_ids_, std::find(aug.begin(), aug.end(), name) != aug.end());
   if (samples.train.empty()) throw UsageError(msg("stage ", name, ": no training samples"));
   const bool augmented_expressions =
       cfg_.train.augmented_expressions &&

@@ -5,7 +5,7 @@
 
 namespace mg::model {
 
-StageSamples stage_samples(const data::PreparedData& prep, Stage stage, const std::vector<int>& validation_ids,
+StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int>& validation_ids,
                            bool augmented) {
   StageSamples s;
   for (int k : prep.train_meshes()) {

@@ -60,7 +60,7 @@ TEST_CASE("models: augmented identities are shown with a training expression and
   REQUIRE(prep.augmented() == 8);
   const FeatureSource src(prep, FeatureKind::DR);
   const auto val = validation_identities(prep.train_identities(), 0.1);
-  const StageSamples s = stage_samples(prep, Stage::Id, val, true);
+  const StageSamples s = stage_samples(prep, val, true);
   ag::Rng r1(11), r2(11);
   const auto a = with_augmented_expressions(s.train, r1), b = with_augmented_expressions(s.train, r2);
   std::set<int> train_meshes, drawn;
