@@ -97,13 +97,21 @@ json protocol_metrics(const MethodOutputs& m, const data::PreparedData& prep, Pr
   const TestIndex x = index_test(prep);
   const bool authors = p == Protocol::Authors;
   const std::vector<int>& front = prep.front_face();  // empty: every vertex
+  // A reconstruction placed on its target (authors: Kabsch over the front face; centroid: as it
+  // is, both already centred) and its E_avd (authors: over the front face; centroid: every vertex).
+  auto placed = [&](const mesh::Vertices& rec, const mesh::Vertices& target) {
+    return authors ? mesh::align_to(rec, target, front) : rec;
+  };
+  auto distance = [&](const mesh::Vertices& target, const mesh::Vertices& rec) {
+    return authors ? mesh::average_vertex_distance(target, rec, front) : mesh::average_vertex_distance(target, rec);
+  };
   std::vector<double> avd, sed;
   for (size_t t = 0; t < tm.size(); ++t) {
     const mesh::Vertices orig = centred(prep.mesh(tm[t]));
     // Authors: Kabsch fit over the front face, E_avd over the front face; E_sed (rigid-invariant)
     // on the aligned mesh over every edge. Centroid: both meshes centred, every vertex.
-    const mesh::Vertices rec = authors ? mesh::align_to(m.full[t], orig, front) : m.full[t];
-    avd.push_back(authors ? mesh::average_vertex_distance(orig, rec, front) : mesh::average_vertex_distance(orig, rec));
+    const mesh::Vertices rec = placed(m.full[t], orig);
+    avd.push_back(distance(orig, rec));
     sed.push_back(mesh::spatial_edge_difference(orig, rec, prep.faces()).mean);
   }
   const size_t n = prep.test_identities().size();
@@ -122,12 +130,8 @@ json protocol_metrics(const MethodOutputs& m, const data::PreparedData& prep, Pr
   for (size_t t = 0; t < tm.size(); ++t) {
     const mesh::Vertices id_true = centred(prep.identity_mesh_vertices(tm[t]));
     const mesh::Vertices exp_true = centred(prep.exp_mesh(prep.exp_target(tm[t])));
-    const mesh::Vertices id_rec = authors ? mesh::align_to(m.identity[t], id_true, front) : m.identity[t];
-    const mesh::Vertices exp_rec = authors ? mesh::align_to(m.expression[t], exp_true, front) : m.expression[t];
-    avd_id.push_back(authors ? mesh::average_vertex_distance(id_true, id_rec, front)
-                             : mesh::average_vertex_distance(id_true, id_rec));
-    avd_exp.push_back(authors ? mesh::average_vertex_distance(exp_true, exp_rec, front)
-                              : mesh::average_vertex_distance(exp_true, exp_rec));
+    avd_id.push_back(distance(id_true, placed(m.identity[t], id_true)));
+    avd_exp.push_back(distance(exp_true, placed(m.expression[t], exp_true)));
   }
   j["E_avd_identity"] = stat(avd_id, grouped_mean_interval(avd_id, x.slot, draws, level));
   j["E_avd_expression"] = stat(avd_exp, grouped_mean_interval(avd_exp, x.slot, draws, level));
