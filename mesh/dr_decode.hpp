@@ -47,6 +47,14 @@ class DrDecoder {
   // decode(features[i], opt). Throws (after the loop) the first mesh's error, naming its index.
   std::vector<Vertices> decode_batch(const std::vector<Features>& features, const DecodeOptions& opt = {}) const;
 
+  // The gradient of the plain decode (iterations = 0) at `features`: given dP = dL/dp' (#V by 3),
+  // returns dL/dfeatures (#V by 9). The plain decode is p' = centre(L^-1 b(T(features))), linear
+  // in T, so the adjoint is one more solve with the same factor (L is symmetric): λ = L^-1 (dP
+  // centred), dL/dT_i from b's two terms, then through T_i = exp(r_i) S_i. The refinement steps are
+  // not differentiated: a fit through this gradient minimises the plain decode's error (docs/dr.md,
+  // "Gradient of the decode"). Deterministic (a serial scatter over the rings).
+  Features plain_decode_vjp(const Features& features, const Vertices& dP) const;
+
   int n_vertices() const { return ref_.n_vertices(); }
 
  private:

@@ -156,6 +156,28 @@ Mat3 rotation_exp(const Vec3& r) {
   return Mat3::Identity() + a * K + b * K * K;
 }
 
+std::array<Mat3, 3> rotation_exp_derivatives(const Vec3& r) {
+  double t2 = r.squaredNorm(), t = std::sqrt(t2);
+  Mat3 K;
+  K << 0, -r(2), r(1), r(2), 0, -r(0), -r(1), r(0), 0;
+  // R = I + a K + b K^2 with a, b functions of theta: dR/dr_k = a E_k + b (E_k K + K E_k)
+  // + (a'/theta) r_k K + (b'/theta) r_k K^2, E_k = [e_k]x. The closed forms of a'/theta and b'/theta
+  // cancel to ~eps/theta^4 near 0, so below 0.05 rad their series (exact there to ~1e-15) stand in.
+  double a = t < 1e-4 ? 1 - t2 / 6 : std::sin(t) / t;
+  double b = t < 1e-4 ? 0.5 - t2 / 24 : (1 - std::cos(t)) / t2;
+  double da = t < 0.05 ? -1.0 / 3 + t2 / 30 - t2 * t2 / 840 : (t * std::cos(t) - std::sin(t)) / (t2 * t);
+  double db = t < 0.05 ? -1.0 / 12 + t2 / 180 - t2 * t2 / 6720 : (t * std::sin(t) - 2 * (1 - std::cos(t))) / (t2 * t2);
+  const Mat3 K2 = K * K;
+  std::array<Mat3, 3> out;
+  for (int k = 0; k < 3; ++k) {
+    Mat3 E = Mat3::Zero();
+    const int i = (k + 1) % 3, j = (k + 2) % 3;
+    E(j, i) = 1, E(i, j) = -1;  // [e_k]x
+    out[size_t(k)] = a * E + b * (E * K + K * E) + da * r(k) * K + db * r(k) * K2;
+  }
+  return out;
+}
+
 Mat3 dr_transform(const double* f) {
   Mat3 S;
   S << 1 + f[0], f[1], f[2], f[1], 1 + f[3], f[4], f[2], f[4], 1 + f[5];

@@ -3,6 +3,7 @@
 // the deformation gradient T_i of the 1-ring relative to a reference mesh, split T_i = R_i S_i,
 // stored as 9 numbers [S00-1, S01, S02, S11-1, S12, S22-1, theta*w_x, theta*w_y, theta*w_z].
 #include <Eigen/Core>
+#include <array>
 #include <vector>
 
 #include "mesh/types.hpp"
@@ -56,6 +57,9 @@ std::vector<Eigen::Matrix3d> deformation_gradients(const DrReference& ref, const
 Eigen::Vector3d rotation_log(const Eigen::Matrix3d& R);
 // Rodrigues: exp of the rotation vector r = theta * w.
 Eigen::Matrix3d rotation_exp(const Eigen::Vector3d& r);
+// Its derivatives dR/dr_k, k = 0, 1, 2, of the same Rodrigues formula (series near 0); for the
+// gradient of the decode (DrDecoder::plain_decode_vjp).
+std::array<Eigen::Matrix3d, 3> rotation_exp_derivatives(const Eigen::Vector3d& r);
 
 // Polar decomposition T = R S with R a proper rotation (det +1) and S symmetric, via Eigen's 3x3 SVD.
 void polar_decomposition(const Eigen::Matrix3d& T, Eigen::Matrix3d& R, Eigen::Matrix3d& S);

@@ -1,0 +1,113 @@
+// The gradient of the plain DR decode (mesh/dr_decode_op.hpp, DrDecoder::plain_decode_vjp) and of
+// the rotation exponential, against central differences in double.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <memory>
+#include <random>
+
+#include "autograd/gradcheck.hpp"
+#include "autograd/ops_elementwise.hpp"
+#include "autograd/ops_loss.hpp"
+#include "mesh/dr_decode_op.hpp"
+#include "mesh/dr_encode.hpp"
+
+using namespace mg;
+using namespace mg::mesh;
+
+namespace {
+
+// An n x n grid over [0, 1]^2 bent into a saddle-like bump (not flat, not symmetric), 2 triangles a cell.
+Mesh bumpy_grid(int n) {
+  Mesh m;
+  m.V.resize(n * n, 3);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const double u = double(x) / (n - 1), v = double(y) / (n - 1);
+      m.V.row(y * n + x) << u + 0.05 * v * v, v, 0.3 * std::sin(2.5 * u) * std::cos(1.7 * v) + 0.1 * u * v;
+    }
+  m.F.resize(2 * (n - 1) * (n - 1), 3);
+  int f = 0;
+  for (int y = 0; y + 1 < n; ++y)
+    for (int x = 0; x + 1 < n; ++x) {
+      const int a = y * n + x, b = a + 1, c = a + n, d = c + 1;
+      m.F.row(f++) << a, b, d;
+      m.F.row(f++) << a, d, c;
+    }
+  return m;
+}
+
+// DR features with S - I up to 0.15 and rotation vectors of every size the tests need: exact 0,
+// inside the series range (< 0.05 rad), and up to 2.5 rad.
+Features random_features(int V, uint32_t seed) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Features f(V, kDrDims);
+  for (int i = 0; i < V; ++i) {
+    for (int k = 0; k < 6; ++k) f(i, k) = 0.15 * u(g);
+    const double size = i % 5 == 0 ? 0.0 : i % 5 == 1 ? 0.02 : i % 5 == 2 ? 1e-3 : 2.5;
+    Eigen::Vector3d r(u(g), u(g), u(g));
+    f.row(i).tail<3>() = (size * r.normalized()).transpose();
+  }
+  return f;
+}
+
+}  // namespace
+
+TEST_CASE("dr grad: rotation_exp_derivatives match central differences of rotation_exp") {
+  const double eps = 1e-6;
+  for (double size : {0.0, 1e-5, 1e-3, 0.03, 0.049, 0.051, 0.4, 1.5, 3.0}) {
+    const Eigen::Vector3d r = size * Eigen::Vector3d(0.3, -0.8, 0.5).normalized();
+    const auto dR = rotation_exp_derivatives(r);
+    for (int k = 0; k < 3; ++k) {
+      Eigen::Vector3d rp = r, rm = r;
+      rp(k) += eps, rm(k) -= eps;
+      const Eigen::Matrix3d num = (rotation_exp(rp) - rotation_exp(rm)) / (2 * eps);
+      CAPTURE(size);
+      CAPTURE(k);
+      CHECK((dR[size_t(k)] - num).cwiseAbs().maxCoeff() < 1e-8);
+    }
+  }
+}
+
+TEST_CASE("dr grad: dr_decode_positions equals the plain decode, batched, and its gradient checks") {
+  const Mesh m = bumpy_grid(6);
+  const auto dec = std::make_shared<const DrDecoder>(make_dr_reference(m.V, m.F));
+  const int V = int(m.V.rows());
+  const Features f0 = random_features(V, 7), f1 = random_features(V, 8);
+  ag::Tensor<double> x({2, V, kDrDims});
+  std::copy(f0.data(), f0.data() + f0.size(), x.data());
+  std::copy(f1.data(), f1.data() + f1.size(), x.data() + f0.size());
+  DecodeOptions plain;
+  plain.iterations = 0;
+  {
+    ag::NoGrad ng;
+    const ag::Tensor<double> P = dr_decode_positions<double>(dec, ag::constant(x)).value();
+    const Vertices P0 = dec->decode(f0, plain), P1 = dec->decode(f1, plain);
+    double worst = 0;
+    for (int64_t i = 0; i < V * 3; ++i)
+      worst = std::max({worst, std::abs(P.data()[i] - P0.data()[i]), std::abs(P.data()[V * 3 + i] - P1.data()[i])});
+    CHECK(worst == 0.0);  // the same arithmetic, element for element
+  }
+  // A weighted sum of the positions, with weights that do not sum to zero per column (so the
+  // centring's adjoint is exercised), as the loss.
+  std::mt19937 g(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  ag::Tensor<double> w({2, V, 3});
+  for (int64_t i = 0; i < w.numel(); ++i) w.data()[i] = u(g) + 0.3;
+  auto loss = [&](const std::vector<ag::Var<double>>& in) {
+    return ag::sum(ag::mul(dr_decode_positions<double>(dec, in[0]), ag::constant(w)));
+  };
+  const ag::GradCheckResult r = ag::gradcheck(loss, {x});
+  MESSAGE("dr_decode_positions gradcheck: " << r.str());
+  CHECK(r.max_rel_error < 1e-6);
+}
+
+TEST_CASE("dr grad: bad shapes are refused with the expected shape in the message") {
+  const Mesh m = bumpy_grid(4);
+  const auto dec = std::make_shared<const DrDecoder>(make_dr_reference(m.V, m.F));
+  ag::Tensor<double> x({1, 15, kDrDims});
+  CHECK_THROWS_WITH_AS(dr_decode_positions<double>(dec, ag::constant(x)), doctest::Contains("expected [B, 16, 9]"),
+                       Error);
+  CHECK_THROWS_AS(dec->plain_decode_vjp(Features::Zero(16, 9), Vertices::Zero(15, 3)), Error);
+}
