@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -26,6 +27,16 @@
 
 namespace mg::eval {
 
+// What report.html embeds: the page template (models/report_template.html) and three.js, the CLI's
+// build-time resources (cmake/ThreeJs.cmake). Every view is drawn by this copy: the page loads
+// nothing from the network.
+struct HtmlAssets {
+  std::string_view page;            // the template, with @MESHGRAD_...@ placeholders
+  std::string_view three_module;    // three.module.min.js (self-contained ES module)
+  std::string_view orbit_controls;  // examples/jsm/controls/OrbitControls.js (imports "three")
+  std::string_view three_version;   // e.g. "0.170.0"
+};
+
 struct EvalOptions {
   std::vector<std::string> runs;       // the first is "the trained model"; the rest are ablations
   std::string prep;                    // empty: the prep recorded in the first run
@@ -34,6 +45,9 @@ struct EvalOptions {
   int figure_meshes = 4;               // test meshes shown in the decomposition / error figures
   int fit_codes = 0;                   // > 0: also the first run with codes fitted per test mesh (Adam steps)
   bool quiet = false;
+  // report.html's resources; null: eval writes everything else and says on stderr (unless quiet)
+  // that report.html was skipped.
+  const HtmlAssets* html = nullptr;
 };
 
 // One method's outputs on the test meshes (prep.test_meshes() order), centroids removed.
@@ -128,10 +142,18 @@ nlohmann::json linearity_diagnostic(const data::PreparedData& prep, const std::v
 // The data description block of metrics.json.
 nlohmann::json data_description(const data::PreparedData& prep);
 
-// Figures into out_dir; returns {"name": file} of each PNG written. Needs methods[0] to be the
-// trained model; the bilinear method (if any) appears in the transfer figure.
-nlohmann::json write_figures(const std::vector<MethodOutputs>& methods, const data::PreparedData& prep,
-                             const std::vector<std::string>& runs, const std::string& out_dir, int n_meshes);
+// The meshes of the figures (models/evaluate_figure_meshes.hpp): shared by the PNGs and report.html.
+struct FigureMeshes;
+
+// Figures into out_dir: one PNG per section of `figures`, and the loss curves of each run.
+// Returns {"files": {"name": file}, "transfer": figures.transfer}.
+nlohmann::json write_figures(const FigureMeshes& figures, const std::vector<MethodOutputs>& methods,
+                             const std::vector<std::string>& runs, const std::string& out_dir);
+
+// report.html: the figures' meshes (decomposition, reconstruction error, transfer) as 3D views
+// the reader rotates and zooms, cameras linked per section, error maps in the colour map of the
+// PNGs with a colour bar in mm; below them report_md's headings, tables and lists as HTML.
+std::string render_html_report(const FigureMeshes& figures, const std::string& report_md, const HtmlAssets& assets);
 
 // report.md rendered from metrics.json alone (every number in it is read from that file).
 std::string render_report(const nlohmann::json& metrics);

@@ -1,4 +1,5 @@
 // The eval command's driver: methods, metrics.json (both protocols, baselines, linearity), report.
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -10,6 +11,7 @@
 #include "mesh/metrics.hpp"
 #include "mesh/spatial_edge_difference.hpp"
 #include "models/evaluate.hpp"
+#include "models/evaluate_figure_meshes.hpp"
 #include "models/model_config.hpp"
 
 namespace fs = std::filesystem;
@@ -129,10 +131,17 @@ nlohmann::json run_eval(const EvalOptions& opt) {
     runs.push_back({{"run", opt.runs[i]}, {"label", methods[i].label}, {"curves", training_curves(opt.runs[i])}});
   metrics["runs"] = runs;
   progress.update(0.9, "figures");
-  metrics["figures"] = write_figures(methods, prep, opt.runs, out, opt.figure_meshes);
+  const FigureMeshes figures = figure_meshes(methods, prep, opt.runs, opt.figure_meshes);
+  metrics["figures"] = write_figures(figures, methods, opt.runs, out);
   write_file_atomic(out + "/metrics.json", metrics.dump(2) + "\n");
   // The report is rendered from the file just written, never from the in-memory numbers.
-  write_file_atomic(out + "/report.md", render_report(read_back(out + "/metrics.json")));
+  const std::string report = render_report(read_back(out + "/metrics.json"));
+  write_file_atomic(out + "/report.md", report);
+  if (opt.html)
+    write_file_atomic(out + "/report.html", render_html_report(figures, report, *opt.html));
+  else if (!opt.quiet)
+    std::fprintf(stderr, "eval: report.html not written: this build has no three.js (npm was not found when CMake "
+                         "configured it; scripts/install-deps.sh installs npm, then reconfigure)\n");
   progress.finish_line(msg("report at ", out, "/report.md"));
   return metrics;
 }

@@ -5,6 +5,7 @@
 
 #include "autograd/error.hpp"
 #include "models/cli/args.hpp"
+#include "models/cli/report_assets.hpp"
 #include "models/evaluate.hpp"
 
 namespace {
@@ -16,7 +17,8 @@ const char* kUsage =
     "config) and the baselines (fitted on the identities the first run trains on, its latent sizes as\n"
     "ranks) on the test identities of PREP (default: the prep recorded in the first run), under the\n"
     "authors' protocol (Kabsch over PREP's front face) and the centroid protocol, with 95% bootstrap\n"
-    "intervals. Writes DIR/metrics.json, DIR/report.md and the figures (default DIR: RUN/eval).\n"
+    "intervals. Writes DIR/metrics.json, DIR/report.md, the figures and DIR/report.html (the figures'\n"
+    "meshes in 3D beside the tables; one file, open it in a browser) (default DIR: RUN/eval).\n"
     "--baselines none skips the baselines. --fit-codes N (1..10000) also evaluates the first run with\n"
     "each test mesh's codes refined by N Adam steps on its reconstruction, as ALS fits the bilinear\n"
     "weights to each mesh (a row of its own; docs/evaluation.md).\n";
@@ -32,6 +34,7 @@ int run(int argc, char** argv) {
   o.figure_meshes = int(a.get_int("--figure-meshes", 4));
   o.fit_codes = int(a.get_int("--fit-codes", 0));
   o.quiet = a.flag("--quiet");
+  o.html = mg::cli::report_assets();
   a.finish();
   if (o.runs.empty()) throw mg::UsageError("eval: --run RUN is required");
   if (o.figure_meshes < 1 || o.figure_meshes > 16) throw mg::UsageError("eval: --figure-meshes must be in 1..16");
