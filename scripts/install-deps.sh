@@ -7,7 +7,12 @@
 set -euo pipefail
 
 pkgs=(cmake g++ make libeigen3-dev libopenblas-openmp-dev libopenmesh-dev nlohmann-json3-dev doctest-dev libstb-dev
-      pybind11-dev python3-dev python3-numpy python3-pytest)  # the last four: the Python module (docs/python.md)
+      pybind11-dev python3-dev python3-numpy python3-pytest   # the Python module (docs/python.md)
+      chromium python3-pil)  # the browser test of report.html (docs/evaluation.md; chromium: ~80 MB download)
+# npm fetches three.js for report.html at configure time (cmake/ThreeJs.cmake). A nodejs from
+# NodeSource already brings npm and conflicts with Debian's npm package, so it is asked for only
+# when no npm is on PATH.
+command -v npm >/dev/null || pkgs+=(npm)
 for arg in "$@"; do
   case "$arg" in
     --bench) pkgs+=(libbenchmark-dev python3-torch python3-numpy libopenblas0-openmp libjemalloc2) ;;

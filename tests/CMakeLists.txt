@@ -64,3 +64,17 @@ if(MESHGRAD_PYTHON_TESTS)
       "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;MESHGRAD_CLI=$<TARGET_FILE:meshgrad_cli>;MESHGRAD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
   endforeach()
 endif()
+
+# report.html in a real browser (tests/browser/report_html_test.py, docs/evaluation.md): a tiny
+# run's eval, the page opened in headless Chromium (software WebGL), its screenshot checked for
+# drawn meshes and its console for errors. Without Chromium or python3-pil it fails and says so.
+if(Python3_EXECUTABLE)
+  set(browser_python ${Python3_EXECUTABLE})
+else()
+  set(browser_python /usr/bin/python3)
+endif()
+add_test(NAME "browser: report.html renders in headless Chromium"
+  COMMAND ${browser_python} ${CMAKE_CURRENT_SOURCE_DIR}/browser/report_html_test.py --cli $<TARGET_FILE:meshgrad_cli>
+          --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/browser-report
+          --screenshot ${CMAKE_CURRENT_BINARY_DIR}/browser-report/screenshot.png)
+set_tests_properties("browser: report.html renders in headless Chromium" PROPERTIES LABELS browser TIMEOUT 600)
