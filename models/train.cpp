@@ -14,6 +14,7 @@
 #include "layers/checkpoint.hpp"
 #include "mesh/io.hpp"
 #include "models/cheb_graph.hpp"
+#include "models/run_lock.hpp"
 #include "models/train_stage.hpp"
 
 namespace fs = std::filesystem;
@@ -110,7 +111,7 @@ std::vector<std::string> read_log(const std::string& path, int epoch) {
   while (std::getline(in, line)) {
     if (line.empty()) continue;
     auto j = nlohmann::json::parse(line, nullptr, false);
-    if (j.is_discarded() || !j.contains("epoch")) throw Error(msg(path, ": a line is not a log record: ", line));
+    if (j.is_discarded() || !j.contains("epoch")) throw Error(msg(path, ": a line is not a log record: ", printable(line)));
     if (j["epoch"].get<int>() < epoch) lines.push_back(line);
   }
   return lines;
@@ -352,6 +353,7 @@ std::vector<StageSummary> train(const TrainOptions& opt) {
   if (opt.threads > 0) omp_set_num_threads(opt.threads);
   data::PreparedData prep = data::PreparedData::open(opt.prep);
   check_training_memory(cfg, prep.vertices(), opt.config_path);
+  const RunLock lock(opt.out);  // before the first write into RUN; refuses a second writer at once
   Trainer t(prep, cfg, opt.out, opt.quiet);
   std::vector<StageSummary> out;
   for (auto& name : todo) {
