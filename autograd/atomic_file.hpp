@@ -1,8 +1,11 @@
 #pragma once
 // Writing a file so that a crash never leaves a half-written one under the final name:
-// write PATH.tmp-<pid>, fsync, rename over PATH, fsync the directory.
+// write PATH.tmp-<pid>, fsync, rename over PATH, fsync the directory. Every output file of meshgrad
+// (checkpoints, logs, PREP arrays and manifest, meshes, images, reports) is written through here.
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fcntl.h>
 #include <string>
@@ -11,6 +14,42 @@
 #include "autograd/error.hpp"
 
 namespace mg {
+
+namespace detail {
+
+// Test-only disk fault (tests/cli/disk_fault_cli_test.cpp): MESHGRAD_FAIL_WRITE_AFTER=<bytes>[:<text>]
+// lets the process write <bytes> bytes in total into files whose path contains <text> (any file
+// when it is absent), then fails every further write into such a file with ENOSPC, as a full disk
+// would. Read once; a malformed value is an error at the first write, never silently ignored.
+struct WriteFault {
+  bool on = false;
+  std::string error;  // the malformed value's message
+  uint64_t budget = 0;
+  std::string match;
+};
+
+inline WriteFault& write_fault() {
+  static WriteFault f = [] {
+    WriteFault w;
+    const char* v = std::getenv("MESHGRAD_FAIL_WRITE_AFTER");
+    if (!v || !*v) return w;
+    w.on = true;
+    const std::string s = v;
+    const size_t colon = s.find(':');
+    const std::string bytes = s.substr(0, colon);
+    char* end = nullptr;
+    errno = 0;
+    const unsigned long long n = std::strtoull(bytes.c_str(), &end, 10);
+    if (bytes.empty() || *end || errno || bytes[0] == '-')
+      w.error = msg("MESHGRAD_FAIL_WRITE_AFTER: expected <bytes>[:<path text>], got '", printable(s), "'");
+    w.budget = n;
+    if (colon != std::string::npos) w.match = s.substr(colon + 1);
+    return w;
+  }();
+  return f;
+}
+
+}  // namespace detail
 
 class AtomicFile {
  public:
@@ -27,6 +66,16 @@ class AtomicFile {
   }
 
   void write(const void* data, size_t bytes) {
+    detail::WriteFault& fault = detail::write_fault();
+    if (fault.on && path_.find(fault.match) != std::string::npos) {
+      if (!fault.error.empty()) throw Error(fault.error);
+      const size_t allowed = bytes < fault.budget ? bytes : size_t(fault.budget);
+      fault.budget -= allowed;
+      if (allowed < bytes) {
+        if (allowed) std::fwrite(data, 1, allowed, f_);  // a full disk takes what fits, then refuses
+        throw Error(msg(path_, ": write failed (", std::strerror(ENOSPC), ")"));
+      }
+    }
     if (bytes && std::fwrite(data, 1, bytes, f_) != bytes)
       throw Error(msg(path_, ": write failed (", std::strerror(errno), ")"));
   }
@@ -36,8 +85,9 @@ class AtomicFile {
   void commit() {
     if (std::fflush(f_) != 0 || ::fsync(fileno(f_)) != 0)
       throw Error(msg(path_, ": flush failed (", std::strerror(errno), ")"));
-    std::fclose(f_);
+    const int closed = std::fclose(f_);
     f_ = nullptr;
+    if (closed != 0) throw Error(msg(path_, ": close failed (", std::strerror(errno), ")"));
     if (std::rename(tmp_.c_str(), path_.c_str()) != 0)
       throw Error(msg(path_, ": rename from ", tmp_, " failed (", std::strerror(errno), ")"));
     committed_ = true;
