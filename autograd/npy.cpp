@@ -162,6 +162,12 @@ NpyArray<T> read_npy(const std::string& path) {
   } else {
     throw Error(msg(path, ": unsupported .npy format version ", major, ".", minor, " (expected 1.0, 2.0 or 3.0)"));
   }
+  // Our headers are under 100 bytes and NumPy's own reader stops at 10000 by default: a longer one is
+  // a corrupt length field, refused before the string for it is allocated (a sparse file could
+  // otherwise be as long as the field says).
+  constexpr int64_t kMaxHeaderBytes = int64_t(1) << 20;
+  if (header_len > kMaxHeaderBytes)
+    throw Error(msg(path, ": .npy header length ", header_len, " is absurd (limit ", kMaxHeaderBytes, " bytes)"));
   if (prefix + header_len > file_size)
     throw Error(msg(path, ": truncated .npy header (declares ", header_len, " bytes, file has ", file_size, ")"));
   std::string h(size_t(header_len), '\0');

@@ -60,7 +60,7 @@ inline int64_t meta_int(const SafetensorsReader& r, const std::string& key) {
     if (used != s.size()) throw std::invalid_argument(s);
     return v;
   } catch (const std::exception&) {
-    throw Error(msg(r.path(), ": metadata '", key, "' is not an integer: '", s, "'"));
+    throw Error(msg(r.path(), ": metadata '", key, "' is not an integer: '", printable(s), "'"));
   }
 }
 }  // namespace detail
@@ -72,7 +72,7 @@ CheckpointMeta load_checkpoint(const std::string& path, ParamStore<T>& store, Ad
                                std::map<std::string, Tensor<T>>* extra = nullptr) {
   SafetensorsReader r(path);
   if (r.metadata("format") != kCheckpointFormat)
-    throw Error(msg(path, ": format '", r.metadata("format"), "', expected '", kCheckpointFormat, "'"));
+    throw Error(msg(path, ": format '", printable(r.metadata("format")), "', expected '", kCheckpointFormat, "'"));
   const bool has_opt = r.metadata("has_optimizer") == "1";
   if (adam && !has_opt) throw Error(msg(path, ": holds no optimiser state, but it was asked for"));
 
@@ -88,7 +88,7 @@ CheckpointMeta load_checkpoint(const std::string& path, ParamStore<T>& store, Ad
   }
   for (auto& [name, ent] : r.entries())
     if (!expect.count(name) && name.rfind("extra/", 0) != 0)
-      throw Error(msg(path, ": tensor '", name, "' is not a parameter of this model"));
+      throw Error(msg(path, ": tensor '", printable(name), "' is not a parameter of this model"));
   for (auto& [name, want] : expect) {
     const SafetensorsEntry& ent = r.entry(name);  // throws "tensor 'x' is missing"
     if (ent.dtype != want.first)
@@ -101,7 +101,7 @@ CheckpointMeta load_checkpoint(const std::string& path, ParamStore<T>& store, Ad
   try {
     meta.config = nlohmann::json::parse(r.metadata("config"));
   } catch (const nlohmann::json::exception& e) {
-    throw Error(msg(path, ": metadata 'config' is not valid JSON (", e.what(), ")"));
+    throw Error(msg(path, ": metadata 'config' is not valid JSON (", printable(e.what(), 400), ")"));
   }
   meta.step = detail::meta_int(r, "step");
   meta.epoch = detail::meta_int(r, "epoch");

@@ -36,8 +36,25 @@ struct Manifest {
     try {
       return v.get<std::vector<T>>();
     } catch (const std::exception&) {
-      throw Error(msg(path, ": key '", where, key, "' must be a list, got ", v.dump().substr(0, 80)));
+      throw Error(msg(path, ": key '", where, key, "' must be a list, got ", printable(v.dump(), 80)));
     }
+  }
+  // A manifest names its arrays' files relative to its own folder; an absolute path or a '..' step
+  // would make a copied or downloaded PREP read (and trust) a file elsewhere on the machine.
+  std::string inside_file(const json& v, const std::string& key) const {
+    if (!v.is_string() || v.get<std::string>().empty())
+      throw Error(msg(path, ": key '", key, "' must be a non-empty file name, got ", printable(v.dump(), 80)));
+    const std::string file = v.get<std::string>();
+    bool escapes = file[0] == '/';
+    for (size_t at = 0; !escapes && at <= file.size();) {
+      const size_t slash = std::min(file.find('/', at), file.size());
+      escapes = file.compare(at, slash - at, "..") == 0;
+      at = slash + 1;
+    }
+    if (escapes)
+      throw Error(msg(path, ": key '", key, "' is ", printable(v.dump(), 80),
+                      ", a path outside the prepared folder (expected a file name inside it)"));
+    return file;
   }
   // Reads array `name`, checking the manifest's dtype and shape against the expected ones.
   template <typename T>
@@ -45,7 +62,7 @@ struct Manifest {
                        const std::vector<int64_t>& shape) const {
     const json& a = at(at(j, "arrays", ""), name, "arrays.");
     const std::string where = "arrays." + name + ".";
-    auto file = at(a, "file", where).get<std::string>();
+    const std::string file = inside_file(at(a, "file", where), where + "file");
     if (at(a, "dtype", where) != dtype)
       throw Error(msg(path, ": key '", where, "dtype' is ", at(a, "dtype", where).dump(), ", expected \"", dtype, "\""));
     if (list<int64_t>(a, "shape", where) != shape)

@@ -85,3 +85,20 @@ TEST_CASE("bad input: a safetensors checkpoint larger than the machine's memory 
   CHECK(err.find("more than this machine's") != std::string::npos);
   CHECK(err.find(std::to_string(4 * n) + " bytes") != std::string::npos);
 }
+
+TEST_CASE("bad input: an absurd .npy or safetensors header length is refused before the header is allocated") {
+  // A format-2.0 .npy whose 4-byte header length says 4 GB - 1, in a (sparse) file that long.
+  const std::string npy = std::string("\x93NUMPY\x02\x00\xff\xff\xff\xff", 12) + "{'descr': '<f4'";
+  SparseFile n("absurd-header.npy", npy, int64_t(12) + 0xffffffffLL + 64);
+  const std::string err = error_of([](const std::string& p) { mg::read_npy<float>(p); }, n.path);
+  CHECK(err.find(n.path) != std::string::npos);
+  CHECK_MESSAGE(err.find(".npy header length 4294967295 is absurd (limit 1048576 bytes)") != std::string::npos, err);
+  // A safetensors header length of 2^31 in a file that long: refused by the limit, not parsed.
+  std::string st(8, '\0');
+  st[3] = char(0x80);
+  st += "{\"w\":";
+  SparseFile s("absurd-header.safetensors", st, int64_t(8) + (int64_t(1) << 31) + 64);
+  const std::string err2 = error_of([](const std::string& p) { mg::nn::SafetensorsReader r(p); }, s.path);
+  CHECK(err2.find(s.path) != std::string::npos);
+  CHECK_MESSAGE(err2.find("header length 2147483648 is absurd") != std::string::npos, err2);
+}

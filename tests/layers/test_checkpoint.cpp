@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 #include <unistd.h>
+#include <vector>
 
 #include "layers/checkpoint.hpp"
 #include "layers/linear.hpp"
@@ -145,4 +146,47 @@ TEST_CASE("checkpoint: truncated file, wrong shape, missing and unexpected tenso
 
   std::remove(path.c_str());
   std::remove(big.c_str());
+}
+
+namespace {
+
+// PATH's checkpoint rewritten with metadata `key` set to `value` and, when `extra` is not empty,
+// one more F32 tensor of that name.
+void rewrite_checkpoint(const std::string& path, const std::string& key, const std::string& value,
+                        const std::string& extra) {
+  std::vector<std::vector<unsigned char>> data;
+  nn::SafetensorsWriter w;
+  {
+    nn::SafetensorsReader r(path);
+    for (auto& [k, v] : r.metadata()) w.set_metadata(k, k == key ? value : v);
+    data.reserve(r.entries().size() + 1);
+    for (auto& [name, e] : r.entries()) {
+      data.emplace_back(e.end - e.begin);
+      r.read(name, e.dtype, e.shape, data.back().data());
+      w.add(name, e.dtype, e.shape, data.back().data());
+    }
+  }
+  static const float one = 1.0f;
+  if (!extra.empty()) w.add(extra, "F32", {1}, &one);
+  w.write(path);
+}
+
+}  // namespace
+
+TEST_CASE("checkpoint: names and metadata from the file are quoted as text, control bytes escaped") {
+  const std::string path = tmp_path("ckpt-text.safetensors");
+  Model m(1);
+  nn::save_checkpoint<float>(path, m.store, nullptr, {});
+  rewrite_checkpoint(path, "format", "\x1b[2Jmeshgrad", "");
+  CHECK_THROWS_WITH_AS(nn::load_checkpoint<float>(path, m.store, nullptr),
+                       doctest::Contains("format '\\x1b[2Jmeshgrad', expected"), mg::Error);
+  nn::save_checkpoint<float>(path, m.store, nullptr, {});
+  rewrite_checkpoint(path, "", "", "m.\x07\x1b[31mevil");
+  CHECK_THROWS_WITH_AS(nn::load_checkpoint<float>(path, m.store, nullptr),
+                       doctest::Contains("tensor 'm.\\x07\\x1b[31mevil' is not a parameter of this model"), mg::Error);
+  nn::save_checkpoint<float>(path, m.store, nullptr, {});
+  rewrite_checkpoint(path, "step", "12\x08\x08", "");
+  CHECK_THROWS_WITH_AS(nn::load_checkpoint<float>(path, m.store, nullptr),
+                       doctest::Contains("metadata 'step' is not an integer: '12\\x08\\x08'"), mg::Error);
+  std::remove(path.c_str());
 }
