@@ -140,8 +140,8 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   if (opt.html)
     write_file_atomic(out + "/report.html", render_html_report(figures, report, *opt.html));
   else if (!opt.quiet)
-    std::fprintf(stderr, "eval: report.html not written: this build has no three.js (npm was not found when CMake "
-                         "configured it; scripts/install-deps.sh installs npm, then reconfigure)\n");
+    std::fprintf(stderr, "eval: report.html not written: this build has no three.js (npm was missing or failed when "
+                         "CMake configured it; scripts/install-deps.sh installs npm, then reconfigure)\n");
   progress.finish_line(msg("report at ", out, "/report.md"));
   return metrics;
 }
