@@ -6,6 +6,7 @@
 // since the min–max map n = (u − lo)/s − 0.9 is affine with the same lo, s for all three, this is
 // exactly n = n_id + n_exp − n̄ in normalised units, which is what reconstruct() computes. With
 // fusion the same composite is the fusion net's skip term, F(G_cat) = tanh(...) + Ĝ_id + Ĝ_exp − Ḡ.
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -188,12 +189,13 @@ class DrNet {
     return {zi, exp_.encode(x).mu.value().clone()};
   }
 
-  // Codes fitted to G (analysis by synthesis, as ALS fits the bilinear model's weights to each
-  // mesh): from z_id0, z_exp0 [B, latent], `steps` Adam steps of learning rate lr on
-  // L1(reconstruct(D_id(z_id), D_exp(z_exp)), G), the network's parameters fixed (their gradients
-  // are left in the store's arena, which inference never reads). Disentangled variant only.
-  std::pair<Tensor<T>, Tensor<T>> fit_codes(const Tensor<T>& G, const Tensor<T>& z_id0, const Tensor<T>& z_exp0,
-                                            const Tensor<T>& mean_face, int steps, double lr) const {
+  // Codes fitted by analysis by synthesis (as ALS fits the bilinear model's weights to each mesh):
+  // from z_id0, z_exp0 [B, latent], `steps` Adam steps of learning rate lr on loss(Ĝ), Ĝ =
+  // reconstruct(D_id(z_id), D_exp(z_exp)), the network's parameters fixed (their gradients are left
+  // in the store's arena, which inference never reads). Disentangled variant only.
+  using ReconstructionLoss = std::function<Var<T>(const Var<T>& G_hat)>;
+  std::pair<Tensor<T>, Tensor<T>> fit_codes(const Tensor<T>& z_id0, const Tensor<T>& z_exp0, const Tensor<T>& mean_face,
+                                            int steps, double lr, const ReconstructionLoss& loss) const {
     if (is_meshae()) throw Error("fit_codes: a meshae model has no identity and expression codes");
     nn::ParamStore<T> codes;
     codes.add("z.id", z_id0.clone());
@@ -201,14 +203,18 @@ class DrNet {
     nn::AdamConfig ac;
     ac.lr = lr;
     nn::Adam<T> adam(codes, ac);
-    auto target = ag::constant(G);
     for (int s = 0; s < steps; ++s) {
       codes.zero_grad();
-      auto L = l1(reconstruct(id_.decode(codes.var("z.id")), exp_.decode(codes.var("z.exp")), mean_face), target);
-      ag::backward(L);
+      ag::backward(loss(reconstruct(id_.decode(codes.var("z.id")), exp_.decode(codes.var("z.exp")), mean_face)));
       adam.step();
     }
     return {codes.var("z.id").value().clone(), codes.var("z.exp").value().clone()};
+  }
+  // The same with the stage losses' L1 to the features G [B, V, d].
+  std::pair<Tensor<T>, Tensor<T>> fit_codes(const Tensor<T>& G, const Tensor<T>& z_id0, const Tensor<T>& z_exp0,
+                                            const Tensor<T>& mean_face, int steps, double lr) const {
+    auto target = ag::constant(G);
+    return fit_codes(z_id0, z_exp0, mean_face, steps, lr, [&](const Var<T>& G_hat) { return l1(G_hat, target); });
   }
 
   // Codes -> Ĝ (the full face through fusion), Ĝ_id, Ĝ_exp. mean_face [B, V, d].

@@ -24,6 +24,7 @@
 
 #include "mesh/types.hpp"
 #include "models/loader.hpp"
+#include "models/model_config.hpp"
 
 namespace mg::eval {
 
@@ -44,6 +45,9 @@ struct EvalOptions {
   std::string out;                     // empty: RUN/eval of the first run
   int figure_meshes = 4;               // test meshes shown in the decomposition / error figures
   int fit_codes = 0;                   // > 0: also the first run with codes fitted per test mesh (Adam steps)
+  model::FitLoss fit_loss = model::FitLoss::Features;  // what the fit minimises (TrainedModel::fit)
+  double fit_lr = 0.02;                // its Adam learning rate
+  bool on_training = false;            // evaluate on the identities the network trained on (diagnostic)
   bool quiet = false;
   // report.html's resources; null: eval writes everything else and says on stderr (unless quiet)
   // that report.html was skipped.
@@ -77,9 +81,10 @@ std::string run_label(const std::string& run);
 // the baselines, fitted on the identities `train_ids` (the ones the network trains on:
 // baseline_identities) with the first run's latent sizes as ranks, clamped to the data. The
 // baselines' labels carry the ranks used: "Bilinear (8 x 4)".
-// fit_steps > 0: each test mesh's codes are the encoder's refined by that many Adam steps on the
-// reconstruction (TrainedModel::fit), labelled "... (codes fitted, N steps)".
-MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep, int fit_steps = 0);
+// fit_steps > 0: each test mesh's codes are the encoder's refined by that many Adam steps (fit_lr)
+// on fit_loss (TrainedModel::fit), labelled "... (codes fitted to the features, N steps)".
+MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep, int fit_steps = 0,
+                              model::FitLoss fit_loss = model::FitLoss::Features, double fit_lr = 0.02);
 MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id, int rank_exp);
 MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id, int rank_exp);
 

@@ -92,9 +92,13 @@ std::string run_label(const std::string& run) {
   return "Ours w/o DR & fusion";
 }
 
-MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep, int fit_steps) {
+MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep, int fit_steps,
+                              model::FitLoss fit_loss, double fit_lr) {
   MethodOutputs m;
-  m.label = run_label(run) + (fit_steps > 0 ? " (codes fitted, " + std::to_string(fit_steps) + " steps)" : "");
+  m.label = run_label(run);
+  if (fit_steps > 0)
+    m.label += msg(" (codes fitted to the ", fit_loss == model::FitLoss::Vertices ? "vertices" : "features", ", ",
+                   fit_steps, " steps)");
   m.kind = "network";
   m.source = run;
   auto net = std::make_shared<model::TrainedModel>(model::TrainedModel::open(run));
@@ -104,7 +108,8 @@ MethodOutputs network_outputs(const std::string& run, const data::PreparedData& 
     throw Error(msg("--run ", run, ": the model has ", net->vertices(), " vertices, the prepared data ", prep.dir(),
                     " has ", prep.vertices()));
   for (int k : prep.test_meshes()) {
-    const model::Codes c = fit_steps > 0 ? net->fit(prep.mesh(k), fit_steps) : net->encode(prep.mesh(k));
+    const model::Codes c =
+        fit_steps > 0 ? net->fit(prep.mesh(k), fit_steps, fit_lr, fit_loss) : net->encode(prep.mesh(k));
     m.full.push_back(centred(net->decode(c)));
     if (m.decomposes) {
       m.identity.push_back(centred(net->decode_identity(c)));

@@ -79,7 +79,13 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   for (auto& r : opt.runs) labels.push_back(run_label(r));  // validates every run before any work
   const std::string prep_dir = opt.prep.empty() ? recorded_prep(opt.runs[0]) : opt.prep;
   const std::string out = opt.out.empty() ? opt.runs[0] + "/eval" : opt.out;
-  const data::PreparedData prep = data::PreparedData::open(prep_dir);
+  const model::Config c0 = model::load_config(opt.runs[0] + "/config.json");
+  const data::PreparedData opened = data::PreparedData::open(prep_dir);
+  // The identities the network's gradient steps saw (training minus validation): the baselines'
+  // fitting set, and with on_training also the evaluated set, so every method is measured on its
+  // own training data.
+  const std::vector<int> fit_ids = baseline_identities(opened, c0.train.validation_fraction);
+  const data::PreparedData prep = opt.on_training ? opened.with_test_identities(fit_ids) : opened;
   fs::create_directories(out);
 
   Progress progress("eval", opt.quiet);
@@ -92,14 +98,12 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   // test mesh, the analysis-by-synthesis counterpart of the baselines' per-mesh fits.
   if (opt.fit_codes > 0 && methods[0].decomposes) {
     progress.update(0.5, msg("run ", opt.runs[0], ", codes fitted"));
-    methods.push_back(network_outputs(opt.runs[0], prep, opt.fit_codes));
+    methods.push_back(network_outputs(opt.runs[0], prep, opt.fit_codes, opt.fit_loss, opt.fit_lr));
   }
   // Baselines on equal terms: the first run's latent sizes as ranks (Table 1: 50 / 25 for all
   // methods) and exactly the identities its gradient steps saw (training minus validation).
-  const model::Config c0 = model::load_config(opt.runs[0] + "/config.json");
   const int rid = c0.model.variant == model::Variant::MeshAE ? 50 : c0.model.latent_id;
   const int rexp = c0.model.variant == model::Variant::MeshAE ? 25 : c0.model.latent_exp;
-  const std::vector<int> fit_ids = baseline_identities(prep, c0.train.validation_fraction);
   for (auto& b : opt.baselines) {
     progress.update(double(methods.size()) / double(opt.runs.size() + opt.baselines.size()), msg("baseline ", b));
     methods.push_back(b == "bilinear" ? bilinear_outputs(prep, fit_ids, rid, rexp) : linear_outputs(prep, fit_ids, rid, rexp));
@@ -113,6 +117,7 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   const Bootstrap boot;
   nlohmann::json metrics = {{"data", data_description(prep)}, {"protocols", protocol_description(prep, boot)},
                             {"methods", nlohmann::json::array()}};
+  metrics["data"]["evaluated_on"] = opt.on_training ? "training identities" : "test identities";
   for (auto& m : methods) metrics["methods"].push_back(method_metrics(m, prep, boot));
   std::vector<std::string> fit_names;
   for (int i : fit_ids) fit_names.push_back(prep.identity_names()[size_t(i)]);

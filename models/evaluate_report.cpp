@@ -48,6 +48,10 @@ std::string render_report(const json& metrics) {
   const json& methods = metrics.at("methods");
   const json& files = metrics.at("figures").at("files");
   r << "# meshgrad evaluation\n\n";
+  if (d.value("evaluated_on", "test identities") == "training identities")
+    r << "**Evaluated on the training identities** (`eval --identities train`): the identities the network "
+         "and the baselines were fitted to, a diagnostic of fit, not of generalisation. Below, \"test meshes\" "
+         "and \"test identities\" are these.\n\n";
   r << "Test identities of `" << d.at("prep").get<std::string>() << "` (" << d.at("layout").get<std::string>()
     << " layout): " << d.at("test_meshes").get<int>() << " test meshes of " << d.at("test_identities").size()
     << " identities, " << d.at("vertices").get<int>() << " vertices. All methods use the same split.\n\n";

@@ -14,10 +14,12 @@
 // Features (G, G_id, G_exp, Ḡ, augmented G) are stored un-normalised (float32, #V by 9 each, the
 // SPEC §3 order). The iterators hand them out NORMALISED to [−0.9, 0.9] per dimension with the
 // training-split min/max (SPEC §3); denormalise() maps network outputs back.
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include "autograd/error.hpp"
 #include "mesh/types.hpp"
 
 namespace mg::data {
@@ -56,6 +58,20 @@ class PreparedData {
   const std::vector<int>& train_meshes() const { return train_meshes_; }
   const std::vector<int>& test_meshes() const { return test_meshes_; }
   bool is_test_identity(int identity) const;
+  // A copy whose test split is `ids` (valid identity indices; sorted here), the training split,
+  // normalisation and targets unchanged: `eval --identities train` evaluates on identities the
+  // network was trained on, a diagnostic of fit against generalisation (docs/evaluation.md).
+  PreparedData with_test_identities(std::vector<int> ids) const {
+    std::sort(ids.begin(), ids.end());
+    for (int i : ids)
+      if (i < 0 || i >= identities()) throw Error(msg(dir_, ": identity index ", i, " out of range"));
+    PreparedData p = *this;
+    p.test_ids_ = std::move(ids);
+    p.test_meshes_.clear();
+    for (int k = 0; k < n_meshes_; ++k)
+      if (p.is_test_identity(mesh_identity_[size_t(k)])) p.test_meshes_.push_back(k);
+    return p;
+  }
 
   // Per mesh k: its identity, expression label, the mesh that is its M_id, its expression target.
   int mesh_identity(int k) const { return mesh_identity_[size_t(k)]; }

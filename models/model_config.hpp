@@ -37,6 +37,8 @@ constexpr int kMaxBatch = 65536;      // batch
 
 enum class Variant { Disentangled, MeshAE };
 enum class FeatureKind { DR, Euclidean };
+// What fitting codes to a mesh minimises (TrainedModel::fit, eval --fit-loss).
+enum class FitLoss { Features, Vertices };
 
 struct ModelConfig {
   Variant variant = Variant::Disentangled;

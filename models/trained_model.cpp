@@ -4,6 +4,7 @@
 
 #include "autograd/npy.hpp"
 #include "layers/checkpoint.hpp"
+#include "mesh/dr_decode_op.hpp"
 #include "mesh/io.hpp"
 #include "models/cheb_graph.hpp"
 #include "models/feature_source.hpp"
@@ -86,16 +87,41 @@ std::vector<Codes> TrainedModel::encode(const std::vector<mesh::Vertices>& meshe
 
 Codes TrainedModel::encode(const mesh::Vertices& V) const { return encode(std::vector<mesh::Vertices>{V})[0]; }
 
-Codes TrainedModel::fit(const mesh::Vertices& V, int steps, double lr) const {
+Codes TrainedModel::fit(const mesh::Vertices& V, int steps, double lr, FitLoss loss) const {
   Codes c = encode(V);
   if (steps <= 0 || net_->is_meshae()) return c;
   const int64_t n = ref_V_.rows(), d = cfg_.model.feature_dim();
-  auto G = ag::Tensor<float>::from({1, n, d}, features(V));
+  auto z_id0 = ag::Tensor<float>::from({1, int64_t(c.z_id.size())}, c.z_id);
+  auto z_exp0 = ag::Tensor<float>::from({1, int64_t(c.z_exp.size())}, c.z_exp);
   auto mean = ag::Tensor<float>::from({1, n, d}, mean_);
-  auto [zi, ze] = net_->fit_codes(G, ag::Tensor<float>::from({1, int64_t(c.z_id.size())}, c.z_id),
-                                  ag::Tensor<float>::from({1, int64_t(c.z_exp.size())}, c.z_exp), mean, steps, lr);
-  c.z_id.assign(zi.data(), zi.data() + zi.numel());
-  c.z_exp.assign(ze.data(), ze.data() + ze.numel());
+  std::pair<ag::Tensor<float>, ag::Tensor<float>> z;
+  if (loss == FitLoss::Features) {
+    z = net_->fit_codes(ag::Tensor<float>::from({1, n, d}, features(V)), z_id0, z_exp0, mean, steps, lr);
+  } else {
+    // Ĝ in the features' own units: the inverse of the min-max map, Ĝ h / 0.9 + c.
+    std::vector<float> offset(size_t(n * d));
+    for (size_t k = 0; k < offset.size(); ++k) offset[k] = float(0.5 * (norm_.max[k] + norm_.min[k]));
+    auto scale = ag::constant(ag::Tensor<float>::from({1, n, d}, norm_.scale()));
+    auto shift = ag::constant(ag::Tensor<float>::from({1, n, d}, offset));
+    // The decode is centred on the reference centroid, so the target is V moved there; Euclidean
+    // features are the positions themselves.
+    const bool dr = cfg_.model.features == FeatureKind::DR;
+    const Eigen::RowVector3d t = dr ? Eigen::RowVector3d(ref_V_.colwise().mean() - V.colwise().mean())
+                                    : Eigen::RowVector3d::Zero();
+    std::vector<float> target(size_t(n * 3));
+    for (int64_t i = 0; i < n; ++i)
+      for (int k = 0; k < 3; ++k) target[size_t(i * 3 + k)] = float(V(i, k) + t(k));
+    auto target_var = ag::constant(ag::Tensor<float>::from({1, n, 3}, target));
+    auto positions = [&](const ag::Var<float>& G_hat) {
+      auto raw = ag::add(ag::mul(G_hat, scale), shift);
+      return dr ? mesh::dr_decode_positions<float>(dr_dec_, raw) : raw;
+    };
+    z = net_->fit_codes(z_id0, z_exp0, mean, steps, lr, [&](const ag::Var<float>& G_hat) {
+      return ag::mean(ag::square(ag::sub(positions(G_hat), target_var)));
+    });
+  }
+  c.z_id.assign(z.first.data(), z.first.data() + z.first.numel());
+  c.z_exp.assign(z.second.data(), z.second.data() + z.second.numel());
   return c;
 }
 

@@ -12,7 +12,9 @@ namespace {
 
 const char* kUsage =
     "usage: meshgrad eval --run RUN [--run RUN2 ...] [--prep PREP] [--baselines bilinear,linear]\n"
-    "                     [--out DIR] [--figure-meshes N] [--fit-codes N] [--quiet]\n"
+    "                     [--out DIR] [--figure-meshes N] [--fit-codes N]\n"
+    "                     [--fit-loss vertices|features] [--fit-lr LR] [--identities test|train]\n"
+    "                     [--quiet]\n"
     "Evaluates every run (the first is the trained model, the others ablations, each labelled from its\n"
     "config) and the baselines (fitted on the identities the first run trains on, its latent sizes as\n"
     "ranks) on the test identities of PREP (default: the prep recorded in the first run), under the\n"
@@ -20,8 +22,12 @@ const char* kUsage =
     "intervals. Writes DIR/metrics.json, DIR/report.md, the figures and DIR/report.html (the figures'\n"
     "meshes in 3D beside the tables; one file, open it in a browser) (default DIR: RUN/eval).\n"
     "--baselines none skips the baselines. --fit-codes N (1..10000) also evaluates the first run with\n"
-    "each test mesh's codes refined by N Adam steps on its reconstruction, as ALS fits the bilinear\n"
-    "weights to each mesh (a row of its own; docs/evaluation.md).\n";
+    "each test mesh's codes refined by N Adam steps (learning rate --fit-lr, default 0.02) on its\n"
+    "reconstruction, as ALS fits the bilinear weights to each mesh (a row of its own): on the training\n"
+    "losses' L1 to the mesh's features (--fit-loss features, the default) or on the mean squared\n"
+    "vertex distance of the decoded mesh (--fit-loss vertices, ALS's objective; docs/evaluation.md).\n"
+    "--identities train evaluates on the identities the network trained on instead of the test ones\n"
+    "(the baselines are fitted on the same): a diagnostic of fit against generalisation.\n";
 
 int run(int argc, char** argv) {
   mg::cli::Args a(argc, argv, kUsage);
@@ -33,12 +39,22 @@ int run(int argc, char** argv) {
   o.out = a.get("--out", "");
   o.figure_meshes = int(a.get_int("--figure-meshes", 4));
   o.fit_codes = int(a.get_int("--fit-codes", 0));
+  const std::string fit_loss = a.get("--fit-loss", "features");
+  o.fit_lr = a.get_double("--fit-lr", 0.02);
+  const std::string ids = a.get("--identities", "test");
   o.quiet = a.flag("--quiet");
   o.html = mg::cli::report_assets();
   a.finish();
   if (o.runs.empty()) throw mg::UsageError("eval: --run RUN is required");
   if (o.figure_meshes < 1 || o.figure_meshes > 16) throw mg::UsageError("eval: --figure-meshes must be in 1..16");
   if (o.fit_codes < 0 || o.fit_codes > 10000) throw mg::UsageError("eval: --fit-codes must be in 0..10000");
+  if (fit_loss != "vertices" && fit_loss != "features")
+    throw mg::UsageError("eval: --fit-loss is '" + fit_loss + "', expected vertices or features");
+  o.fit_loss = fit_loss == "vertices" ? mg::model::FitLoss::Vertices : mg::model::FitLoss::Features;
+  if (!(o.fit_lr > 0) || !(o.fit_lr <= 10)) throw mg::UsageError("eval: --fit-lr must be in (0, 10]");
+  if (ids != "test" && ids != "train")
+    throw mg::UsageError("eval: --identities is '" + ids + "', expected test or train");
+  o.on_training = ids == "train";
   if (b != "none") {
     std::stringstream ss(b);
     std::string item;

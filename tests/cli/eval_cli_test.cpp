@@ -35,4 +35,22 @@ TEST_CASE("cli: eval with a bad --run exits 1 naming the path, unknown option ex
   CHECK(mg::test::cli_log().find("cubic") != std::string::npos);
   rc = mg::test::run_cli("eval --prep " + bad);
   CHECK(WEXITSTATUS(rc) == 2);
+  for (const std::string opt : {"--fit-loss normals", "--fit-lr 0", "--identities validation"}) {
+    rc = mg::test::run_cli("eval --run " + bad + " " + opt);
+    CHECK_MESSAGE(WEXITSTATUS(rc) == 2, opt);
+    CHECK_MESSAGE(mg::test::cli_log().find(opt.substr(0, opt.find(' '))) != std::string::npos, opt);
+  }
+}
+
+TEST_CASE("cli: eval --identities train measures the training identities, with the baselines fitted on them") {
+  const std::string out = mg::test::models_tmp() + "/eval-cli-train";
+  REQUIRE_MESSAGE(mg::test::run_cli("eval --run " + mg::test::tiny_run() + " --prep " + mg::test::tiny_prep() +
+                                    " --baselines bilinear --identities train --out " + out +
+                                    " --figure-meshes 1 --quiet") == 0,
+                  mg::test::cli_log());
+  const auto metrics = nlohmann::json::parse(mg::test::slurp(out + "/metrics.json"));
+  CHECK(metrics["data"]["evaluated_on"] == "training identities");
+  // The evaluated identities are exactly those the baselines were fitted on (training minus validation).
+  CHECK(metrics["data"]["test_identities"] == metrics["baselines"]["identities"]);
+  CHECK(mg::test::slurp(out + "/report.md").find("Evaluated on the training identities") != std::string::npos);
 }

@@ -41,3 +41,26 @@ TEST_CASE("models: fitted codes lower the reconstruction loss, zero steps is the
   CHECK(m.encode(V).z_id == enc.z_id);
   CHECK(m.fit(V, 40).z_id == fitted.z_id);  // deterministic
 }
+
+TEST_CASE("models: codes fitted to the vertices lower the decoded mesh's squared vertex error") {
+  const auto m = model::TrainedModel::open(test::tiny_run());
+  const auto prep = data::PreparedData::open(test::tiny_prep());
+  const mesh::Vertices V = prep.mesh(prep.test_meshes().back());
+  // Mean squared vertex distance with the centroids matched: the fit's objective, here through the
+  // default decode (the fit descends the plain decode's, docs/dr.md "Gradient of the decode").
+  auto sq_error = [&](const model::Codes& c) {
+    const mesh::Vertices P = m.decode(c);
+    const Eigen::RowVector3d t = V.colwise().mean() - P.colwise().mean();
+    return ((P.rowwise() + t) - V).rowwise().squaredNorm().mean();
+  };
+  const model::Codes enc = m.encode(V);
+  const model::Codes fv = m.fit(V, 40, 0.02, model::FitLoss::Vertices);
+  const model::Codes ff = m.fit(V, 40, 0.02, model::FitLoss::Features);
+  const double e0 = sq_error(enc), ev = sq_error(fv), ef = sq_error(ff);
+  MESSAGE("mean squared vertex error: encoder " << e0 << ", fitted to the features " << ef << ", to the vertices "
+                                                 << ev);
+  CHECK(ev < e0);
+  CHECK(ev < ef);  // each fit is best at its own objective
+  CHECK(fv.z_id != ff.z_id);
+  CHECK(m.fit(V, 40, 0.02, model::FitLoss::Vertices).z_exp == fv.z_exp);  // deterministic
+}
