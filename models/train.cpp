@@ -111,7 +111,8 @@ std::vector<std::string> read_log(const std::string& path, int epoch) {
   while (std::getline(in, line)) {
     if (line.empty()) continue;
     auto j = nlohmann::json::parse(line, nullptr, false);
-    if (j.is_discarded() || !j.contains("epoch")) throw Error(msg(path, ": a line is not a log record: ", printable(line)));
+    if (j.is_discarded() || !j.is_object() || !j.contains("epoch") || !j["epoch"].is_number_integer())
+      throw Error(msg(path, ": a line is not a log record: ", printable(line)));
     if (j["epoch"].get<int>() < epoch) lines.push_back(line);
   }
   return lines;
