@@ -6,6 +6,7 @@
 #include <doctest/doctest.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <fcntl.h>
 #include <filesystem>
 #include <fstream>
@@ -30,14 +31,21 @@ namespace mg::test::fault {
 
 namespace fs = std::filesystem;
 
+// Removed when the test process exits: each test case's runs, PREPs and references take about
+// 30 MB. The path is never freed, so the exit handler cannot outlive it.
 inline const std::string& root() {
-  static const std::string r = [] {
+  static const std::string* r = [] {
     fs::path p = fs::temp_directory_path() / ("meshgrad-fault-cli-" + std::to_string(::getpid()));
     fs::remove_all(p);
     fs::create_directories(p);
-    return p.string();
+    auto* s = new std::string(p.string());
+    std::atexit([] {
+      std::error_code ec;
+      fs::remove_all(root(), ec);
+    });
+    return s;
   }();
-  return r;
+  return *r;
 }
 
 inline std::string file_bytes(const std::string& p) {
