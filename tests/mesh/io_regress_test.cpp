@@ -14,6 +14,13 @@
 #include "autograd/error.hpp"
 #include "mesh/io.hpp"
 
+#if defined(__SANITIZE_ADDRESS__)
+// ASan reserves terabytes of address space for its shadow memory, so under an address-space limit
+// the child dies at once ("Failed to mmap"). Under ASan the limit is on each allocation instead:
+// one above 1 GB is an ASan report and a crashed child, as bad_alloc is without ASan.
+extern "C" const char* __asan_default_options() { return "max_allocation_size_mb=1024"; }
+#endif
+
 namespace {
 
 std::string from_hex(const std::string& hex) {
@@ -37,9 +44,11 @@ Outcome read_in_child(const std::string& path) {
   if (pid == 0) {
     ::close(fd[0]);
     ::alarm(10);
+#if !defined(__SANITIZE_ADDRESS__)
     struct rlimit lim {};
     lim.rlim_cur = lim.rlim_max = rlim_t(1) << 30;
     ::setrlimit(RLIMIT_AS, &lim);
+#endif
     std::string m;
     int code = 0;
     try {
