@@ -54,14 +54,29 @@ set_tests_properties("install: find_package(meshgrad) consumer" PROPERTIES TIMEO
 # importing it from the build tree; they also run the CLI to compare against it.
 if(MESHGRAD_PYTHON_TESTS)
   file(GLOB py_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+  set(py_env PYTHONPATH=${PROJECT_BINARY_DIR}/python PYTHONDONTWRITEBYTECODE=1
+      MESHGRAD_CLI=$<TARGET_FILE:meshgrad_cli> MESHGRAD_SOURCE_DIR=${PROJECT_SOURCE_DIR})
+  if(MESHGRAD_SANITIZE)
+    # The module is ASan-built but the interpreter is not: the ASan runtime must be loaded first,
+    # so it is preloaded, and libstdc++ with it (the interpreter does not link it, and ASan's
+    # __cxa_throw interceptor finds no real __cxa_throw unless libstdc++ is loaded when ASan starts:
+    # every C++ exception, e.g. a shape error, was a CHECK failure and an abort). CPython keeps its
+    # objects alive at exit on purpose, which LeakSanitizer reports by the thousand, so leak checking
+    # is off for the interpreter (and the CLI it runs); the doctest suites check the library's and
+    # the CLI's leaks.
+    foreach(lib libasan libstdc++)
+      execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=${lib}.so
+                      OUTPUT_VARIABLE path_${lib} OUTPUT_STRIP_TRAILING_WHITESPACE)
+    endforeach()
+    list(APPEND py_env LD_PRELOAD=${path_libasan}:${path_libstdc++} ASAN_OPTIONS=detect_leaks=0:abort_on_error=1)
+  endif()
   foreach(file ${py_tests})
     get_filename_component(name ${file} NAME_WE)
     string(REGEX REPLACE "^test_" "" name ${name})
     add_test(NAME "python: ${name}"
       COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
               --basetemp=${CMAKE_CURRENT_BINARY_DIR}/python-tmp-${name} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${name}.py)
-    set_tests_properties("python: ${name}" PROPERTIES TIMEOUT 300 ENVIRONMENT
-      "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;MESHGRAD_CLI=$<TARGET_FILE:meshgrad_cli>;MESHGRAD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+    set_tests_properties("python: ${name}" PROPERTIES TIMEOUT 300 ENVIRONMENT "${py_env}")
   endforeach()
 endif()
 
