@@ -36,7 +36,7 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # GCC 12 reports false "may be used uninitialized" inside Eigen's AVX-512 kernels.
   add_compile_options(-Wno-maybe-uninitialized)
 endif()
-# Checkpoints record the revision they were trained at: one generated source (layers/build_revision.hpp),
+# Checkpoints record the revision they were trained at: one generated source (autograd/base/build_revision.hpp),
 # rewritten at each build when HEAD has moved. (As a compile definition on every file, each commit
 # recompiled the whole tree after the next configure, and the revision went stale without one.)
 set(MESHGRAD_REVISION_CPP ${PROJECT_BINARY_DIR}/generated/build_revision.cpp)

@@ -1,7 +1,7 @@
 #pragma once
 // The whole engine: Tensor, the tape (Var, parameter, record, backward, NoGrad), Rng, the ops,
 // gradcheck. Everything is in namespace mg::ag and templated on the scalar type.
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "autograd/gradcheck.hpp"
 #include "autograd/ops_elementwise.hpp"
 #include "autograd/ops_linalg.hpp"

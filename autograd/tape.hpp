@@ -13,7 +13,7 @@
 #include <utility>
 #include <vector>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "autograd/profile.hpp"
 #include "autograd/tensor.hpp"
 

@@ -25,7 +25,7 @@
 #include <vector>
 
 #include "autograd/block_cache.hpp"
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "autograd/parallel.hpp"
 
 namespace mg::ag {

@@ -9,7 +9,7 @@
 
 #include <omp.h>
 
-#include "autograd/npy.hpp"
+#include "autograd/base/npy.hpp"
 #include "bench_util.hpp"
 #include "mesh/dr_decode.hpp"
 #include "mesh/dr_encode.hpp"

@@ -10,8 +10,8 @@
 #include <string>
 #include <unistd.h>
 
-#include "models/prepare.hpp"
-#include "models/synth.hpp"
+#include "models/data/prepare.hpp"
+#include "models/data/synth.hpp"
 #include "results_md.hpp"
 
 int main(int argc, char** argv) {

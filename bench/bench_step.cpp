@@ -10,7 +10,7 @@
 //   bench_step --case shapes --shape 18:256                     only that ChebConv (any sizes)
 //   bench_step --spin                                          the 1- vs 2-thread FMA check
 // --vertices 0 (default) is the ICT face graph (9409); another N decimates it to about N vertices.
-// A step is what models/train.cpp does: zero_grad, the stage's losses, backward, Adam step
+// A step is what models/train/train.cpp does: zero_grad, the stage's losses, backward, Adam step
 // (trainable prefix of the stage; the fusion stage's branches run frozen under NoGrad).
 #include <omp.h>
 
@@ -30,8 +30,8 @@
 #include "layers/safetensors.hpp"
 #include "mesh/decimate.hpp"
 #include "mesh/io.hpp"
-#include "models/cheb_graph.hpp"
-#include "models/dr_net.hpp"
+#include "models/net/cheb_graph.hpp"
+#include "models/net/dr_net.hpp"
 
 using namespace mg;
 using json = nlohmann::json;

@@ -8,7 +8,7 @@
 
 #include <omp.h>
 
-#include "autograd/npy.hpp"
+#include "autograd/base/npy.hpp"
 #include "mesh/deformation_transfer.hpp"
 #include "mesh/io.hpp"
 #include "mesh/metrics.hpp"

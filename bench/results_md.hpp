@@ -7,7 +7,7 @@
 #include <string>
 #include <sys/utsname.h>
 
-#include "autograd/atomic_file.hpp"
+#include "autograd/base/atomic_file.hpp"
 
 namespace mg::bench {
 

@@ -1,10 +1,14 @@
-# meshgrad_add_layer(NAME DEPS ...): the library of one folder, from its *.cpp files
-# (an INTERFACE library while the folder is header-only). Sub-folders named in EXCLUDE are skipped.
+# meshgrad_add_layer(NAME [DIR dir] DEPS ...): the library meshgrad_NAME of one folder (default: the
+# current one), from its *.cpp files, sub-folders included (an INTERFACE library while the folder is
+# header-only). Sub-folders named in EXCLUDE are skipped.
 function(meshgrad_add_layer name)
-  cmake_parse_arguments(L "" "" "DEPS;EXCLUDE" ${ARGN})
-  file(GLOB_RECURSE srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+  cmake_parse_arguments(L "" "DIR" "DEPS;EXCLUDE" ${ARGN})
+  if(NOT L_DIR)
+    set(L_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+  endif()
+  file(GLOB_RECURSE srcs CONFIGURE_DEPENDS "${L_DIR}/*.cpp")
   foreach(ex IN LISTS L_EXCLUDE)
-    list(FILTER srcs EXCLUDE REGEX "/${name}/${ex}/")
+    list(FILTER srcs EXCLUDE REGEX "^${L_DIR}/${ex}/")
   endforeach()
   set(target meshgrad_${name})
   if(srcs)

@@ -1,6 +1,6 @@
 # three.js for report.html (docs/evaluation.md): the pinned npm package `three`, fetched once into
 # the build tree at configure time with `npm pack` (npm checks the tarball against the registry's
-# integrity hash), then embedded with the page template models/report_template.html into the CLI
+# integrity hash), then embedded with the page template models/eval/report_template.html into the CLI
 # at build time (cmake/EmbedReportAssets.cmake). The page itself loads nothing from the network.
 # Without npm, or when `npm pack` fails, the configure says so in a warning and the CLI's eval
 # writes report.md but skips report.html, with one line on stderr.
@@ -37,7 +37,7 @@ if(NOT EXISTS ${_three_module} OR NOT EXISTS ${_three_orbit})
 endif()
 
 set(MESHGRAD_REPORT_ASSETS_CPP ${PROJECT_BINARY_DIR}/generated/report_assets.cpp)
-set(_page ${PROJECT_SOURCE_DIR}/models/report_template.html)
+set(_page ${PROJECT_SOURCE_DIR}/models/eval/report_template.html)
 set(_embed ${PROJECT_SOURCE_DIR}/cmake/EmbedReportAssets.cmake)
 if(_three_problem)
   set(MESHGRAD_HAVE_THREE OFF)

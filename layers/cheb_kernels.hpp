@@ -21,7 +21,7 @@
 #include <cstdint>
 #include <memory>
 
-#include "autograd/csr.hpp"
+#include "autograd/base/csr.hpp"
 
 namespace mg::nn {
 

@@ -12,7 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "layers/adam.hpp"
-#include "layers/build_revision.hpp"
+#include "autograd/base/build_revision.hpp"
 #include "layers/safetensors.hpp"
 
 namespace mg::nn {

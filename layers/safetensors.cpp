@@ -9,8 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "autograd/atomic_file.hpp"
-#include "autograd/error.hpp"
+#include "autograd/base/atomic_file.hpp"
+#include "autograd/base/error.hpp"
 
 namespace mg::nn {
 

@@ -15,7 +15,7 @@
 #include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "mesh/validate.hpp"
 
 namespace mg::mesh {

@@ -6,7 +6,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 
 namespace mg::mesh {
 namespace {

@@ -2,7 +2,7 @@
 // exp(r_i) S_i from each vertex's 9 features; backward below, in the forward's reverse order.
 #include <vector>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "mesh/dr_decode.hpp"
 
 namespace mg::mesh {

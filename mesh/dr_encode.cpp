@@ -5,7 +5,7 @@
 #include <cmath>
 #include <deque>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "mesh/cotangent_weights.hpp"
 #include "mesh/validate.hpp"
 

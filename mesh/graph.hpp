@@ -3,7 +3,7 @@
 // the largest eigenvalue, and a bandwidth-reducing vertex order.
 #include <vector>
 
-#include "autograd/csr.hpp"
+#include "autograd/base/csr.hpp"
 #include "mesh/types.hpp"
 
 namespace mg::mesh {

@@ -12,8 +12,8 @@
 #include <sstream>
 #include <vector>
 
-#include "autograd/atomic_file.hpp"
-#include "autograd/error.hpp"
+#include "autograd/base/atomic_file.hpp"
+#include "autograd/base/error.hpp"
 #include "mesh/ply_header.hpp"
 #include "mesh/validate.hpp"
 

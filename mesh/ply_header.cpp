@@ -9,7 +9,7 @@
 #include <utility>
 #include <vector>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 
 namespace mg::mesh {
 

@@ -4,7 +4,7 @@
 #include <numeric>
 #include <tuple>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 
 namespace mg::mesh {
 

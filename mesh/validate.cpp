@@ -6,7 +6,7 @@
 #include <cmath>
 #include <vector>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 
 namespace mg::mesh {
 

@@ -1,5 +1,16 @@
-# The disentangling network, baselines, training stages, datasets; the CLI is models/cli/.
-meshgrad_add_layer(models DEPS meshgrad_layers meshgrad_mesh EXCLUDE cli)
+# The application layer, one library per sub-folder, each linking only the ones below it
+# (docs/architecture.md): data <- net <- baselines <- train <- infer <- eval <- cli.
+set(below meshgrad_layers meshgrad_mesh)
+foreach(part data net baselines train infer eval)
+  meshgrad_add_layer(${part} DIR ${CMAKE_CURRENT_SOURCE_DIR}/${part} DEPS ${below})
+  set(below meshgrad_${part})
+endforeach()
+# Everything the application layer offers a program that links it (the CLI, the Python module, bench/).
+add_library(meshgrad_models INTERFACE)
+add_library(meshgrad::models ALIAS meshgrad_models)
+target_link_libraries(meshgrad_models INTERFACE meshgrad_eval)
+set_property(GLOBAL APPEND PROPERTY MESHGRAD_LAYERS meshgrad_models)
+
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(meshgrad_cli ${cli_srcs})
 set_target_properties(meshgrad_cli PROPERTIES OUTPUT_NAME meshgrad RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -17,7 +17,7 @@
 #include <utility>
 #include <vector>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "mesh/types.hpp"
 
 namespace mgpy {

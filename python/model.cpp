@@ -1,10 +1,10 @@
-// meshgrad.TrainedModel: a trained run directory (models/trained_model.hpp, models/latent_ops.hpp).
+// meshgrad.TrainedModel: a trained run directory (models/infer/trained_model.hpp, models/infer/latent_ops.hpp).
 #include <memory>
 #include <mutex>
 
-#include "models/latent_ops.hpp"
-#include "models/model_config.hpp"
-#include "models/trained_model.hpp"
+#include "models/infer/latent_ops.hpp"
+#include "models/net/model_config.hpp"
+#include "models/infer/trained_model.hpp"
 #include "python/common.hpp"
 
 namespace mgpy {

@@ -39,7 +39,7 @@ def main():
     cfg = model.config
     val_frac = cfg["train"]["validation_fraction"]
     # eval's baseline identities: training minus the validation identities, the last
-    # ceil(fraction x n) of the training list, at least 1 (models/train.cpp validation_identities).
+    # ceil(fraction x n) of the training list, at least 1 (models/train/train.cpp validation_identities).
     train = split["train"]
     n_val = max(1, min(int(np.ceil(val_frac * len(train))), len(train) - 1))
     fit_ids = train[: len(train) - n_val]

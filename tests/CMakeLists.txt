@@ -8,7 +8,7 @@ set(area_libs
   autograd meshgrad_autograd
   layers   meshgrad_layers
   mesh     meshgrad_mesh
-  data     meshgrad_models
+  data     meshgrad_data
   models   meshgrad_models
   cli      meshgrad_models)
 
@@ -43,6 +43,16 @@ foreach(i RANGE 0 ${last} 2)
   endif()
   doctest_discover_tests(${t} TEST_PREFIX "${area}: " PROPERTIES TIMEOUT 600)
 endforeach()
+
+# The layering rule (docs/architecture.md): no file includes a folder above its own; and the check
+# itself finds the two violations planted in tests/layering/bad/, naming file and line.
+add_test(NAME "layering: no include reaches a layer above its own"
+  COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_includes.cmake)
+add_test(NAME "layering: the check names each planted violation"
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/bad -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_includes.cmake)
+set_tests_properties("layering: the check names each planted violation" PROPERTIES
+  WILL_FAIL OFF
+  PASS_REGULAR_EXPRESSION "mesh/reaches_up.hpp:3: includes \"models/net/dr_net.hpp\".*models/data/reaches_up.cpp:4: includes \"models/train/train.hpp\".*2 include\\(s\\) reach")
 
 # find_package(meshgrad) from another project: install to a scratch prefix, build a consumer.
 add_test(NAME "install: find_package(meshgrad) consumer"

@@ -4,7 +4,7 @@
 // must pass (tests/cli/bad_input_test.cpp for the bad-input corpus, tests/fuzz/ for every refusal).
 #include <string>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 
 namespace mg::test {
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The PyTorch peer of bench_step (issue 8): the networks of SPEC §4 with the losses and Adam
-step of SPEC §5, built to match models/branch.hpp, models/fusion.hpp, models/dr_net.hpp and
+step of SPEC §5, built to match models/net/branch.hpp, models/net/fusion.hpp, models/net/dr_net.hpp and
 layers/cheb_conv.hpp exactly, on the graph that `bench_step --export-graph` wrote.
 
   torch_drnet.py --graph FILE --case id|exp|fusion|e2e|cheb [--batch B] [--warmup W] [--steps S]
@@ -115,7 +115,7 @@ def leaky(x):
 
 
 class Branch:
-    """models/branch.hpp: ChebConv encoder -> Dense hidden -> mu / logvar; Dense decoder, tanh."""
+    """models/net/branch.hpp: ChebConv encoder -> Dense hidden -> mu / logvar; Dense decoder, tanh."""
 
     def __init__(self, store, prefix, L, net, bottleneck, latent, tanh_last):
         V, d, K = net["V"], net["d"], net["K"]
@@ -146,7 +146,7 @@ class Branch:
 
 
 class Fusion:
-    """models/fusion.hpp: ChebConv 2d->256->128, 3 residual 128->128, 128->64, 64->d (tanh), + G_id + G_exp - G_bar."""
+    """models/net/fusion.hpp: ChebConv 2d->256->128, 3 residual 128->128, 128->64, 64->d (tanh), + G_id + G_exp - G_bar."""
 
     def __init__(self, store, L, net):
         V, d, K = net["V"], net["d"], net["K"]
@@ -192,7 +192,7 @@ class DrNet:
         self.fusion = Fusion(self.store, L, net)
 
     def losses(self, stage, b):
-        """models/dr_net.hpp DrNet::losses; b: G, G_id, G_exp, eps_id, eps_exp, mean."""
+        """models/net/dr_net.hpp DrNet::losses; b: G, G_id, G_exp, eps_id, eps_exp, mean."""
         G, a_id, a_exp, L = b["G"], self.net["alpha_id_kld"], self.net["alpha_exp_kld"], {}
 
         def z(mu, lv, eps):

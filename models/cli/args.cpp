@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <limits>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 
 namespace mg::cli {
 

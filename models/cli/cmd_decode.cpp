@@ -4,7 +4,7 @@
 
 #include "models/cli/args.hpp"
 #include "models/cli/model_io.hpp"
-#include "models/latent_ops.hpp"
+#include "models/infer/latent_ops.hpp"
 
 namespace {
 

@@ -2,8 +2,8 @@
 #include <cstdio>
 #include <string>
 
-#include "autograd/error.hpp"
-#include "autograd/npy.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/npy.hpp"
 #include "mesh/dr_decode.hpp"
 #include "mesh/dr_encode.hpp"
 #include "mesh/io.hpp"

@@ -1,8 +1,8 @@
 // meshgrad encode: a mesh -> its codes z_id, z_exp (the encoders' mu) as JSON.
-#include "autograd/atomic_file.hpp"
+#include "autograd/base/atomic_file.hpp"
 #include "models/cli/args.hpp"
 #include "models/cli/model_io.hpp"
-#include "models/latent_ops.hpp"
+#include "models/infer/latent_ops.hpp"
 
 namespace {
 

@@ -1,12 +1,12 @@
 // meshgrad eval: paper Table 1 (E_avd, E_sed, E_id, E_exp) for trained runs and baselines, plus the
-// report with figures (models/evaluate.hpp, docs/evaluation.md).
+// report with figures (models/eval/evaluate.hpp, docs/evaluation.md).
 #include <cstdio>
 #include <sstream>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "models/cli/args.hpp"
 #include "models/cli/report_assets.hpp"
-#include "models/evaluate.hpp"
+#include "models/eval/evaluate.hpp"
 
 namespace {
 

@@ -2,10 +2,10 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "autograd/atomic_file.hpp"
+#include "autograd/base/atomic_file.hpp"
 #include "models/cli/args.hpp"
 #include "models/cli/model_io.hpp"
-#include "models/latent_ops.hpp"
+#include "models/infer/latent_ops.hpp"
 
 namespace {
 

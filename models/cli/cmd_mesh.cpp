@@ -2,7 +2,7 @@
 #include <cstdio>
 #include <string>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "mesh/graph.hpp"
 #include "mesh/io.hpp"
 #include "mesh/topology.hpp"

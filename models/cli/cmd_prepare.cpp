@@ -1,9 +1,9 @@
 // meshgrad prepare: a dataset folder -> PREP (DR features, split, targets, augmentation, statistics).
 #include <cstdio>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "models/cli/args.hpp"
-#include "models/prepare.hpp"
+#include "models/data/prepare.hpp"
 
 namespace {
 

@@ -4,11 +4,11 @@
 #include <cstdlib>
 #include <string>
 
-#include "autograd/error.hpp"
-#include "autograd/npy.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/npy.hpp"
 #include "mesh/io.hpp"
-#include "mesh/png.hpp"
-#include "mesh/render_mesh.hpp"
+#include "mesh/render/png.hpp"
+#include "mesh/render/render_mesh.hpp"
 #include "models/cli/args.hpp"
 
 namespace {

@@ -1,9 +1,9 @@
-// meshgrad synth: the embedded ICT face model -> a FaceWareHouse-layout dataset (models/synth.hpp).
+// meshgrad synth: the embedded ICT face model -> a FaceWareHouse-layout dataset (models/data/synth.hpp).
 #include <cstdio>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "models/cli/args.hpp"
-#include "models/synth.hpp"
+#include "models/data/synth.hpp"
 
 namespace {
 

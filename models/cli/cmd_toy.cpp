@@ -1,14 +1,14 @@
 // meshgrad toy: the autograd engine's demo, a small MLP fitted to y = sin(3x) + noise
-// (models/toy_regression.hpp). Prints the falling loss; with --out writes report.md and loss.csv.
+// (models/train/toy_regression.hpp). Prints the falling loss; with --out writes report.md and loss.csv.
 #include <cstdio>
 #include <filesystem>
 #include <string>
 
-#include "autograd/atomic_file.hpp"
-#include "autograd/error.hpp"
-#include "autograd/progress.hpp"
+#include "autograd/base/atomic_file.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/progress.hpp"
 #include "models/cli/args.hpp"
-#include "models/toy_regression.hpp"
+#include "models/train/toy_regression.hpp"
 
 namespace {
 

@@ -1,9 +1,9 @@
-// meshgrad train: staged training of the disentangling model (models/train.hpp).
+// meshgrad train: staged training of the disentangling model (models/train/train.hpp).
 #include <cstdio>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "models/cli/args.hpp"
-#include "models/train.hpp"
+#include "models/train/train.hpp"
 
 namespace {
 

@@ -1,9 +1,9 @@
-// meshgrad transfer: the expression of A onto the identity of B (paper §5.1, models/latent_ops.hpp).
+// meshgrad transfer: the expression of A onto the identity of B (paper §5.1, models/infer/latent_ops.hpp).
 #include <cstdio>
 
 #include "models/cli/args.hpp"
 #include "models/cli/model_io.hpp"
-#include "models/latent_ops.hpp"
+#include "models/infer/latent_ops.hpp"
 
 namespace {
 

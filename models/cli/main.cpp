@@ -6,8 +6,8 @@
 #include <exception>
 #include <string>
 
-#include "autograd/error.hpp"
-#include "layers/build_revision.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/build_revision.hpp"
 #include "models/cli/args.hpp"
 
 namespace {

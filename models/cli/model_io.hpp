@@ -3,7 +3,7 @@
 #include <string>
 
 #include "mesh/io.hpp"
-#include "models/trained_model.hpp"
+#include "models/infer/trained_model.hpp"
 
 namespace mg::cli {
 

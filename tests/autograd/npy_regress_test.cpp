@@ -9,8 +9,8 @@
 #include <string>
 #include <unistd.h>
 
-#include "autograd/error.hpp"
-#include "autograd/npy.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/npy.hpp"
 
 namespace {
 

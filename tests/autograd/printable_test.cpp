@@ -1,9 +1,9 @@
-// mg::printable: the one way user bytes are quoted in error messages (autograd/error.hpp).
+// mg::printable: the one way user bytes are quoted in error messages (autograd/base/error.hpp).
 #include <doctest/doctest.h>
 
 #include <string>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 
 TEST_CASE("printable: plain text and well-formed UTF-8 pass unchanged") {
   CHECK(mg::printable("model.hidden") == "model.hidden");

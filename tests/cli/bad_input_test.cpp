@@ -15,12 +15,12 @@
 
 #include <nlohmann/json.hpp>
 
-#include "autograd/error.hpp"
-#include "autograd/npy.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/npy.hpp"
 #include "layers/safetensors.hpp"
 #include "mesh/io.hpp"
-#include "models/dataset_fwh.hpp"
-#include "models/model_config.hpp"
+#include "models/data/dataset_fwh.hpp"
+#include "models/net/model_config.hpp"
 #include "tests/message_text.hpp"
 
 namespace fs = std::filesystem;

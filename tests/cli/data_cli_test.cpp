@@ -3,6 +3,8 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -22,6 +24,16 @@ std::string scratch(const std::string& name) {
   fs::remove_all(p);
   fs::create_directories(p.parent_path());
   return p.string();
+}
+
+// Runs `meshgrad synth ARGS` and keeps what it wrote on stderr.
+int run_synth(const std::string& args, std::string& err) {
+  const std::string err_file = scratch("synth-err.txt");
+  std::string cmd = std::string(MESHGRAD_CLI) + " synth " + args + " >/dev/null 2>" + err_file;
+  int status = std::system(cmd.c_str());
+  std::ifstream in(err_file);
+  err.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 }  // namespace
@@ -51,4 +63,25 @@ TEST_CASE("data CLI: usage errors exit 2, runtime errors exit 1") {
   CHECK(run("synth --out " + out + " --model " + out + "/no-model") == 1);
   CHECK(!fs::exists(out + "p"));
   CHECK(!fs::exists(out));
+}
+
+TEST_CASE("data CLI: synth variation out-of-range values are usage errors naming the flag and the range") {
+  auto out = scratch("variation-bad");
+  const std::string model = std::string(" --model ") + MESHGRAD_SOURCE_DIR + "/data/ict-face" + " --identities 1 --expressions 1 --vertices 300 --out " + out;
+  struct Bad {
+    std::string args, flag, range;
+  };
+  for (const Bad& c : {Bad{"--identity-modes 0", "--identity-modes", "1..100"}, Bad{"--identity-modes 101", "--identity-modes", "1..100"},
+                       Bad{"--intensity-jitter -0.1", "--intensity-jitter", "[0, 1)"},
+                       Bad{"--intensity-jitter 1", "--intensity-jitter", "[0, 1)"},
+                       Bad{"--jaw-hinge -5", "--jaw-hinge", "[0, 60]"}, Bad{"--jaw-hinge 61", "--jaw-hinge", "[0, 60]"},
+                       Bad{"--jaw-hinge nan", "--jaw-hinge", ""}}) {
+    std::string err;
+    CHECK_MESSAGE(run_synth(c.args + model, err) == 2, c.args);
+    CHECK_MESSAGE(err.find(c.flag) != std::string::npos, c.args, ": ", err);
+    CHECK_MESSAGE(err.find(c.range) != std::string::npos, c.args, ": ", err);
+  }
+  CHECK(!fs::exists(out));
+  std::string err;
+  CHECK(run_synth("--help", err) == 0);
 }

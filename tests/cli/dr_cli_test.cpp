@@ -8,7 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "autograd/npy.hpp"
+#include "autograd/base/npy.hpp"
 #include "mesh/io.hpp"
 
 namespace {

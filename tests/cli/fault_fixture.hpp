@@ -21,7 +21,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "autograd/npy.hpp"
+#include "autograd/base/npy.hpp"
 #include "layers/safetensors.hpp"
 #include "mesh/io.hpp"
 

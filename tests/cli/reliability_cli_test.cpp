@@ -19,7 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "autograd/npy.hpp"
+#include "autograd/base/npy.hpp"
 
 namespace {
 

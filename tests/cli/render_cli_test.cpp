@@ -9,7 +9,7 @@
 #include <unistd.h>
 #include <vector>
 
-#include "autograd/npy.hpp"
+#include "autograd/base/npy.hpp"
 
 #define STB_IMAGE_IMPLEMENTATION
 #define STB_IMAGE_STATIC

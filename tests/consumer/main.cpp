@@ -1,8 +1,8 @@
 // Built against an installed meshgrad through find_package(meshgrad): proves the export works.
 #include <cstdio>
 
-#include "autograd/csr.hpp"
-#include "autograd/error.hpp"
+#include "autograd/base/csr.hpp"
+#include "autograd/base/error.hpp"
 
 int main() {
   mg::Csr<float> a;

@@ -8,9 +8,9 @@
 #include "mesh/dr_decode.hpp"
 #include "mesh/topology.hpp"
 #include "mesh/validate.hpp"
-#include "models/augment.hpp"
-#include "models/loader.hpp"
-#include "models/prepare.hpp"
+#include "models/data/augment.hpp"
+#include "models/data/loader.hpp"
+#include "models/data/prepare.hpp"
 
 using namespace mg;
 

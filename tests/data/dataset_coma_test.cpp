@@ -2,10 +2,10 @@
 #include <doctest/doctest.h>
 
 #include "data_test_util.hpp"
-#include "autograd/error.hpp"
-#include "models/dataset_coma.hpp"
-#include "models/loader.hpp"
-#include "models/prepare.hpp"
+#include "autograd/base/error.hpp"
+#include "models/data/dataset_coma.hpp"
+#include "models/data/loader.hpp"
+#include "models/data/prepare.hpp"
 
 using namespace mg;
 

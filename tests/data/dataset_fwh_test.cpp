@@ -2,9 +2,9 @@
 #include <doctest/doctest.h>
 
 #include "data_test_util.hpp"
-#include "autograd/error.hpp"
-#include "models/dataset_fwh.hpp"
-#include "models/prepare.hpp"
+#include "autograd/base/error.hpp"
+#include "models/data/dataset_fwh.hpp"
+#include "models/data/prepare.hpp"
 
 using namespace mg;
 

@@ -6,10 +6,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "data_test_util.hpp"
-#include "models/loader.hpp"
-#include "models/prepare.hpp"
+#include "models/data/loader.hpp"
+#include "models/data/prepare.hpp"
 
 using namespace mg;
 

@@ -2,10 +2,10 @@
 #include <doctest/doctest.h>
 
 #include "data_test_util.hpp"
-#include "autograd/error.hpp"
-#include "autograd/npy.hpp"
-#include "models/expression_recipes.hpp"
-#include "models/ict_model.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/npy.hpp"
+#include "models/data/expression_recipes.hpp"
+#include "models/data/ict_model.hpp"
 
 using namespace mg;
 

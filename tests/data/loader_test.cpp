@@ -6,10 +6,10 @@
 #include <set>
 
 #include "data_test_util.hpp"
-#include "autograd/error.hpp"
-#include "autograd/npy.hpp"
-#include "models/loader.hpp"
-#include "models/prepare.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/npy.hpp"
+#include "models/data/loader.hpp"
+#include "models/data/prepare.hpp"
 
 using namespace mg;
 

@@ -9,11 +9,11 @@
 #include "mesh/dr_decode.hpp"
 #include "mesh/dr_encode.hpp"
 #include "mesh/metrics.hpp"
-#include "models/dataset_fwh.hpp"
-#include "models/ict_model.hpp"
-#include "models/loader.hpp"
-#include "models/prepare.hpp"
-#include "models/synth.hpp"
+#include "models/data/dataset_fwh.hpp"
+#include "models/data/ict_model.hpp"
+#include "models/data/loader.hpp"
+#include "models/data/prepare.hpp"
+#include "models/data/synth.hpp"
 
 using namespace mg;
 

@@ -5,15 +5,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <sys/wait.h>
 
 #include <nlohmann/json.hpp>
 
 #include "data_test_util.hpp"
 #include "mesh/deformation_transfer.hpp"
-#include "models/data_rng.hpp"
-#include "models/expression_recipes.hpp"
-#include "models/synth.hpp"
+#include "models/data/data_rng.hpp"
+#include "models/data/expression_recipes.hpp"
+#include "models/data/synth.hpp"
 
 using namespace mg;
 
@@ -49,14 +48,6 @@ std::string bytes(const std::string& path) {
 nlohmann::json meta(const std::string& root) {
   std::ifstream in(root + "/meta.json");
   return nlohmann::json::parse(in);
-}
-
-int run_cli(const std::string& args, std::string& err) {
-  const std::string err_file = test::scratch_dir("synth-cli-err") + "/err.txt";
-  std::string cmd = std::string(MESHGRAD_CLI) + " synth " + args + " >/dev/null 2>" + err_file;
-  int status = std::system(cmd.c_str());
-  err = bytes(err_file);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 }  // namespace
@@ -229,25 +220,4 @@ TEST_CASE("synth variation: front_face.txt is the documented front-face mask") {
   }
   // The nose tip is in.
   CHECK(std::binary_search(full.front_face.begin(), full.front_face.end(), full.landmarks.nose_tip_vertex));
-}
-
-TEST_CASE("synth variation: out-of-range values are usage errors naming the flag and the range") {
-  auto out = test::scratch_dir("variation-bad") + "/d";
-  const std::string model = " --model " + kIct + " --identities 1 --expressions 1 --vertices 300 --out " + out;
-  struct Bad {
-    std::string args, flag, range;
-  };
-  for (const Bad& c : {Bad{"--identity-modes 0", "--identity-modes", "1..100"}, Bad{"--identity-modes 101", "--identity-modes", "1..100"},
-                       Bad{"--intensity-jitter -0.1", "--intensity-jitter", "[0, 1)"},
-                       Bad{"--intensity-jitter 1", "--intensity-jitter", "[0, 1)"},
-                       Bad{"--jaw-hinge -5", "--jaw-hinge", "[0, 60]"}, Bad{"--jaw-hinge 61", "--jaw-hinge", "[0, 60]"},
-                       Bad{"--jaw-hinge nan", "--jaw-hinge", ""}}) {
-    std::string err;
-    CHECK_MESSAGE(run_cli(c.args + model, err) == 2, c.args);
-    CHECK_MESSAGE(err.find(c.flag) != std::string::npos, c.args, ": ", err);
-    CHECK_MESSAGE(err.find(c.range) != std::string::npos, c.args, ": ", err);
-  }
-  CHECK(!test::fs::exists(out));
-  std::string err;
-  CHECK(run_cli("--help", err) == 0);
 }

@@ -22,16 +22,16 @@ add_link_options(${san})
 
 # The readers and what they call; nothing that renders, trains or writes figures.
 add_library(fuzz_readers STATIC
-  ${ROOT}/autograd/npy.cpp
+  ${ROOT}/autograd/base/npy.cpp
   ${ROOT}/layers/safetensors.cpp
   ${ROOT}/mesh/io.cpp
   ${ROOT}/mesh/ply_header.cpp
   ${ROOT}/mesh/validate.cpp
   ${ROOT}/mesh/topology.cpp
   ${ROOT}/mesh/decimate.cpp
-  ${ROOT}/models/model_config.cpp
-  ${ROOT}/models/dataset_fwh.cpp
-  ${ROOT}/models/dataset_read.cpp)
+  ${ROOT}/models/net/model_config.cpp
+  ${ROOT}/models/data/dataset_fwh.cpp
+  ${ROOT}/models/data/dataset_read.cpp)
 target_compile_options(fuzz_readers PRIVATE -fsanitize=fuzzer-no-link)
 target_include_directories(fuzz_readers PUBLIC ${ROOT})
 target_link_libraries(fuzz_readers PUBLIC Eigen3::Eigen OpenMeshCore OpenMeshTools nlohmann_json::nlohmann_json

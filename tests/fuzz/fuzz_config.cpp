@@ -1,8 +1,8 @@
-// libFuzzer target: models/model_config.hpp load_config (JSON text -> strict JsonFields parsing).
+// libFuzzer target: models/net/model_config.hpp load_config (JSON text -> strict JsonFields parsing).
 // An accepted config must survive the documented round trip parse_config(to_json(c)).
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "fuzz_util.hpp"
-#include "models/model_config.hpp"
+#include "models/net/model_config.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string path = fuzz::write_input("config.json", data, size);

@@ -1,9 +1,9 @@
-// libFuzzer target: models/dataset_fwh.hpp read_fwh on a 1-identity x 2-expression folder whose
+// libFuzzer target: models/data/dataset_fwh.hpp read_fwh on a 1-identity x 2-expression folder whose
 // neutral is a fixed valid mesh and whose shape_1.obj is the input: exercises the OBJ reader inside
 // the dataset reader, the same-topology check and the per-item error collection.
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "fuzz_util.hpp"
-#include "models/dataset_fwh.hpp"
+#include "models/data/dataset_fwh.hpp"
 
 namespace {
 // A tetrahedron: closed, consistently oriented, 4 vertices, 4 faces.

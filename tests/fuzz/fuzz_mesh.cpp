@@ -1,7 +1,7 @@
 // libFuzzer target: mesh/io.hpp read_mesh with validation. The first byte picks the format
 // (OBJ, PLY, OFF) so one corpus covers all three; the rest is the file. An accepted mesh must
 // satisfy what validation promises (indices in range, finite coordinates).
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "fuzz_util.hpp"
 #include "mesh/io.hpp"
 

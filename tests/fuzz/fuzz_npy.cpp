@@ -1,7 +1,7 @@
-// libFuzzer target: autograd/npy.hpp read_npy, as float (conversion path) and as int64 (the other
+// libFuzzer target: autograd/base/npy.hpp read_npy, as float (conversion path) and as int64 (the other
 // element size), plus the shape-checked overload.
-#include "autograd/error.hpp"
-#include "autograd/npy.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/npy.hpp"
 #include "fuzz_util.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

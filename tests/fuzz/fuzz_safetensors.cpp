@@ -2,7 +2,7 @@
 // every tensor it accepted (with its own dtype and shape, and once with a wrong shape).
 #include <vector>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "fuzz_util.hpp"
 #include "layers/safetensors.hpp"
 

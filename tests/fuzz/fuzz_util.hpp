@@ -11,7 +11,7 @@
 #include <string>
 #include <unistd.h>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "tests/message_text.hpp"
 
 namespace fuzz {

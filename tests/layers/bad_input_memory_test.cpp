@@ -10,8 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "autograd/error.hpp"
-#include "autograd/npy.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/npy.hpp"
 #include "layers/safetensors.hpp"
 
 namespace {

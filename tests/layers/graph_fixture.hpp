@@ -11,7 +11,7 @@
 #include <utility>
 #include <vector>
 
-#include "autograd/csr.hpp"
+#include "autograd/base/csr.hpp"
 
 namespace mg::test {
 

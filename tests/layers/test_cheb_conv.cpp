@@ -4,7 +4,7 @@
 
 #include "graph_fixture.hpp"
 #include "layers/cheb_conv.hpp"
-#include "layers/cheb_reference.hpp"
+#include "tests/layers/cheb_reference.hpp"
 #include "param_check.hpp"
 
 using namespace mg;

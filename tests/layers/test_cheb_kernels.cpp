@@ -8,7 +8,7 @@
 
 #include "graph_fixture.hpp"
 #include "layers/cheb_kernels.hpp"
-#include "layers/cheb_reference.hpp"
+#include "tests/layers/cheb_reference.hpp"
 
 using namespace mg;
 

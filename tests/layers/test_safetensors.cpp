@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "layers/safetensors.hpp"
 
 using namespace mg;

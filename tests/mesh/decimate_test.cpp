@@ -3,7 +3,7 @@
 
 #include <doctest/doctest.h>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "mesh/decimate.hpp"
 #include "mesh/io.hpp"
 #include "mesh/topology.hpp"

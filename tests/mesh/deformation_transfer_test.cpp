@@ -4,8 +4,8 @@
 #include <Eigen/Geometry>
 #include <doctest/doctest.h>
 
-#include "autograd/error.hpp"
-#include "autograd/npy.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/npy.hpp"
 #include "mesh/deformation_transfer.hpp"
 #include "mesh/io.hpp"
 #include "mesh/metrics.hpp"

@@ -10,8 +10,8 @@
 #include <random>
 #include <vector>
 
-#include "autograd/error.hpp"
-#include "autograd/npy.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/npy.hpp"
 #include "mesh/dr_decode.hpp"
 #include "mesh/dr_encode.hpp"
 #include "mesh/io.hpp"

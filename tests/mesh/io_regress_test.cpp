@@ -11,7 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "mesh/io.hpp"
 
 #if defined(__SANITIZE_ADDRESS__)

@@ -7,7 +7,7 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "mesh/io.hpp"
 #include "mesh/topology.hpp"
 #include "mesh/validate.hpp"

@@ -3,7 +3,7 @@
 
 #include <doctest/doctest.h>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "mesh/metrics.hpp"
 #include "mesh/spatial_edge_difference.hpp"
 

@@ -1,4 +1,4 @@
-// .npy reader/writer (autograd/npy.hpp): round trips, the embedded ICT files, and every rejection.
+// .npy reader/writer (autograd/base/npy.hpp): round trips, the embedded ICT files, and every rejection.
 #include <doctest/doctest.h>
 
 #include <cstdint>
@@ -7,8 +7,8 @@
 #include <string>
 #include <unistd.h>
 
-#include "autograd/error.hpp"
-#include "autograd/npy.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/npy.hpp"
 
 namespace {
 

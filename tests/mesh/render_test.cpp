@@ -10,11 +10,11 @@
 #include <string>
 #include <utility>
 
-#include "autograd/error.hpp"
-#include "mesh/colormap.hpp"
-#include "mesh/png.hpp"
-#include "mesh/render_grid.hpp"
-#include "mesh/render_mesh.hpp"
+#include "autograd/base/error.hpp"
+#include "mesh/render/colormap.hpp"
+#include "mesh/render/png.hpp"
+#include "mesh/render/render_grid.hpp"
+#include "mesh/render/render_mesh.hpp"
 
 #define STB_IMAGE_IMPLEMENTATION
 #define STB_IMAGE_STATIC

@@ -6,7 +6,7 @@
 #include <Eigen/Geometry>
 #include <doctest/doctest.h>
 
-#include "autograd/error.hpp"
+#include "autograd/base/error.hpp"
 #include "mesh/rigid_align.hpp"
 
 using namespace mg::mesh;

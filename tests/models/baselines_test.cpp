@@ -4,11 +4,11 @@
 
 #include <random>
 
-#include "autograd/error.hpp"
-#include "models/bilinear_model.hpp"
-#include "models/linear_model.hpp"
+#include "autograd/base/error.hpp"
+#include "models/baselines/bilinear_model.hpp"
+#include "models/baselines/linear_model.hpp"
 
-using namespace mg::models;
+using namespace mg::baselines;
 
 namespace {
 

@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "models/cheb_graph.hpp"
-#include "models/dr_net.hpp"
+#include "models/net/cheb_graph.hpp"
+#include "models/net/dr_net.hpp"
 #include "tests/models/grid_fixture.hpp"
 
 using namespace mg;

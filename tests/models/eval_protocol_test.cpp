@@ -8,7 +8,7 @@
 #include <fstream>
 
 #include "mesh/rigid_align.hpp"
-#include "models/evaluate.hpp"
+#include "models/eval/evaluate.hpp"
 #include "tests/models/train_fixture.hpp"
 
 using namespace mg;

@@ -5,9 +5,9 @@
 #include <filesystem>
 
 #include "mesh/metrics.hpp"
-#include "models/loader.hpp"
-#include "models/evaluate.hpp"
-#include "models/plot.hpp"
+#include "models/data/loader.hpp"
+#include "models/eval/evaluate.hpp"
+#include "mesh/render/plot.hpp"
 #include "tests/models/eval_check.hpp"
 #include "tests/models/eval_fixture.hpp"
 

@@ -4,8 +4,8 @@
 
 #include <cmath>
 
-#include "models/loader.hpp"
-#include "models/trained_model.hpp"
+#include "models/data/loader.hpp"
+#include "models/infer/trained_model.hpp"
 #include "tests/models/eval_fixture.hpp"
 
 using namespace mg;

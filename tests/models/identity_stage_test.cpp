@@ -6,10 +6,10 @@
 #include <algorithm>
 #include <set>
 
-#include "models/cheb_graph.hpp"
-#include "models/dr_net.hpp"
-#include "models/train.hpp"
-#include "models/train_stage.hpp"
+#include "models/net/cheb_graph.hpp"
+#include "models/net/dr_net.hpp"
+#include "models/train/train.hpp"
+#include "models/train/train_stage.hpp"
 #include "tests/models/grid_fixture.hpp"
 #include "tests/models/train_fixture.hpp"
 

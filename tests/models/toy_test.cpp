@@ -11,8 +11,8 @@
 #include <sstream>
 #include <string>
 
-#include "autograd/error.hpp"
-#include "models/toy_regression.hpp"
+#include "autograd/base/error.hpp"
+#include "models/train/toy_regression.hpp"
 
 namespace fs = std::filesystem;
 

@@ -9,10 +9,10 @@
 #include "layers/checkpoint.hpp"
 #include "mesh/io.hpp"
 #include "mesh/metrics.hpp"
-#include "models/cheb_graph.hpp"
-#include "models/evaluate.hpp"
-#include "models/train.hpp"
-#include "models/trained_model.hpp"
+#include "models/net/cheb_graph.hpp"
+#include "models/eval/evaluate.hpp"
+#include "models/train/train.hpp"
+#include "models/infer/trained_model.hpp"
 #include "tests/models/train_fixture.hpp"
 
 using namespace mg;

@@ -1,0 +1,127 @@
+#pragma once
+// Strict reading of a JSON configuration section: every key read is checked for its type, and
+// finish() rejects the keys nobody read, naming the file, the dotted path and the known keys.
+//   JsonFields t(root, "configs/demo.json", "train");
+//   double lr = t.get("lr", 1e-4);            t.check(lr > 0, "lr", "a positive number");
+//   auto stages = t.section("stages");         ... stages.finish();
+//   t.finish();
+#include <cstdint>
+#include <limits>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "autograd/base/error.hpp"
+
+namespace mg {
+
+class JsonFields {
+ public:
+  JsonFields(const nlohmann::json& j, std::string file, std::string path = "")
+      : j_(j), file_(std::move(file)), path_(std::move(path)) {
+    if (!j_.is_object()) throw UsageError(msg(where(""), ": expected a JSON object, got ", j_.type_name()));
+  }
+
+  bool has(const std::string& key) const { return j_.contains(key); }
+  bool is_boolean(const std::string& key) const { return j_.contains(key) && j_.at(key).is_boolean(); }
+
+  template <typename T>
+  T get(const std::string& key, const T& fallback) {
+    seen_.insert(key);
+    if (!j_.contains(key)) return fallback;
+    return convert<T>(j_.at(key), key);
+  }
+
+  template <typename T>
+  T required(const std::string& key) {
+    seen_.insert(key);
+    if (!j_.contains(key)) throw UsageError(msg(where(key), ": missing required key"));
+    return convert<T>(j_.at(key), key);
+  }
+
+  // A nested object; absent -> an empty one (so every key takes its default).
+  JsonFields section(const std::string& key) {
+    seen_.insert(key);
+    static const nlohmann::json empty = nlohmann::json::object();
+    return JsonFields(j_.contains(key) ? j_.at(key) : empty, file_, path_.empty() ? key : path_ + "." + key);
+  }
+
+  void check(bool ok, const std::string& key, const std::string& expected) const {
+    if (!ok) throw UsageError(msg(where(key), ": expected ", expected, ", got ", j_.contains(key) ? j_.at(key).dump() : "nothing"));
+  }
+
+  void finish() const {
+    for (auto it = j_.begin(); it != j_.end(); ++it)
+      if (!seen_.count(it.key())) {
+        std::string known;
+        for (auto& k : seen_) known += (known.empty() ? "" : ", ") + k;
+        throw UsageError(msg(where(printable(it.key())), ": unknown key (known keys here: ", known, ")"));
+      }
+  }
+
+  std::string where(const std::string& key) const {
+    std::string p = path_.empty() ? key : (key.empty() ? path_ : path_ + "." + key);
+    return file_ + (p.empty() ? "" : ": " + p);
+  }
+
+ private:
+  template <typename T>
+  T convert(const nlohmann::json& v, const std::string& key) const {
+    if constexpr (std::is_same_v<T, bool>) {
+      if (!v.is_boolean()) bad(key, "true or false", v);
+      return v.get<bool>();
+    } else if constexpr (std::is_integral_v<T>) {
+      return integer<T>(v, key, v);
+    } else if constexpr (std::is_floating_point_v<T>) {
+      if (!v.is_number()) bad(key, "a number", v);
+      return v.get<T>();
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      if (!v.is_string()) bad(key, "a string", v);
+      return v.get<std::string>();
+    } else if constexpr (std::is_same_v<T, std::vector<int>>) {
+      if (!v.is_array()) bad(key, "an array of integers", v);
+      std::vector<int> out;
+      for (auto& e : v) {
+        if (!e.is_number_integer()) bad(key, "an array of integers", v);
+        out.push_back(integer<int>(e, key, v));
+      }
+      return out;
+    } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
+      if (!v.is_array()) bad(key, "an array of strings", v);
+      std::vector<std::string> out;
+      for (auto& e : v) {
+        if (!e.is_string()) bad(key, "an array of strings", v);
+        out.push_back(e.get<std::string>());
+      }
+      return out;
+    } else {
+      static_assert(sizeof(T) == 0, "JsonFields: unsupported type");
+    }
+  }
+
+  // nlohmann's get<T>() wraps a value T cannot hold (2^32 + 5 -> 5 for int): refuse it instead.
+  template <typename T>
+  T integer(const nlohmann::json& e, const std::string& key, const nlohmann::json& whole) const {
+    if (!e.is_number_integer()) bad(key, "an integer", whole);
+    const bool fits = e.is_number_unsigned()
+                          ? e.get<uint64_t>() <= uint64_t(std::numeric_limits<T>::max())
+                          : e.get<int64_t>() >= int64_t(std::numeric_limits<T>::min()) &&
+                                (std::is_unsigned_v<T> || e.get<int64_t>() <= int64_t(std::numeric_limits<T>::max()));
+    if (!fits)
+      throw UsageError(msg(where(key), ": expected an integer in [", +std::numeric_limits<T>::min(), ", ",
+                           +std::numeric_limits<T>::max(), "], got ", whole.dump()));
+    return e.get<T>();
+  }
+
+  [[noreturn]] void bad(const std::string& key, const char* expected, const nlohmann::json& v) const {
+    throw UsageError(msg(where(key), ": expected ", expected, ", got ", v.dump()));
+  }
+
+  const nlohmann::json& j_;
+  std::string file_, path_;
+  std::set<std::string> seen_;
+};
+
+}  // namespace mg

@@ -1,0 +1,43 @@
+#pragma once
+// `meshgrad prepare`: a dataset (fwh or coma layout) -> PREP, everything training and evaluation
+// need as .npy arrays plus PREP/manifest.json (format: docs/data.md; reader: models/data/loader.hpp).
+// Steps, in order: read (optionally decimating all meshes by one vertex subset), split (SPEC §2),
+// reference = mean training neutral, DR of every mesh, expression targets (fwh: mean over
+// training identities; coma: residual DR), augmentation (SPEC §5), normalisation statistics over
+// the training split only, write into PREP.tmp-<pid>, rename.
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace mg::data {
+
+struct PrepareOptions {
+  std::string data;           // dataset root
+  std::string layout = "fwh"; // "fwh" or "coma"
+  std::string out;            // PREP
+  int test_identities = -1;   // K; −1: SPEC §2 default max(2, ⌊N/10⌋)
+  int augment = 0;            // number of augmented identities (paper: 10000)
+  int augment_m = 5;          // identities per augmented sample (SPEC §5: m = 5)
+  int vertices = 0;           // 0: full resolution; else decimate the first mesh, apply to all
+  int threads = 0;            // OpenMP threads (0: default); the output does not depend on it
+  uint64_t seed = 1;          // augmentation draws
+  bool quiet = false;
+  std::map<std::string, std::string> coma_neutral;  // coma: subject -> "sequence/frame"
+  int coma_frame_step = 1;                           // coma: keep every n-th frame
+  std::vector<std::string> command_line;             // recorded in the manifest
+};
+
+struct PrepareResult {
+  int identities = 0, train_identities = 0, test_identities = 0;
+  int meshes = 0, vertices = 0, augmented = 0;
+  double seconds = 0;
+};
+
+// The split of SPEC §2: the last K of N identities are test. Returns the test identity indices.
+// Throws mg::UsageError unless 1 ≤ K ≤ N − 2 (statistics and the reference need ≥ 2 training identities).
+std::vector<int> test_split(int n_identities, int k = -1);
+
+PrepareResult prepare(const PrepareOptions& options);
+
+}  // namespace mg::data

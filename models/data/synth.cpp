@@ -1,0 +1,266 @@
+#include "models/data/synth.hpp"
+
+#include <cmath>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "autograd/base/atomic_file.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/progress.hpp"
+#include "mesh/decimate.hpp"
+#include "mesh/deformation_transfer.hpp"
+#include "mesh/io.hpp"
+#include "models/data/data_rng.hpp"
+#include "models/data/expression_recipes.hpp"
+#include "models/data/ict_model.hpp"
+#include "models/data/parallel_items.hpp"
+#include "models/data/staging_dir.hpp"
+
+namespace mg::data {
+
+namespace {
+
+constexpr double kMillimetresPerCentimetre = 10.0;
+
+// The ICT model in millimetres, full resolution.
+void to_millimetres(IctModel& m) {
+  auto scale = [](mesh::Vertices& v) { v *= kMillimetresPerCentimetre; };
+  scale(m.neutral.V);
+  for (auto& d : m.identity) scale(d);
+  for (auto& d : m.expression) scale(d);
+}
+
+// Every array restricted to the kept vertices of the decimated template (offsets are per vertex,
+// so restriction is exact). Returns the kept list (0..V−1 when nothing is decimated).
+std::vector<int> to_synthesis_resolution(IctModel& m, int target_vertices, nlohmann::json& decimation_info) {
+  decimation_info = {{"requested_vertices", target_vertices}, {"full_vertices", m.neutral.V.rows()}};
+  std::vector<int> all(static_cast<size_t>(m.neutral.V.rows()));
+  for (size_t v = 0; v < all.size(); ++v) all[v] = int(v);
+  if (target_vertices <= 0 || target_vertices >= m.neutral.V.rows()) return all;
+  auto dec = mesh::decimate_to_target(m.neutral.V, m.neutral.F, target_vertices, kVertexTolerance);
+  m.neutral.V = mesh::apply_decimation(m.neutral.V, dec);
+  m.neutral.F = dec.F;
+  for (auto& d : m.identity) d = mesh::apply_decimation(d, dec);
+  for (auto& d : m.expression) d = mesh::apply_decimation(d, dec);
+  decimation_info["kept_vertices"] = dec.kept.size();
+  return dec.kept;
+}
+
+// Full-resolution vertex masks / weights mapped to the kept vertices.
+std::vector<int> restrict_mask(const std::vector<int>& full_mask, const std::vector<int>& kept, int full_vertices) {
+  std::vector<char> in(static_cast<size_t>(full_vertices), 0);
+  for (int v : full_mask) in[size_t(v)] = 1;
+  std::vector<int> out;
+  for (size_t t = 0; t < kept.size(); ++t)
+    if (in[size_t(kept[t])]) out.push_back(int(t));
+  return out;
+}
+
+std::string identity_dir(const std::string& root, int i) { return root + "/Tester_" + std::to_string(i + 1) + "/Blendshape"; }
+
+constexpr double kPi = 3.14159265358979323846;
+
+struct PerformerVariation {
+  std::vector<std::vector<double>> factor;   // [i][j−1]: f_ij, rounded to 1e-6 (meta.json shows what was applied)
+  std::vector<std::vector<double>> jaw_deg;  // [i][j−1]: f_ij · w_jawOpen · DEG, 0 without jawOpen or hinge
+};
+
+// f_ij comes from its own stream (seed, i, j), so it does not depend on N, E or the thread count.
+PerformerVariation performer_variation(const SynthOptions& o, const std::vector<ExpressionRecipe>& recipes) {
+  PerformerVariation p;
+  for (int i = 0; i < o.identities; ++i) {
+    std::vector<double> f, a;
+    for (size_t r = 0; r < recipes.size(); ++r) {
+      double fij = 1.0;
+      if (o.intensity_jitter > 0.0) {
+        auto rng = DataRng::stream(o.seed, Stream::SynthIntensity, uint64_t(i), uint64_t(r + 1));
+        fij = std::round(rng.uniform(1.0 - o.intensity_jitter, 1.0 + o.intensity_jitter) * 1e6) / 1e6;
+      }
+      double jaw = 0.0;
+      for (auto& s : recipes[r].shapes)
+        if (s.name == "jawOpen") jaw = fij * s.weight * o.jaw_hinge_deg;
+      f.push_back(fij);
+      a.push_back(jaw);
+    }
+    p.factor.push_back(std::move(f));
+    p.jaw_deg.push_back(std::move(a));
+  }
+  return p;
+}
+
+void write_front_face(const std::string& path, const std::vector<int>& vertices) {
+  std::string text;
+  for (int v : vertices) text += std::to_string(v) + "\n";
+  write_file_atomic(path, text);
+}
+
+// meta.json with a last key "performers": one compact line per identity (nlohmann's indented dump
+// would give every number its own line, 2 per (identity, expression)).
+std::string with_performer_rows(std::string text, const PerformerVariation& p, const std::vector<Eigen::Vector3d>& hinges) {
+  std::string rows;
+  for (size_t i = 0; i < p.factor.size(); ++i) {
+    nlohmann::json r = {{"identity", i + 1},
+                        {"hinge_mm", {hinges[i].y(), hinges[i].z()}},
+                        {"intensity", p.factor[i]},
+                        {"jaw_deg", p.jaw_deg[i]}};
+    rows += (i ? ",\n  " : "\n  ") + r.dump();
+  }
+  const size_t close = text.rfind('}');
+  text.erase(close);
+  while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+  return text + ",\n \"performers\": [" + rows + "\n ]\n}";
+}
+
+nlohmann::json geometry_meta(const SynthesisGeometry& g) {
+  auto v3 = [](const Eigen::Vector3d& p) { return nlohmann::json::array({p.x(), p.y(), p.z()}); };
+  return {{"eye_left_mm", v3(g.landmarks.eye_left)},
+          {"eye_right_mm", v3(g.landmarks.eye_right)},
+          {"mouth_mm", v3(g.landmarks.mouth)},
+          {"nose_tip_mm", v3(g.landmarks.nose_tip)},
+          {"eye_mouth_mm", g.landmarks.eye_mouth},
+          {"ear_vertices_full_resolution", g.landmarks.ears.size()},
+          {"generic_hinge_mm", v3(g.hinge.point)}};
+}
+
+SynthesisGeometry build_geometry(const std::string& model_dir, int target_vertices, nlohmann::json& decimation) {
+  SynthesisGeometry g;
+  g.model = load_ict_model(model_dir.empty() ? default_ict_dir() : model_dir);
+  to_millimetres(g.model);
+  g.full_vertices = int(g.model.neutral.V.rows());
+  // Regions are found once on the full-resolution generic face, then restricted like every array.
+  g.landmarks = find_face_landmarks(g.model.neutral);
+  g.hinge = find_jaw_hinge(g.model, g.landmarks);
+  std::vector<int> front_full = front_face_vertices(g.model.neutral.V, g.landmarks);
+  g.full_front_face = int(front_full.size());
+  g.kept = to_synthesis_resolution(g.model, target_vertices, decimation);
+  Eigen::VectorXd w(Eigen::Index(g.kept.size()));
+  for (size_t t = 0; t < g.kept.size(); ++t) w[Eigen::Index(t)] = g.hinge.weight[g.kept[t]];
+  g.hinge.weight = w;
+  g.front_face = restrict_mask(front_full, g.kept, g.full_vertices);
+  return g;
+}
+
+}  // namespace
+
+SynthesisGeometry synthesis_geometry(const std::string& model_dir, int target_vertices) {
+  nlohmann::json decimation;
+  return build_geometry(model_dir, target_vertices, decimation);
+}
+
+SynthResult synthesize(const SynthOptions& o) {
+  if (o.out.empty()) throw UsageError("synth: --out is required");
+  if (o.identities < 1) throw UsageError(msg("synth: --identities must be ≥ 1, got ", o.identities));
+  if (o.expressions < 1) throw UsageError(msg("synth: --expressions must be ≥ 1, got ", o.expressions));
+  if (o.vertices < 0 || (o.vertices > 0 && o.vertices < 100))
+    throw UsageError(msg("synth: --vertices must be 0 (full) or ≥ 100, got ", o.vertices));
+  if (o.threads < 0) throw UsageError(msg("synth: --threads must be ≥ 0, got ", o.threads));
+
+  if (o.identity_modes < 1 || o.identity_modes > 100)
+    throw UsageError(msg("synth: --identity-modes must be in 1..100 (ICT identity modes), got ", o.identity_modes));
+  if (!(o.intensity_jitter >= 0.0 && o.intensity_jitter < 1.0))
+    throw UsageError(msg("synth: --intensity-jitter must be in [0, 1), got ", o.intensity_jitter));
+  if (!(o.jaw_hinge_deg >= 0.0 && o.jaw_hinge_deg <= kMaxJawHingeDeg))
+    throw UsageError(msg("synth: --jaw-hinge must be in [0, ", kMaxJawHingeDeg, "] degrees, got ", o.jaw_hinge_deg));
+
+  Progress progress("synth", o.quiet);
+  nlohmann::json decimation;
+  SynthesisGeometry geo = build_geometry(o.model_dir, o.vertices, decimation);
+  const IctModel& model = geo.model;
+  const mesh::Faces& F = model.neutral.F;
+  const mesh::Vertices& generic = model.neutral.V;
+  auto recipes = make_recipes(model, o.expressions - 1, o.seed);
+  if (o.identity_modes > int(model.identity.size()))
+    throw UsageError(msg("synth: --identity-modes ", o.identity_modes, " but the model has ", model.identity.size(), " identity modes"));
+
+  const int N = o.identities, K = o.identity_modes, R = int(recipes.size());
+  // Performer variation: intensity f_ij (1 without jitter) and jaw angle (degrees) per (i, j ≥ 1).
+  const auto perf = performer_variation(o, recipes);
+  const bool per_identity_sources = o.intensity_jitter > 0.0;
+
+  // Source side of the transfers: generic neutral -> generic expression. Shared by all identities
+  // when every performer has intensity 1; else one per (identity, expression), inside the loop.
+  std::vector<mesh::Vertices> offsets;
+  for (auto& r : recipes) offsets.push_back(recipe_offset(model, r));
+  std::vector<mesh::SourceGradients> sources;
+  if (!per_identity_sources)
+    for (auto& d : offsets) sources.push_back(mesh::source_gradients(generic, generic + d, F));
+
+  // All 100 normals are drawn whatever K, so identity i's first K weights do not depend on K.
+  const int K_all = int(model.identity.size());
+  std::vector<std::vector<double>> weights(static_cast<size_t>(N), std::vector<double>(static_cast<size_t>(K_all)));
+  std::vector<Eigen::Vector3d> hinges(static_cast<size_t>(N), geo.hinge.point);
+  for (int i = 0; i < N; ++i) {
+    auto rng = DataRng::stream(o.seed, Stream::SynthIdentity, uint64_t(i));
+    for (auto& w : weights[size_t(i)]) w = rng.normal();
+    for (int k = 0; k < K; ++k) hinges[size_t(i)] += weights[size_t(i)][size_t(k)] * geo.hinge.mode_shift[size_t(k)];
+  }
+
+  StagingDir out(o.out, "meta.json");
+  for_each_item(N, o.threads, progress, "identity", [&](int i) {
+    mesh::Mesh m{generic, F, {}};
+    for (int k = 0; k < K; ++k) m.V += weights[size_t(i)][size_t(k)] * model.identity[size_t(k)];
+    std::string dir = identity_dir(out.path(), i);
+    std::filesystem::create_directories(dir);
+    mesh::write_mesh(dir + "/shape_0.obj", m);
+    if (R == 0) return;
+    mesh::DeformationTransfer dt(m.V, F);  // factor once per identity, reuse for every expression
+    for (int j = 0; j < R; ++j) {
+      const double f = perf.factor[size_t(i)][size_t(j)], angle = perf.jaw_deg[size_t(i)][size_t(j)];
+      mesh::Vertices V = per_identity_sources
+                             ? dt.transfer(mesh::source_gradients(generic, generic + f * offsets[size_t(j)], F))
+                             : dt.transfer(sources[size_t(j)]);
+      // The jaw turns about this identity's own hinge, after the transfer (docs/data.md says why).
+      if (angle > 0.0) V = rotate_jaw(V, hinges[size_t(i)], geo.hinge.weight, angle * kPi / 180.0);
+      mesh::write_mesh(dir + "/shape_" + std::to_string(j + 1) + ".obj", mesh::Mesh{V, F, {}});
+    }
+  });
+  write_front_face(out.file("front_face.txt"), geo.front_face);
+
+  nlohmann::json meta;
+  meta["generator"] = "meshgrad synth";
+  meta["layout"] = "fwh";
+  meta["units"] = "mm";
+  meta["source"] = {{"model", "ICT-FaceKit face area (data/ict-face)"},
+                    {"model_units", "cm"},
+                    {"scale_to_output", kMillimetresPerCentimetre},
+                    {"ict_source", model.source.empty() ? nlohmann::json() : nlohmann::json::parse(model.source)}};
+  meta["seed"] = o.seed;
+  meta["counts"] = {{"identities", N}, {"expressions", o.expressions}, {"vertices", generic.rows()}, {"faces", F.rows()},
+                    {"identity_modes", K}};
+  // Threads and --quiet are left out on purpose: they must not change a byte of the output.
+  meta["arguments"] = {{"identities", N},         {"expressions", o.expressions},
+                       {"seed", o.seed},           {"vertices", o.vertices},
+                       {"identity_modes", K},      {"intensity_jitter", o.intensity_jitter},
+                       {"jaw_hinge_deg", o.jaw_hinge_deg}};
+  meta["decimation"] = decimation;
+  meta["identity_weights"] = {{"distribution", msg("N(0, 1) per mode, the first ", K, " of ", K_all, " modes (all ", K_all, " drawn)")},
+                              {"rng", "mg::ag::Rng(seed).split(1).split(i), Box-Muller normals"}};
+  nlohmann::json variation = geometry_meta(geo);
+  variation["intensity"] = msg("f_ij ~ U(1 - J, 1 + J), J = ", o.intensity_jitter,
+                               ", rounded to 1e-6, from mg::ag::Rng(seed).split(5).split(i).split(j); scales every blendshape weight of recipe j-1 and the jaw angle");
+  variation["jaw"] = msg("jaw angle = f_ij * w_jawOpen * ", o.jaw_hinge_deg,
+                         " deg, applied after the transfer: p' = h_i + R_x(b_v * angle)(p - h_i), h_i = identity i's hinge (x = 0), b_v from the jawOpen blendshape (docs/data.md)");
+  variation["per_identity"] = "the last key, performers: one line per identity: hinge_mm [y, z], intensity and jaw_deg for shape_1 .. shape_{E-1}";
+  meta["performer_variation"] = variation;
+  meta["front_face"] = {{"file", "front_face.txt"},
+                        {"vertices", geo.front_face.size()},
+                        {"full_resolution_vertices", geo.full_front_face},
+                        {"rule", msg("generic full-resolution vertices within ", kFrontFaceRadius,
+                                     " x eye_mouth_mm of the nose tip, mapped through the decimation's kept vertices")}};
+  nlohmann::json rj = nlohmann::json::array();
+  rj.push_back({{"file", "shape_0.obj"}, {"name", "neutral"}, {"blendshapes", nlohmann::json::array()}});
+  for (size_t j = 0; j < recipes.size(); ++j) {
+    nlohmann::json shapes = nlohmann::json::array();
+    for (auto& s : recipes[j].shapes) shapes.push_back({{"name", s.name}, {"weight", s.weight}});
+    rj.push_back({{"file", "shape_" + std::to_string(j + 1) + ".obj"}, {"name", recipes[j].name}, {"blendshapes", shapes}});
+  }
+  meta["expressions"] = rj;
+  meta["transfer"] = "deformation transfer (Sumner & Popovic 2004) of generic neutral -> generic + sum b_e expression[e] onto each identity's neutral";
+  write_file_atomic(out.file("meta.json"), with_performer_rows(meta.dump(1), perf, hinges) + "\n");
+  out.commit();
+  progress.finish_line(msg(N, " identities x ", o.expressions, " expressions, ", generic.rows(), " vertices -> ", o.out));
+  return {N, o.expressions, int(generic.rows()), int(F.rows()), progress.seconds()};
+}
+
+}  // namespace mg::data

@@ -1,0 +1,154 @@
+// The eval command's driver: methods, metrics.json (both protocols, baselines, linearity), report.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "autograd/base/atomic_file.hpp"
+#include "autograd/base/error.hpp"
+#include "autograd/base/progress.hpp"
+#include "mesh/metrics.hpp"
+#include "mesh/spatial_edge_difference.hpp"
+#include "models/eval/evaluate.hpp"
+#include "models/eval/evaluate_figure_meshes.hpp"
+#include "models/net/model_config.hpp"
+
+namespace fs = std::filesystem;
+
+namespace mg::eval {
+
+nlohmann::json data_description(const data::PreparedData& prep) {
+  std::vector<std::string> train, test;
+  for (int i : prep.train_identities()) train.push_back(prep.identity_names()[size_t(i)]);
+  for (int i : prep.test_identities()) test.push_back(prep.identity_names()[size_t(i)]);
+  return {{"prep", fs::absolute(prep.dir()).lexically_normal().string()},
+          {"layout", prep.layout()},
+          {"identities", prep.identities()},
+          {"expressions", prep.expressions()},
+          {"meshes", prep.meshes()},
+          {"train_identities", train},
+          {"test_identities", test},
+          {"train_meshes", prep.train_meshes().size()},
+          {"test_meshes", prep.test_meshes().size()},
+          {"augmented_identities", prep.augmented()},
+          {"vertices", prep.vertices()},
+          {"faces", prep.faces().rows()},
+          {"units", "mm (E_avd, E_id, E_exp); E_sed is relative (dimensionless)"},
+          {"front_face_vertices", prep.front_face().size()},
+          {"alignment", "two protocols, see \"protocols\": authors' (Kabsch over the front face) and centroid"}};
+}
+
+namespace {
+
+// Loss curves of a run: per stage, the train L_total and validation objective per epoch.
+nlohmann::json training_curves(const std::string& run) {
+  nlohmann::json out = nlohmann::json::object();
+  const model::Config c = model::load_config(run + "/config.json");
+  for (const auto& stage : model::stage_names(c.model)) {
+    std::ifstream in(run + "/" + stage + "/log.jsonl");
+    if (!in) continue;
+    std::vector<double> tr, va;
+    std::string line;
+    while (std::getline(in, line)) {
+      auto j = nlohmann::json::parse(line, nullptr, false);
+      if (j.is_discarded()) throw Error(msg(run, "/", stage, "/log.jsonl: a line is not JSON"));
+      tr.push_back(j.value("train", nlohmann::json::object()).value("L_total", 0.0));
+      va.push_back(j.value("val", nlohmann::json::object()).value("objective", 0.0));
+    }
+    out[stage] = {{"train_L_total", tr}, {"val_objective", va}};
+  }
+  return out;
+}
+
+nlohmann::json read_back(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return nlohmann::json::parse(ss.str());
+}
+
+}  // namespace
+
+nlohmann::json run_eval(const EvalOptions& opt) {
+  if (opt.runs.empty()) throw UsageError("eval: at least one --run is required");
+  for (auto& b : opt.baselines)
+    if (b != "bilinear" && b != "linear")
+      throw UsageError(msg("eval: --baselines: unknown baseline '", b, "' (expected bilinear, linear)"));
+  std::vector<std::string> labels;
+  for (auto& r : opt.runs) labels.push_back(run_label(r));  // validates every run before any work
+  const std::string prep_dir = opt.prep.empty() ? recorded_prep(opt.runs[0]) : opt.prep;
+  const std::string out = opt.out.empty() ? opt.runs[0] + "/eval" : opt.out;
+  const model::Config c0 = model::load_config(opt.runs[0] + "/config.json");
+  const data::PreparedData opened = data::PreparedData::open(prep_dir);
+  // The identities the network's gradient steps saw (training minus validation): the baselines'
+  // fitting set, and with on_training also the evaluated set, so every method is measured on its
+  // own training data.
+  const std::vector<int> fit_ids = baseline_identities(opened, c0.train.validation_fraction);
+  const data::PreparedData prep = opt.on_training ? opened.with_test_identities(fit_ids) : opened;
+  fs::create_directories(out);
+
+  Progress progress("eval", opt.quiet);
+  std::vector<MethodOutputs> methods;
+  for (size_t i = 0; i < opt.runs.size(); ++i) {
+    progress.update(double(i) / double(opt.runs.size() + opt.baselines.size()), msg("run ", opt.runs[i]));
+    methods.push_back(network_outputs(opt.runs[i], prep));
+  }
+  // After the runs, so that methods[i] is still run i: the first run with its codes fitted to each
+  // test mesh, the analysis-by-synthesis counterpart of the baselines' per-mesh fits.
+  if (opt.fit_codes > 0 && methods[0].decomposes) {
+    progress.update(0.5, msg("run ", opt.runs[0], ", codes fitted"));
+    methods.push_back(network_outputs(opt.runs[0], prep, opt.fit_codes, opt.fit_loss, opt.fit_lr));
+  }
+  // Baselines on equal terms: the first run's latent sizes as ranks (Table 1: 50 / 25 for all
+  // methods) and exactly the identities its gradient steps saw (training minus validation).
+  const int rid = c0.model.variant == model::Variant::MeshAE ? 50 : c0.model.latent_id;
+  const int rexp = c0.model.variant == model::Variant::MeshAE ? 25 : c0.model.latent_exp;
+  for (auto& b : opt.baselines) {
+    progress.update(double(methods.size()) / double(opt.runs.size() + opt.baselines.size()), msg("baseline ", b));
+    methods.push_back(b == "bilinear" ? bilinear_outputs(prep, fit_ids, rid, rexp) : linear_outputs(prep, fit_ids, rid, rexp));
+  }
+  // Two runs with one configuration get their directory names appended, so rows stay distinct.
+  std::map<std::string, int> seen;
+  for (auto& m : methods) seen[m.label]++;
+  for (auto& m : methods)
+    if (seen[m.label] > 1 && m.kind == "network") m.label += " (" + fs::path(m.source).filename().string() + ")";
+
+  const Bootstrap boot;
+  nlohmann::json metrics = {{"data", data_description(prep)}, {"protocols", protocol_description(prep, boot)},
+                            {"methods", nlohmann::json::array()}};
+  metrics["data"]["evaluated_on"] = opt.on_training ? "training identities" : "test identities";
+  for (auto& m : methods) metrics["methods"].push_back(method_metrics(m, prep, boot));
+  std::vector<std::string> fit_names;
+  for (int i : fit_ids) fit_names.push_back(prep.identity_names()[size_t(i)]);
+  metrics["baselines"] = {{"identities", fit_names}, {"requested_rank_id", rid}, {"requested_rank_exp", rexp},
+                          {"validation_fraction", c0.train.validation_fraction},
+                          {"rule", "training identities minus the validation identities of the first run's config"}};
+  if (prep.grid()) {
+    progress.update(0.85, "linearity");
+    metrics["linearity"] = linearity_diagnostic(prep, fit_ids, rid, rexp);
+  } else {
+    metrics["linearity"] = nullptr;
+  }
+  metrics["flame"] = "FLAME (Li et al. 2017) is not evaluated: its model is licence-gated and not available here.";
+  nlohmann::json runs = nlohmann::json::array();
+  for (size_t i = 0; i < opt.runs.size(); ++i)
+    runs.push_back({{"run", opt.runs[i]}, {"label", methods[i].label}, {"curves", training_curves(opt.runs[i])}});
+  metrics["runs"] = runs;
+  progress.update(0.9, "figures");
+  const FigureMeshes figures = figure_meshes(methods, prep, opt.runs, opt.figure_meshes);
+  metrics["figures"] = write_figures(figures, methods, opt.runs, out);
+  write_file_atomic(out + "/metrics.json", metrics.dump(2) + "\n");
+  // The report is rendered from the file just written, never from the in-memory numbers.
+  const std::string report = render_report(read_back(out + "/metrics.json"));
+  write_file_atomic(out + "/report.md", report);
+  if (opt.html)
+    write_file_atomic(out + "/report.html", render_html_report(figures, report, *opt.html));
+  else if (!opt.quiet)
+    std::fprintf(stderr, "eval: report.html not written: this build has no three.js (npm was missing or failed when "
+                         "CMake configured it; scripts/install-deps.sh installs npm, then reconfigure)\n");
+  progress.finish_line(msg("report at ", out, "/report.md"));
+  return metrics;
+}
+
+}  // namespace mg::eval

@@ -1,0 +1,121 @@
+// report.md from metrics.json: every number printed here is read from the parsed file.
+#include <cstdio>
+#include <sstream>
+
+#include "autograd/base/error.hpp"
+#include "models/eval/evaluate.hpp"
+#include "models/eval/evaluate_report.hpp"
+
+namespace mg::eval {
+
+namespace {
+
+using json = nlohmann::json;
+using namespace report;
+
+std::string list(const json& a) {
+  std::string s;
+  for (auto& x : a) s += (s.empty() ? "" : ", ") + x.get<std::string>();
+  return s;
+}
+
+std::string config_line(const json& m) {
+  const json& c = m.at("config");
+  std::ostringstream o;
+  if (m.at("kind") != "network") {
+    o << "ranks " << c.at("rank_id").get<int>() << " (identity) x " << c.at("rank_exp").get<int>()
+      << " (expression), requested " << c.at("requested_rank_id").get<int>() << " x "
+      << c.at("requested_rank_exp").get<int>() << ", clamped to the training data";
+    return o.str();
+  }
+  const json& md = c.at("model");
+  o << "variant " << md.at("variant").get<std::string>() << ", features " << md.at("features").get<std::string>()
+    << ", fusion " << (md.at("fusion").get<bool>() ? "on" : "off");
+  if (md.at("variant") == "meshae") o << ", latent " << md.at("latent_ae").get<int>();
+  else o << ", z_id " << md.at("latent_id").get<int>() << ", z_exp " << md.at("latent_exp").get<int>();
+  o << ", Chebyshev K " << md.at("cheb_order").get<int>() << "; epochs per stage:";
+  for (auto& [name, s] : c.at("train").at("stages").items())
+    o << " " << name << " " << s.at("epochs").get<int>() << " (lr " << num(s.at("lr")) << ", batch "
+      << s.at("batch").get<int>() << ")";
+  return o.str();
+}
+
+}  // namespace
+
+std::string render_report(const json& metrics) {
+  std::ostringstream r;
+  const json& d = metrics.at("data");
+  const json& methods = metrics.at("methods");
+  const json& files = metrics.at("figures").at("files");
+  r << "# meshgrad evaluation\n\n";
+  if (d.value("evaluated_on", "test identities") == "training identities")
+    r << "**Evaluated on the training identities** (`eval --identities train`): the identities the network "
+         "and the baselines were fitted to, a diagnostic of fit, not of generalisation. Below, \"test meshes\" "
+         "and \"test identities\" are these.\n\n";
+  r << "Test identities of `" << d.at("prep").get<std::string>() << "` (" << d.at("layout").get<std::string>()
+    << " layout): " << d.at("test_meshes").get<int>() << " test meshes of " << d.at("test_identities").size()
+    << " identities, " << d.at("vertices").get<int>() << " vertices. All methods use the same split.\n\n";
+
+  table1(r, metrics, "authors");
+  table1(r, metrics, "centroid");
+  per_identity_table(r, metrics);
+  parts_table(r, metrics);
+  r << "FLAME: " << metrics.at("flame").get<std::string>() << "\n\n";
+  baseline_section(r, metrics);
+  linearity_section(r, metrics);
+  verdict(r, metrics);
+
+  const json& ours = methods.at(0);
+  const json& transfer = metrics.at("figures").at("transfer");
+  if (!transfer.empty()) {
+    r << "## Expression transfer (paper §5.1)\n\n| Method | Source | Target | E_avd to ground truth (mm) |\n|---|---|---|---|\n";
+    for (auto& t : transfer)
+      r << "| " << t.at("method").get<std::string>() << " | " << t.at("source").get<std::string>() << " | "
+        << t.at("target").get<std::string>() << " | " << num(t.at("E_avd")) << " |\n";
+    r << "\nGround truth: the synthetic data holds every expression on every identity.\n\n";
+  }
+
+  r << "## Configuration\n\n";
+  auto epochs = [](const json& m) {
+    int n = 0;
+    for (auto& [name, s] : m.at("config").at("train").at("stages").items()) n += s.at("epochs").get<int>();
+    return n;
+  };
+  for (auto& m : methods) {
+    r << "- **" << m.at("label").get<std::string>() << "** (`" << m.at("source").get<std::string>() << "`): " << config_line(m);
+    if (m.at("kind") == "network" && ours.at("kind") == "network" && epochs(m) < epochs(ours))
+      r << " — trained with fewer epochs (" << epochs(m) << ") than " << ours.at("label").get<std::string>() << " ("
+        << epochs(ours) << "), so its row is not a like-for-like comparison";
+    r << "\n";
+  }
+  r << "\n## Data\n\n";
+  r << "- prepared data: `" << d.at("prep").get<std::string>() << "`, layout " << d.at("layout").get<std::string>() << "\n";
+  r << "- " << d.at("identities").get<int>() << " identities x " << d.at("expressions").get<int>() << " expressions, "
+    << d.at("meshes").get<int>() << " meshes; " << d.at("augmented_identities").get<int>() << " augmented identities\n";
+  r << "- training identities (" << d.at("train_identities").size() << "): " << list(d.at("train_identities")) << "\n";
+  r << "- test identities (" << d.at("test_identities").size() << "): " << list(d.at("test_identities")) << "\n";
+  r << "- " << d.at("vertices").get<int>() << " vertices, " << d.at("faces").get<int>() << " faces; units: "
+    << d.at("units").get<std::string>() << "\n";
+  r << "- alignment: " << d.at("alignment").get<std::string>() << "\n\n";
+
+  r << "## Training curves\n\n";
+  for (size_t i = 0; i < metrics.at("runs").size(); ++i) {
+    const json& run = metrics.at("runs")[i];
+    const std::string key = "curves_" + std::to_string(i);
+    r << "### " << run.at("label").get<std::string>() << " (`" << run.at("run").get<std::string>() << "`)\n\n";
+    if (files.contains(key)) r << "![training curves](" << files.at(key).get<std::string>() << ")\n\n";
+    else r << "No log.jsonl found in this run.\n\n";
+  }
+
+  r << "## Figures\n\n";
+  const std::pair<const char*, const char*> figs[] = {
+      {"decomposition", "Decomposition (paper Fig. 3): input, identity mesh, expression mesh"},
+      {"interpolation", "Latent interpolation in steps of 0.25 (paper Fig. 4)"},
+      {"transfer", "Expression transfer, ours vs bilinear vs ground truth, per-vertex error (paper Fig. 5)"},
+      {"reconstruction_error", "Per-vertex reconstruction error of every method"}};
+  for (auto& [key, title] : figs)
+    if (files.contains(key)) r << "### " << title << "\n\n![" << key << "](" << files.at(key).get<std::string>() << ")\n\n";
+  return r.str();
+}
+
+}  // namespace mg::eval

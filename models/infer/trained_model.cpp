@@ -1,0 +1,157 @@
+#include "models/infer/trained_model.hpp"
+
+#include <filesystem>
+
+#include "autograd/base/npy.hpp"
+#include "layers/checkpoint.hpp"
+#include "mesh/dr_decode_op.hpp"
+#include "mesh/io.hpp"
+#include "models/net/cheb_graph.hpp"
+#include "models/train/feature_source.hpp"
+
+namespace fs = std::filesystem;
+
+namespace mg::model {
+
+TrainedModel TrainedModel::open(const std::string& run, const std::string& checkpoint) {
+  TrainedModel m;
+  m.run_ = run;
+  const std::string cfg_path = run + "/config.json";
+  if (!fs::exists(cfg_path)) throw Error(msg(run, ": not a run directory (no config.json; run meshgrad train first)"));
+  m.cfg_ = load_config(cfg_path);
+  mesh::Mesh ref = mesh::read_mesh(run + "/reference.obj");
+  m.ref_V_ = ref.V;
+  m.F_ = ref.F;
+  const int64_t V = m.ref_V_.rows(), d = m.cfg_.model.feature_dim();
+  m.norm_.min = read_npy<double>(run + "/norm_min.npy", {V, d}).data;
+  m.norm_.max = read_npy<double>(run + "/norm_max.npy", {V, d}).data;
+  m.dr_ref_ = std::make_shared<mesh::DrReference>(mesh::make_dr_reference(m.ref_V_, m.F_));
+  m.dr_dec_ = std::make_shared<mesh::DrDecoder>(*m.dr_ref_);
+  m.mean_ = m.features(m.ref_V_);  // Ḡ: the mean neutral is the reference (DR 0, or its positions)
+  m.net_ = std::make_shared<DrNet<float>>(m.cfg_.model, make_cheb_graph<float>(int(V), m.F_), m.cfg_.train);
+  const std::string ck = run + "/" + (checkpoint.empty() ? "final.safetensors" : checkpoint);
+  if (!fs::exists(ck)) throw Error(msg(ck, ": no trained model in this run (train all stages first)"));
+  nn::load_checkpoint<float>(ck, m.net_->store(), nullptr);
+  return m;
+}
+
+void TrainedModel::check_topology(const mesh::Vertices& V, const mesh::Faces& F, const std::string& what) const {
+  if (V.rows() != ref_V_.rows())
+    throw Error(msg(what, ": ", V.rows(), " vertices, but the model's reference ", run_, "/reference.obj has ",
+                    ref_V_.rows(), " (a mesh of another topology)"));
+  if (F.rows() > 0 && F != F_)
+    throw Error(msg(what, ": its faces differ from those of the model's reference ", run_,
+                    "/reference.obj (a mesh of another topology)"));
+}
+
+std::vector<float> TrainedModel::features(const mesh::Vertices& V) const {
+  std::vector<float> raw;
+  if (cfg_.model.features == FeatureKind::DR) {
+    mesh::Features g = mesh::dr_encode(*dr_ref_, V);
+    raw.assign(g.data(), g.data() + g.size());
+  } else {
+    raw = raw_features(FeatureKind::Euclidean, V, ref_V_, F_);
+  }
+  std::vector<float> out(raw.size());
+  norm_.normalise(raw.data(), out.data(), 1);
+  return out;
+}
+
+mesh::Vertices TrainedModel::to_mesh(const float* row) const {
+  const int64_t V = ref_V_.rows(), d = cfg_.model.feature_dim();
+  std::vector<float> raw(size_t(V * d));
+  norm_.denormalise(row, raw.data(), 1);
+  if (cfg_.model.features == FeatureKind::DR) return dr_dec_->decode(data::PreparedData::to_features(raw.data(), int(V)));
+  mesh::Vertices out(V, 3);
+  for (int64_t i = 0; i < V * 3; ++i) out.data()[i] = double(raw[size_t(i)]);
+  return out;
+}
+
+std::vector<Codes> TrainedModel::encode(const std::vector<mesh::Vertices>& meshes) const {
+  const int64_t V = ref_V_.rows(), d = cfg_.model.feature_dim(), B = int64_t(meshes.size());
+  ag::Tensor<float> G({B, V, d});
+  for (int64_t b = 0; b < B; ++b) {
+    check_topology(meshes[size_t(b)], mesh::Faces(), msg("mesh ", b));
+    auto f = features(meshes[size_t(b)]);
+    std::copy(f.begin(), f.end(), G.data() + b * V * d);
+  }
+  auto [zi, ze] = net_->encode(G);
+  std::vector<Codes> out(static_cast<size_t>(B));
+  const int64_t li = net_->latent_id(), le = net_->latent_exp();
+  for (int64_t b = 0; b < B; ++b) {
+    out[size_t(b)].z_id.assign(zi.data() + b * li, zi.data() + (b + 1) * li);
+    if (le) out[size_t(b)].z_exp.assign(ze.data() + b * le, ze.data() + (b + 1) * le);
+  }
+  return out;
+}
+
+Codes TrainedModel::encode(const mesh::Vertices& V) const { return encode(std::vector<mesh::Vertices>{V})[0]; }
+
+Codes TrainedModel::fit(const mesh::Vertices& V, int steps, double lr, FitLoss loss) const {
+  Codes c = encode(V);
+  if (steps <= 0 || net_->is_meshae()) return c;
+  const int64_t n = ref_V_.rows(), d = cfg_.model.feature_dim();
+  auto z_id0 = ag::Tensor<float>::from({1, int64_t(c.z_id.size())}, c.z_id);
+  auto z_exp0 = ag::Tensor<float>::from({1, int64_t(c.z_exp.size())}, c.z_exp);
+  auto mean = ag::Tensor<float>::from({1, n, d}, mean_);
+  std::pair<ag::Tensor<float>, ag::Tensor<float>> z;
+  if (loss == FitLoss::Features) {
+    z = net_->fit_codes(ag::Tensor<float>::from({1, n, d}, features(V)), z_id0, z_exp0, mean, steps, lr);
+  } else {
+    // Ĝ in the features' own units: the inverse of the min-max map, Ĝ h / 0.9 + c.
+    std::vector<float> offset(size_t(n * d));
+    for (size_t k = 0; k < offset.size(); ++k) offset[k] = float(0.5 * (norm_.max[k] + norm_.min[k]));
+    auto scale = ag::constant(ag::Tensor<float>::from({1, n, d}, norm_.scale()));
+    auto shift = ag::constant(ag::Tensor<float>::from({1, n, d}, offset));
+    // The decode is centred on the reference centroid, so the target is V moved there; Euclidean
+    // features are the positions themselves.
+    const bool dr = cfg_.model.features == FeatureKind::DR;
+    const Eigen::RowVector3d t = dr ? Eigen::RowVector3d(ref_V_.colwise().mean() - V.colwise().mean())
+                                    : Eigen::RowVector3d::Zero();
+    std::vector<float> target(size_t(n * 3));
+    for (int64_t i = 0; i < n; ++i)
+      for (int k = 0; k < 3; ++k) target[size_t(i * 3 + k)] = float(V(i, k) + t(k));
+    auto target_var = ag::constant(ag::Tensor<float>::from({1, n, 3}, target));
+    auto positions = [&](const ag::Var<float>& G_hat) {
+      auto raw = ag::add(ag::mul(G_hat, scale), shift);
+      return dr ? mesh::dr_decode_positions<float>(dr_dec_, raw) : raw;
+    };
+    z = net_->fit_codes(z_id0, z_exp0, mean, steps, lr, [&](const ag::Var<float>& G_hat) {
+      return ag::mean(ag::square(ag::sub(positions(G_hat), target_var)));
+    });
+  }
+  c.z_id.assign(z.first.data(), z.first.data() + z.first.numel());
+  c.z_exp.assign(z.second.data(), z.second.data() + z.second.numel());
+  return c;
+}
+
+std::vector<mesh::Vertices> TrainedModel::decode_parts(const Codes& c) const {
+  const int64_t V = ref_V_.rows(), d = cfg_.model.feature_dim(), li = net_->latent_id(), le = net_->latent_exp();
+  if (int64_t(c.z_id.size()) != li || int64_t(c.z_exp.size()) != le)
+    throw Error(msg("decode: codes of sizes ", c.z_id.size(), " / ", c.z_exp.size(), ", the model expects z_id ", li,
+                    " and z_exp ", le));
+  auto zi = ag::Tensor<float>::from({1, li}, c.z_id);
+  ag::Tensor<float> ze = le ? ag::Tensor<float>::from({1, le}, c.z_exp) : ag::Tensor<float>();
+  auto mean = ag::Tensor<float>::from({1, V, d}, mean_);
+  auto p = net_->decode(zi, ze, mean);
+  std::vector<mesh::Vertices> out{to_mesh(p.G_hat.data())};
+  if (le) {
+    out.push_back(to_mesh(p.G_id_hat.data()));
+    out.push_back(to_mesh(p.G_exp_hat.data()));
+  }
+  return out;
+}
+
+mesh::Vertices TrainedModel::decode(const Codes& c) const { return decode_parts(c)[0]; }
+
+mesh::Vertices TrainedModel::decode_identity(const Codes& c) const {
+  if (net_->is_meshae()) throw Error("decode_identity: a meshae model has no identity branch");
+  return decode_parts(c)[1];
+}
+
+mesh::Vertices TrainedModel::decode_expression(const Codes& c) const {
+  if (net_->is_meshae()) throw Error("decode_expression: a meshae model has no expression branch");
+  return decode_parts(c)[2];
+}
+
+}  // namespace mg::model

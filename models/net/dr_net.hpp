@@ -1,0 +1,260 @@
+#pragma once
+// The full disentangling model (SPEC §4-§5, paper Fig. 2): identity branch, expression branch and
+// fusion network in ONE nn::ParamStore ("id.*", "exp.*", "fusion.*"), and the losses of each
+// training stage. The "meshae" variant is one branch ("ae.*") on the whole face, target = input.
+// Without fusion (ablation), G = Ḡ + D_id + D_exp: in un-normalised units g = u_id + u_exp − ū;
+// since the min–max map n = (u − lo)/s − 0.9 is affine with the same lo, s for all three, this is
+// exactly n = n_id + n_exp − n̄ in normalised units, which is what reconstruct() computes. With
+// fusion the same composite is the fusion net's skip term, F(G_cat) = tanh(...) + Ĝ_id + Ĝ_exp − Ḡ.
+#include <functional>
+#include <memory>
+#include <string>
+#include <utility>
+
+#include "layers/adam.hpp"
+#include "layers/losses.hpp"
+#include "models/net/branch.hpp"
+#include "models/net/fusion.hpp"
+#include "models/net/model_config.hpp"
+
+namespace mg::model {
+
+enum class Stage { Id, Exp, Fusion, E2E, AE };
+
+inline Stage stage_from_name(const std::string& s) {
+  if (s == "id") return Stage::Id;
+  if (s == "exp") return Stage::Exp;
+  if (s == "fusion") return Stage::Fusion;
+  if (s == "e2e") return Stage::E2E;
+  if (s == "ae") return Stage::AE;
+  throw UsageError(msg("unknown stage '", s, "' (expected id, exp, fusion, e2e or ae)"));
+}
+
+// One batch, normalised features. eps_* [B, latent] are the VAE noise; empty -> z = mu.
+template <typename T>
+struct Batch {
+  Tensor<T> G, G_id, G_exp;  // [B, V, d]: G_ori, and the triplet's targets (G_exp unused by the id stage)
+  Tensor<T> eps_id, eps_exp;
+};
+
+// Every term of eq. (3)-(6) a stage uses (the others undefined), and L_total, the stage objective.
+template <typename T>
+struct Losses {
+  Var<T> L_id, L_id_kld, L_exp, L_exp_kld, L_rec, L_dis, L_total;
+};
+
+template <typename T>
+class DrNet {
+ public:
+  // graph: the scaled Laplacian of the reference; V its vertex count.
+  DrNet(const ModelConfig& cfg, std::shared_ptr<const nn::ChebGraph<T>> graph, const TrainConfig& train = {})
+      : cfg_(cfg), alpha_id_(train.alpha_id_kld), alpha_exp_(train.alpha_exp_kld) {
+    ag::Rng rng(cfg.init_seed);
+    const int64_t V = graph->vertices(), d = cfg.feature_dim();
+    BranchShape s;
+    s.V = V;
+    s.d = d;
+    s.channels = cfg.enc_channels;
+    s.hidden = cfg.hidden;
+    s.K = cfg.cheb_order;
+    if (cfg.variant == Variant::MeshAE) {
+      s.bottleneck = cfg.id_bottleneck;
+      s.latent = cfg.latent_ae;
+      id_ = Branch<T>(store_, "ae", graph, s, rng);
+      return;
+    }
+    s.bottleneck = cfg.id_bottleneck;
+    s.latent = cfg.latent_id;
+    id_ = Branch<T>(store_, "id", graph, s, rng);
+    s.bottleneck = cfg.exp_bottleneck;
+    s.bottleneck_tanh = true;
+    s.latent = cfg.latent_exp;
+    exp_ = Branch<T>(store_, "exp", graph, s, rng);
+    if (cfg.fusion)
+      fusion_ = Fusion<T>(store_, "fusion", graph, d, cfg.fusion_pre, cfg.fusion_residual, cfg.fusion_post,
+                          cfg.cheb_order, rng);
+  }
+
+  // L1 terms in the features' own units (DR units, or mm for Euclidean features) instead of the
+  // normalised ones: scale [V·d] = half_range / 0.9 of the normalisation, as the authors' losses
+  // multiply by (max − min) / 1.8 (docs/model.md "Loss units"). Empty: normalised units.
+  void set_loss_scale(Tensor<T> scale) { l1_ = nn::ScaledL1<T>(std::move(scale)); scaled_ = true; }
+  bool loss_scaled() const { return scaled_; }
+
+  nn::ParamStore<T>& store() { return store_; }
+  const ModelConfig& config() const { return cfg_; }
+  bool is_meshae() const { return cfg_.variant == Variant::MeshAE; }
+  const Branch<T>& id_branch() const { return id_; }  // the "ae" branch for meshae
+  const Branch<T>& exp_branch() const { return exp_; }
+  int latent_id() const { return is_meshae() ? cfg_.latent_ae : cfg_.latent_id; }
+  int latent_exp() const { return is_meshae() ? 0 : cfg_.latent_exp; }
+
+  // Ĝ = F(G_cat) with fusion, else Ĝ_id + Ĝ_exp − Ḡ (see the file comment). mean_face [B, V, d].
+  Var<T> reconstruct(const Var<T>& G_id_hat, const Var<T>& G_exp_hat, const Tensor<T>& mean_face) const {
+    if (cfg_.fusion) return fusion_(G_id_hat, G_exp_hat, mean_face);
+    return ag::sub(ag::add(G_id_hat, G_exp_hat), ag::constant(mean_face));
+  }
+
+  // The stage objective. mean_face: Ḡ repeated to [B, V, d] (the L_dis target).
+  Losses<T> losses(Stage stage, const Batch<T>& b, const Tensor<T>& mean_face) const {
+    Losses<T> L;
+    auto G = ag::constant(b.G);
+    auto z_of = [](const Encoded<T>& e, const Tensor<T>& eps) { return eps.numel() ? Branch<T>::sample(e, eps) : e.mu; };
+    switch (stage) {
+      case Stage::AE: {  // MeshAE: L_rec = ||D(E(G)) - G||_1 + alpha KL
+        if (!is_meshae()) throw Error("stage ae belongs to the meshae variant");
+        auto e = id_.encode(G);
+        L.L_rec = l1(id_.decode(z_of(e, b.eps_id)), G);
+        L.L_id_kld = nn::gaussian_kl(e.mu, e.logvar);
+        L.L_total = ag::add(L.L_rec, ag::scale(L.L_id_kld, T(alpha_id_)));
+        return L;
+      }
+      case Stage::Id: {  // eq. (3): L_id + alpha_id L_id_kld
+        auto e = id_.encode(G);
+        L.L_id = l1(id_.decode(z_of(e, b.eps_id)), ag::constant(b.G_id));
+        L.L_id_kld = nn::gaussian_kl(e.mu, e.logvar);
+        L.L_total = ag::add(L.L_id, ag::scale(L.L_id_kld, T(alpha_id_)));
+        return L;
+      }
+      case Stage::Exp: {
+        auto e = exp_.encode(G);
+        L.L_exp = l1(exp_.decode(z_of(e, b.eps_exp)), ag::constant(b.G_exp));
+        L.L_exp_kld = nn::gaussian_kl(e.mu, e.logvar);
+        L.L_total = ag::add(L.L_exp, ag::scale(L.L_exp_kld, T(alpha_exp_)));
+        return L;
+      }
+      case Stage::Fusion: {  // eq. (4) on the frozen branches' outputs (decoded from mu)
+        if (!cfg_.fusion) throw Error("stage fusion: this model has no fusion network");
+        Tensor<T> id_hat, exp_hat;
+        {
+          ag::NoGrad ng;
+          id_hat = id_.decode(id_.encode(G).mu).value().clone();
+          exp_hat = exp_.decode(exp_.encode(G).mu).value().clone();
+        }
+        L.L_rec = l1(fusion_(ag::constant(id_hat), ag::constant(exp_hat), mean_face), G);
+        L.L_total = L.L_rec;
+        return L;
+      }
+      case Stage::E2E: {  // eq. (6)
+        auto e_id = id_.encode(G), e_exp = exp_.encode(G);
+        auto G_id_hat = id_.decode(z_of(e_id, b.eps_id));     // D_id(z_id)
+        auto G_exp_hat = exp_.decode(z_of(e_exp, b.eps_exp));  // D_exp(z_exp)
+        L.L_id = l1(G_id_hat, ag::constant(b.G_id));
+        L.L_exp = l1(G_exp_hat, ag::constant(b.G_exp));
+        L.L_id_kld = nn::gaussian_kl(e_id.mu, e_id.logvar);
+        L.L_exp_kld = nn::gaussian_kl(e_exp.mu, e_exp.logvar);
+        L.L_rec = l1(reconstruct(G_id_hat, G_exp_hat, mean_face), G);
+        // eq. (5): the expression branch sees no expression in Ĝ_id, the identity branch no identity in Ĝ_exp.
+        auto Gbar = ag::constant(mean_face);
+        L.L_dis = ag::add(l1(exp_.decode(exp_.encode(G_id_hat).mu), Gbar),
+                          l1(id_.decode(id_.encode(G_exp_hat).mu), Gbar));
+        L.L_total = ag::add(ag::add(ag::add(L.L_rec, L.L_dis), ag::add(L.L_id, L.L_exp)),
+                            ag::add(ag::scale(L.L_id_kld, T(alpha_id_)), ag::scale(L.L_exp_kld, T(alpha_exp_))));
+        return L;
+      }
+    }
+    throw Error("losses: unknown stage");
+  }
+
+  // Inference (no tape): everything decoded from mu. G [B, V, d], mean_face [B, V, d].
+  struct Prediction {
+    Tensor<T> G_id_hat, G_exp_hat, G_hat;  // D_id(z_id), D_exp(z_exp), the reconstruction (meshae: G_hat only)
+    Tensor<T> dis_exp, dis_id;             // D_exp(E_exp(Ĝ_id)), D_id(E_id(Ĝ_exp)) of eq. (5), when asked
+  };
+  Prediction predict(const Tensor<T>& G, const Tensor<T>& mean_face, bool with_dis = false) const {
+    ag::NoGrad ng;
+    Prediction p;
+    auto x = ag::constant(G);
+    if (is_meshae()) {
+      p.G_hat = id_.decode(id_.encode(x).mu).value().clone();
+      return p;
+    }
+    auto id_hat = id_.decode(id_.encode(x).mu), exp_hat = exp_.decode(exp_.encode(x).mu);
+    p.G_id_hat = id_hat.value().clone();
+    p.G_exp_hat = exp_hat.value().clone();
+    p.G_hat = reconstruct(id_hat, exp_hat, mean_face).value().clone();
+    if (with_dis) {
+      p.dis_exp = exp_.decode(exp_.encode(id_hat).mu).value().clone();
+      p.dis_id = id_.decode(id_.encode(exp_hat).mu).value().clone();
+    }
+    return p;
+  }
+
+  // z_id, z_exp = mu of each encoder ([B, latent] each; z_exp empty for meshae).
+  std::pair<Tensor<T>, Tensor<T>> encode(const Tensor<T>& G) const {
+    ag::NoGrad ng;
+    auto x = ag::constant(G);
+    Tensor<T> zi = id_.encode(x).mu.value().clone();
+    if (is_meshae()) return {zi, Tensor<T>()};
+    return {zi, exp_.encode(x).mu.value().clone()};
+  }
+
+  // Codes fitted by analysis by synthesis (as ALS fits the bilinear model's weights to each mesh):
+  // from z_id0, z_exp0 [B, latent], `steps` Adam steps of learning rate lr on loss(Ĝ), Ĝ =
+  // reconstruct(D_id(z_id), D_exp(z_exp)), the network's parameters fixed (their gradients are left
+  // in the store's arena, which inference never reads). Disentangled variant only.
+  using ReconstructionLoss = std::function<Var<T>(const Var<T>& G_hat)>;
+  std::pair<Tensor<T>, Tensor<T>> fit_codes(const Tensor<T>& z_id0, const Tensor<T>& z_exp0, const Tensor<T>& mean_face,
+                                            int steps, double lr, const ReconstructionLoss& loss) const {
+    if (is_meshae()) throw Error("fit_codes: a meshae model has no identity and expression codes");
+    nn::ParamStore<T> codes;
+    codes.add("z.id", z_id0.clone());
+    codes.add("z.exp", z_exp0.clone());
+    nn::AdamConfig ac;
+    ac.lr = lr;
+    nn::Adam<T> adam(codes, ac);
+    for (int s = 0; s < steps; ++s) {
+      codes.zero_grad();
+      ag::backward(loss(reconstruct(id_.decode(codes.var("z.id")), exp_.decode(codes.var("z.exp")), mean_face)));
+      adam.step();
+    }
+    return {codes.var("z.id").value().clone(), codes.var("z.exp").value().clone()};
+  }
+  // The same with the stage losses' L1 to the features G [B, V, d].
+  std::pair<Tensor<T>, Tensor<T>> fit_codes(const Tensor<T>& G, const Tensor<T>& z_id0, const Tensor<T>& z_exp0,
+                                            const Tensor<T>& mean_face, int steps, double lr) const {
+    auto target = ag::constant(G);
+    return fit_codes(z_id0, z_exp0, mean_face, steps, lr, [&](const Var<T>& G_hat) { return l1(G_hat, target); });
+  }
+
+  // Codes -> Ĝ (the full face through fusion), Ĝ_id, Ĝ_exp. mean_face [B, V, d].
+  Prediction decode(const Tensor<T>& z_id, const Tensor<T>& z_exp, const Tensor<T>& mean_face) const {
+    ag::NoGrad ng;
+    Prediction p;
+    auto id_hat = id_.decode(ag::constant(z_id));
+    if (is_meshae()) {
+      p.G_hat = id_hat.value().clone();
+      return p;
+    }
+    auto exp_hat = exp_.decode(ag::constant(z_exp));
+    p.G_id_hat = id_hat.value().clone();
+    p.G_exp_hat = exp_hat.value().clone();
+    p.G_hat = reconstruct(id_hat, exp_hat, mean_face).value().clone();
+    return p;
+  }
+
+  // Parameter-name prefix trained by a stage (Adam::set_trainable); "" = everything.
+  static std::string trainable_prefix(Stage s) {
+    switch (s) {
+      case Stage::Id: return "id.";
+      case Stage::Exp: return "exp.";
+      case Stage::Fusion: return "fusion.";
+      default: return "";
+    }
+  }
+
+ private:
+  Var<T> l1(const Var<T>& pred, const Var<T>& target) const {
+    return scaled_ ? l1_(pred, target) : nn::l1(pred, target);
+  }
+
+  ModelConfig cfg_;
+  nn::ScaledL1<T> l1_;
+  bool scaled_ = false;
+  double alpha_id_, alpha_exp_;
+  nn::ParamStore<T> store_;
+  Branch<T> id_, exp_;
+  Fusion<T> fusion_;
+};
+
+}  // namespace mg::model

@@ -1,0 +1,259 @@
+#include "models/net/model_config.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+#include "autograd/base/error.hpp"
+#include "autograd/base/json_fields.hpp"
+
+namespace mg::model {
+
+const char* to_string(FeatureKind k) { return k == FeatureKind::DR ? "dr" : "euclidean"; }
+const char* to_string(Variant v) { return v == Variant::Disentangled ? "disentangled" : "meshae"; }
+
+std::vector<std::string> stage_names(const ModelConfig& m) {
+  if (m.variant == Variant::MeshAE) return {"ae"};
+  if (m.fusion) return {"id", "exp", "fusion", "e2e"};
+  return {"id", "exp", "e2e"};
+}
+
+namespace {
+
+std::vector<int> positive_list(JsonFields& f, const std::string& key, std::vector<int> fallback, bool allow_empty) {
+  auto v = f.get(key, fallback);
+  bool ok = allow_empty || !v.empty();
+  for (int c : v) ok = ok && c > 0 && c <= kMaxWidth;
+  f.check(ok, key, msg(allow_empty ? "an array" : "a non-empty array", " of integers in [1, ", kMaxWidth, "]"));
+  return v;
+}
+
+int positive(JsonFields& f, const std::string& key, int fallback, int max) {
+  int v = f.get(key, fallback);
+  f.check(v > 0 && v <= max, key, msg("an integer in [1, ", max, "]"));
+  return v;
+}
+
+ModelConfig parse_model(JsonFields f) {
+  ModelConfig m;
+  std::string variant = f.get<std::string>("variant", "disentangled");
+  f.check(variant == "disentangled" || variant == "meshae", "variant", "\"disentangled\" or \"meshae\"");
+  m.variant = variant == "meshae" ? Variant::MeshAE : Variant::Disentangled;
+  std::string feat = f.get<std::string>("features", m.variant == Variant::MeshAE ? "euclidean" : "dr");
+  f.check(feat == "dr" || feat == "euclidean", "features", "\"dr\" or \"euclidean\"");
+  m.features = feat == "dr" ? FeatureKind::DR : FeatureKind::Euclidean;
+  m.fusion = f.get("fusion", m.variant == Variant::Disentangled);
+  f.check(!(m.fusion && m.variant == Variant::MeshAE), "fusion", "false for the meshae variant");
+  m.latent_id = positive(f, "latent_id", m.latent_id, kMaxWidth);
+  m.latent_exp = positive(f, "latent_exp", m.latent_exp, kMaxWidth);
+  m.latent_ae = positive(f, "latent_ae", m.latent_ae, kMaxWidth);
+  m.cheb_order = positive(f, "cheb_order", m.cheb_order, kMaxChebOrder);
+  m.enc_channels = positive_list(f, "enc_channels", m.enc_channels, false);
+  m.id_bottleneck = positive(f, "id_bottleneck", m.id_bottleneck, kMaxWidth);
+  m.exp_bottleneck = positive(f, "exp_bottleneck", m.exp_bottleneck, kMaxWidth);
+  m.hidden = positive(f, "hidden", m.hidden, kMaxWidth);
+  m.fusion_pre = positive_list(f, "fusion_pre", m.fusion_pre, false);
+  m.fusion_residual = f.get("fusion_residual", m.fusion_residual);
+  f.check(m.fusion_residual >= 0 && m.fusion_residual <= kMaxResidual, "fusion_residual",
+          msg("an integer in [0, ", kMaxResidual, "]"));
+  m.fusion_post = positive_list(f, "fusion_post", m.fusion_post, true);
+  int64_t seed = f.get<int64_t>("init_seed", 1);
+  f.check(seed >= 0, "init_seed", "an integer >= 0");
+  m.init_seed = uint64_t(seed);
+  f.finish();
+  return m;
+}
+
+// modules: the parameter-name prefixes of the variant ("id", "exp", "fusion" or "ae"), the keys
+// weight_decay may have.
+StageConfig parse_stage(JsonFields f, const StageConfig& d, const std::vector<std::string>& modules) {
+  StageConfig s;
+  s.epochs = f.get("epochs", d.epochs);
+  f.check(s.epochs >= 0 && s.epochs <= kMaxEpochs, "epochs", msg("an integer in [0, ", kMaxEpochs, "]"));
+  s.lr = f.get("lr", d.lr);
+  f.check(s.lr > 0 && s.lr < 1, "lr", "a learning rate in (0, 1)");
+  s.gamma = f.get("gamma", d.gamma);
+  f.check(s.gamma > 0 && s.gamma <= 1, "gamma", "a decay factor in (0, 1]");
+  s.every = positive(f, "every", d.every, kMaxEpochs);
+  s.batch = positive(f, "batch", d.batch, kMaxBatch);
+  {
+    auto w = f.section("weight_decay");
+    for (const std::string& module : modules) {
+      const double wd = w.get(module, 0.0);
+      w.check(wd >= 0 && wd < 1, module, "a weight decay in [0, 1)");
+      if (wd > 0) s.weight_decay[module] = wd;
+    }
+    w.finish();
+  }
+  f.finish();
+  return s;
+}
+
+TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
+  TrainConfig t;
+  const auto names = stage_names(m);
+  int64_t seed = f.get<int64_t>("seed", 1);
+  f.check(seed >= 0, "seed", "an integer >= 0");
+  t.seed = uint64_t(seed);
+  StageConfig defaults;
+  defaults.batch = positive(f, "batch", 1, kMaxBatch);
+  t.validation_fraction = f.get("validation_fraction", t.validation_fraction);
+  f.check(t.validation_fraction > 0 && t.validation_fraction < 1, "validation_fraction", "a fraction in (0, 1)");
+  t.alpha_id_kld = f.get("alpha_id_kld", t.alpha_id_kld);
+  f.check(t.alpha_id_kld >= 0, "alpha_id_kld", "a number >= 0");
+  t.alpha_exp_kld = f.get("alpha_exp_kld", t.alpha_exp_kld);
+  f.check(t.alpha_exp_kld >= 0, "alpha_exp_kld", "a number >= 0");
+  std::string nf = f.get<std::string>("on_nonfinite", "stop");
+  f.check(nf == "stop" || nf == "skip", "on_nonfinite", "\"stop\" or \"skip\"");
+  t.skip_nonfinite = nf == "skip";
+  // Default (and true): the identity stage, as in the paper (§3.4); MeshAE has none by default.
+  const std::vector<std::string> id_stage =
+      m.variant == Variant::Disentangled ? std::vector<std::string>{"id"} : std::vector<std::string>{};
+  if (f.is_boolean("augmented")) {
+    t.augmented = f.get("augmented", true) ? id_stage : std::vector<std::string>{};
+  } else {
+    t.augmented = f.get("augmented", id_stage);
+    for (auto& s : t.augmented)
+      f.check(std::find(names.begin(), names.end(), s) != names.end(), "augmented",
+              "true, false or a list of this model's stage names");
+  }
+  t.augmented_expressions = f.get("augmented_expressions", t.augmented_expressions);
+  const std::string units = f.get<std::string>("loss_units", "normalised");
+  f.check(units == "normalised" || units == "raw", "loss_units", "\"normalised\" or \"raw\"");
+  t.raw_loss = units == "raw";
+  {
+    auto a = f.section("adam");
+    t.beta1 = a.get("beta1", t.beta1);
+    a.check(t.beta1 >= 0 && t.beta1 < 1, "beta1", "a number in [0, 1)");
+    t.beta2 = a.get("beta2", t.beta2);
+    a.check(t.beta2 >= 0 && t.beta2 < 1, "beta2", "a number in [0, 1)");
+    t.eps = a.get("eps", t.eps);
+    a.check(t.eps > 0, "eps", "a positive number");
+    a.finish();
+  }
+  auto st = f.section("stages");
+  std::vector<std::string> modules{"ae"};
+  if (m.variant == Variant::Disentangled) modules = m.fusion ? std::vector<std::string>{"id", "exp", "fusion"}
+                                                             : std::vector<std::string>{"id", "exp"};
+  for (auto& n : names) t.stages[n] = parse_stage(st.section(n), defaults, modules);
+  // A stage of another variant is a mistake worth naming (e.g. "fusion" with fusion off).
+  st.finish();
+  f.finish();
+  return t;
+}
+
+}  // namespace
+
+Config parse_config(const nlohmann::json& j, const std::string& file) {
+  JsonFields root(j, file);
+  Config c;
+  c.model = parse_model(root.section("model"));
+  c.train = parse_train(root.section("train"), c.model);
+  root.get<std::string>("comment", "");  // free text for humans
+  root.finish();
+  return c;
+}
+
+Config load_config(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw UsageError(msg(path, ": cannot open the config file"));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::exception& e) {
+    throw UsageError(msg(path, ": not valid JSON (", printable(e.what(), 400), ")"));
+  }
+  return parse_config(j, path);
+}
+
+nlohmann::json to_json(const Config& c) {
+  const ModelConfig& m = c.model;
+  nlohmann::json model = {{"variant", to_string(m.variant)},   {"features", to_string(m.features)},
+                          {"fusion", m.fusion},                 {"latent_id", m.latent_id},
+                          {"latent_exp", m.latent_exp},         {"latent_ae", m.latent_ae},
+                          {"cheb_order", m.cheb_order},         {"enc_channels", m.enc_channels},
+                          {"id_bottleneck", m.id_bottleneck},   {"exp_bottleneck", m.exp_bottleneck},
+                          {"hidden", m.hidden},                 {"fusion_pre", m.fusion_pre},
+                          {"fusion_residual", m.fusion_residual}, {"fusion_post", m.fusion_post},
+                          {"init_seed", m.init_seed}};
+  const TrainConfig& t = c.train;
+  nlohmann::json stages = nlohmann::json::object();
+  for (auto& [name, s] : t.stages) {
+    stages[name] = {{"epochs", s.epochs}, {"lr", s.lr}, {"gamma", s.gamma}, {"every", s.every}, {"batch", s.batch}};
+    if (!s.weight_decay.empty()) stages[name]["weight_decay"] = s.weight_decay;
+  }
+  nlohmann::json train = {{"seed", t.seed},
+                          {"validation_fraction", t.validation_fraction},
+                          {"alpha_id_kld", t.alpha_id_kld},
+                          {"alpha_exp_kld", t.alpha_exp_kld},
+                          {"on_nonfinite", t.skip_nonfinite ? "skip" : "stop"},
+                          {"augmented", t.augmented},
+                          {"augmented_expressions", t.augmented_expressions},
+                          {"loss_units", t.raw_loss ? "raw" : "normalised"},
+                          {"adam", {{"beta1", t.beta1}, {"beta2", t.beta2}, {"eps", t.eps}}},
+                          {"stages", stages}};
+  return {{"model", model}, {"train", train}};
+}
+
+namespace {
+
+// Parameters of one ChebConv in -> out (theta K·in·out, bias at most one per vertex and channel).
+double cheb_params(double K, double in, double out, double V) { return K * in * out + V * out; }
+
+}  // namespace
+
+TrainingSize training_size(const Config& c, int64_t vertices) {
+  const ModelConfig& m = c.model;
+  const double V = double(vertices), d = m.feature_dim(), K = m.cheb_order, H = m.hidden;
+  TrainingSize t;
+  double widths = 0;  // Σ channels over the layers: the activations of one mesh are V times it
+  auto branch = [&](double bottleneck, double latent) {
+    double in = d;
+    for (int w : m.enc_channels) {
+      t.parameters += cheb_params(K, in, w, V);
+      widths += w;
+      in = w;
+    }
+    t.parameters += cheb_params(K, in, bottleneck, V) + bottleneck * V * H + H  // Dense cV -> hidden
+                    + 2 * (H * latent + latent) + (latent * H + H) + (H * d * V + d * V);
+    widths += bottleneck + 2 * d;
+  };
+  if (m.variant == Variant::MeshAE) {
+    branch(m.id_bottleneck, m.latent_ae);
+  } else {
+    branch(m.id_bottleneck, m.latent_id);
+    branch(m.exp_bottleneck, m.latent_exp);
+    if (m.fusion) {
+      double in = 2 * d;
+      std::vector<int> ws = m.fusion_pre;
+      ws.insert(ws.end(), size_t(m.fusion_residual), m.fusion_pre.back());
+      ws.insert(ws.end(), m.fusion_post.begin(), m.fusion_post.end());
+      ws.push_back(int(d));
+      for (int w : ws) {
+        t.parameters += cheb_params(K, in, w, V);
+        widths += w;
+        in = w;
+      }
+    }
+  }
+  for (auto& [name, s] : c.train.stages) t.batch = std::max(t.batch, s.batch);
+  // float32: value, gradient and two Adam moments per parameter; per layer and mesh of a batch the
+  // K Chebyshev terms, the output and its gradient stay on the tape.
+  t.bytes = 4.0 * (4.0 * t.parameters + double(t.batch) * V * widths * (K + 2.0) * 2.0);
+  return t;
+}
+
+void check_training_memory(const Config& c, int64_t vertices, const std::string& file) {
+  const TrainingSize t = training_size(c, vertices);
+  const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
+  if (memory > 0 && t.bytes > memory)
+    throw UsageError(msg(file, ": this model needs about ", t.bytes / 1e9, " GB to train on ", vertices,
+                         " vertices (", t.parameters, " parameters, batch ", t.batch, "), more than this machine's ",
+                         memory / 1e9, " GB of memory; reduce model.hidden, the channel widths or the batch"));
+}
+
+}  // namespace mg::model

@@ -1,0 +1,52 @@
+#pragma once
+// Staged training (SPEC §5, paper §3.4) of a DrNet<float> on a prepared dataset, into a run
+// directory:
+//   RUN/config.json             the resolved configuration (model_config.hpp to_json)
+//   RUN/reference.obj           the reference mesh (mean training neutral) and the faces
+//   RUN/norm_min.npy, norm_max.npy   the per-feature min/max of the model's features (f8, V·d)
+//   RUN/<stage>/last.safetensors     after every epoch (atomic), with the Adam state: --resume
+//   RUN/<stage>/best.safetensors     the lowest validation loss so far (no optimiser state)
+//   RUN/<stage>/log.jsonl            one line per epoch: every loss term, lr, seconds, steps
+//   RUN/final.safetensors            the last stage's best: what transfer/encode/decode load
+// Stages: id (L_id + α L_id_kld on the training triplets and the augmented identities), exp
+// (L_exp + α L_exp_kld), fusion (L_rec on the frozen branches' outputs decoded from μ), e2e
+// (L_total, eq. 6); meshae: ae. Each stage starts from the previous stage's best.
+// Validation ("best"): the last ceil(validation_fraction · N_train) training identities (at least
+// 1, leaving at least 1) are held out of the gradient steps; the test identities are never used.
+// Randomness: epoch e of stage s draws its shuffle and its VAE noise from Rng(seed).split(s).split(e)
+// only, so a resumed stage repeats exactly what an uninterrupted one would have done.
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "models/net/model_config.hpp"
+
+namespace mg::model {
+
+struct TrainOptions {
+  std::string prep, config_path, out;
+  std::string stage = "all";  // one stage name or "all"
+  bool resume = false, quiet = false;
+  int threads = 0;            // 0: OpenMP default
+  bool has_seed = false;      // --seed overrides train.seed
+  uint64_t seed = 0;
+};
+
+struct StageSummary {
+  std::string stage;
+  int epochs = 0, best_epoch = -1;
+  int64_t steps = 0, skipped_batches = 0;
+  double best_val = 0, seconds = 0, seconds_per_step = 0;
+  std::map<std::string, double> last_train, last_val;  // the final epoch's terms
+};
+
+// Runs the requested stage(s). Throws mg::UsageError for a bad config / option, mg::Error for data
+// problems and for a non-finite loss or gradient (on_nonfinite "stop"; the message names the
+// epoch, step and term, and the last good checkpoint is untouched).
+std::vector<StageSummary> train(const TrainOptions& opt);
+
+// The validation identities for a training split (ascending identity indices), as described above.
+std::vector<int> validation_identities(const std::vector<int>& train_identities, double fraction);
+
+}  // namespace mg::model

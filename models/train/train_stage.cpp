@@ -1,0 +1,123 @@
+#include "models/train/train_stage.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace mg::model {
+
+StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int>& validation_ids,
+                           bool augmented) {
+  StageSamples s;
+  for (int k : prep.train_meshes()) {
+    const bool val = std::binary_search(validation_ids.begin(), validation_ids.end(), prep.mesh_identity(k));
+    (val ? s.validation : s.train).push_back({false, k});
+  }
+  if (augmented)
+    for (int n = 0; n < prep.augmented(); ++n) s.train.push_back({true, n});
+  return s;
+}
+
+std::vector<Sample> with_augmented_expressions(std::vector<Sample> samples, ag::Rng& rng) {
+  std::vector<int> meshes;
+  for (const Sample& s : samples)
+    if (!s.augmented) meshes.push_back(s.index);
+  if (meshes.empty()) throw Error("augmented expressions: the stage has no training mesh to take an expression from");
+  for (Sample& s : samples)
+    if (s.augmented) s.expression = meshes[size_t(rng.uniform() * double(meshes.size())) % meshes.size()];
+  return samples;
+}
+
+void pack_batch(const FeatureSource& src, const std::vector<Sample>& samples, const std::vector<size_t>& order,
+                size_t first, size_t n, Batch<float>& b) {
+  const int64_t V = src.vertices(), d = src.dim(), row = src.row();
+  const ag::Shape shape{int64_t(n), V, d};
+  if (b.G.shape() != shape) {  // allocated once per batch size, then reused
+    b.G = ag::Tensor<float>(shape);
+    b.G_id = ag::Tensor<float>(shape);
+    b.G_exp = ag::Tensor<float>(shape);
+  }
+  std::vector<float> mean;  // Ḡ, read once when an augmented expression needs it
+  for (size_t i = 0; i < n; ++i) {
+    const Sample& s = samples[order[first + i]];
+    float *g = b.G.data() + int64_t(i) * row, *gi = b.G_id.data() + int64_t(i) * row,
+          *ge = b.G_exp.data() + int64_t(i) * row;
+    if (s.augmented && s.expression >= 0) {  // a new identity with a training expression: G_aug + G_exp − Ḡ
+      src.G_aug(s.index, gi);
+      src.G_exp(s.expression, ge);
+      if (mean.empty()) {
+        mean.resize(size_t(row));
+        src.G_mean(mean.data());
+      }
+      for (int64_t v = 0; v < row; ++v) g[v] = gi[v] + (ge[v] - mean[size_t(v)]);
+    } else if (s.augmented) {  // a new neutral identity: its own M_id; its expression (neutral) on the mean face is Ḡ
+      src.G_aug(s.index, g);
+      std::copy(g, g + row, gi);
+      src.G_mean(ge);
+    } else {
+      src.G(s.index, g);
+      src.G_id(s.index, gi);
+      src.G_exp(s.index, ge);
+    }
+  }
+}
+
+ag::Tensor<float> mean_face_batch(const FeatureSource& src, int64_t n) {
+  ag::Tensor<float> m({n, int64_t(src.vertices()), int64_t(src.dim())});
+  src.G_mean(m.data());
+  for (int64_t i = 1; i < n; ++i) std::copy(m.data(), m.data() + src.row(), m.data() + i * src.row());
+  return m;
+}
+
+namespace {
+
+// Sums of |a - b| and |a - b| * scale over a batch (double accumulators, fixed order).
+struct L1Sum {
+  double plain = 0, units = 0;
+  void add(const ag::Tensor<float>& a, const ag::Tensor<float>& b, const std::vector<float>& scale) {
+    const int64_t n = a.numel(), row = int64_t(scale.size());
+    for (int64_t i = 0; i < n; ++i) {
+      const double e = std::abs(double(a[i]) - double(b[i]));
+      plain += e;
+      units += e * double(scale[size_t(i % row)]);
+    }
+  }
+};
+
+}  // namespace
+
+std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage stage, const FeatureSource& src,
+                                               const std::vector<Sample>& samples, int batch) {
+  const std::vector<float> scale = src.normalisation().scale();
+  std::map<std::string, L1Sum> sums;
+  std::vector<size_t> order(samples.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  Batch<float> b;
+  double count = 0;
+  const bool dis = stage == Stage::E2E;
+  for (size_t first = 0; first < samples.size(); first += size_t(batch)) {
+    const size_t n = std::min(size_t(batch), samples.size() - first);
+    pack_batch(src, samples, order, first, n, b);
+    auto mean = mean_face_batch(src, int64_t(n));
+    auto p = net.predict(b.G, mean, dis);
+    if (stage == Stage::AE) sums["L_rec"].add(p.G_hat, b.G, scale);
+    if (stage == Stage::Id || stage == Stage::E2E) sums["L_id"].add(p.G_id_hat, b.G_id, scale);
+    if (stage == Stage::Exp || stage == Stage::E2E) sums["L_exp"].add(p.G_exp_hat, b.G_exp, scale);
+    if (stage == Stage::Fusion || stage == Stage::E2E) sums["L_rec"].add(p.G_hat, b.G, scale);
+    if (dis) {
+      sums["L_dis"].add(p.dis_exp, mean, scale);  // both halves of eq. (5), each a mean over elements
+      sums["L_dis"].add(p.dis_id, mean, scale);
+    }
+    count += double(b.G.numel());
+  }
+  std::map<std::string, double> out;
+  double objective = 0;
+  for (auto& [name, s] : sums) {
+    out[name] = s.plain / count;
+    out[name + "_units"] = s.units / count;
+    objective += (net.loss_scaled() ? s.units : s.plain) / count;
+  }
+  out["objective"] = objective;
+  return out;
+}
+
+}  // namespace mg::model

@@ -1,0 +1,53 @@
+#pragma once
+// The pieces of one training stage that train.cpp strings together: the sample lists (which
+// prepared meshes / augmented identities a stage steps over and validates on), batch packing,
+// and the validation terms in normalised and un-normalised units.
+#include <map>
+#include <string>
+#include <vector>
+
+#include "models/net/dr_net.hpp"
+#include "models/train/feature_source.hpp"
+
+namespace mg::model {
+
+// A training sample: a prepared mesh (its triplet) or an augmented identity. An augmented
+// identity is shown as a neutral face (G = G_id) or, with `expression` ≥ 0, with that training
+// mesh's expression added in feature space: G = G_aug + G_exp(expression) − Ḡ, target G_id = G_aug
+// (DR offsets add; docs/model.md "Identity stage").
+struct Sample {
+  bool augmented = false;
+  int index = 0;        // mesh index, or augmented index
+  int expression = -1;  // augmented only: the prepared training mesh whose expression target is added
+};
+
+struct StageSamples {
+  std::vector<Sample> train, validation;
+};
+
+// train: the training meshes of the non-validation identities (+ the augmented identities when
+// `augmented`, i.e. the stage is listed in train.augmented); validation: every mesh of the
+// validation identities.
+StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int>& validation_ids,
+                           bool augmented);
+
+// The epoch's expression for every augmented sample: a uniformly drawn non-augmented sample of
+// `samples` (a training mesh, so expressions come in the training data's proportions). Draws only
+// from rng, one per augmented sample in list order.
+std::vector<Sample> with_augmented_expressions(std::vector<Sample> samples, ag::Rng& rng);
+
+// Fills b.G, b.G_id, b.G_exp [n, V, d] with samples[order[first .. first+n)].
+void pack_batch(const FeatureSource& src, const std::vector<Sample>& samples, const std::vector<size_t>& order,
+                size_t first, size_t n, Batch<float>& b);
+
+// Ḡ repeated n times: [n, V, d].
+ag::Tensor<float> mean_face_batch(const FeatureSource& src, int64_t n);
+
+// The stage's terms on samples, decoded from mu (no sampling, no KL): "L_id", "L_exp", "L_rec",
+// "L_dis" as the stage uses them, each also as "<term>_units" (mean |difference| × per-feature scale,
+// i.e. in DR units or millimetres), and "objective" (the sum the stage selects "best" on: of the
+// plain terms, or of the _units terms when the net's losses are in raw units).
+std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage stage, const FeatureSource& src,
+                                               const std::vector<Sample>& samples, int batch);
+
+}  // namespace mg::model
