@@ -1,7 +1,7 @@
 #pragma once
 // BlockCache: where large tensor buffers come from and go back to.
 //
-// Why: on this machine the first touch of fresh 4 KiB pages runs at ~0.4 GB/s (PERF-NOTES), and
+// Why: on this machine the first touch of fresh 4 KiB pages runs at ~0.4 GB/s (bench/README.md, "Page first touch"), and
 // glibc returns every block above its mmap threshold to the kernel on free. A training step
 // that allocates and frees its activations (a 9409-vertex, batch-16 ChebConv keeps a 231 MB
 // Tcat) would pay those page faults again every step. Instead, blocks of at least kMinBytes are

@@ -6,16 +6,17 @@
 // shapes of this network (a batch of 16 through a 28227 -> 300 layer ran 25x slower on 2 threads
 // than on 1), and small products pay more for starting threads than they compute. So: small work
 // runs on the calling thread (gemm_serial); large work is split here into one contiguous slab of the
-// larger output dimension per thread (multiples of 16 rows or columns), and each thread runs
-// Eigen's serial GEMM on its slab. Every output element is computed by one thread with one
-// blocking, so results do not depend on timing; they may differ between thread counts.
+// larger output dimension per thread (multiples of 16 rows or columns), each thread running a
+// serial GEMM on its slab; a small output from a deep inner dimension is split over the inner
+// dimension instead (gemm_split_inner), the partial products added in thread order. The split
+// depends only on the shapes and the thread count, so results do not depend on timing; they may
+// differ between thread counts.
 //
 // With MESHGRAD_OPENBLAS (the default build, CMake option MESHGRAD_BLAS) the serial product on a
-// slab is OpenBLAS's sgemm/dgemm, single-threaded, instead of Eigen's: the same split, a faster
-// kernel -- on a Zen 3 (AVX2) machine Eigen 3.4 reached 58 GFLOP/s and OpenBLAS 150 on the
-// ChebConv 128 -> 128 product. Called inside our parallel regions, OpenBLAS's OpenMP build runs
-// on the calling thread. (openblas_set_num_threads(1) must not be called: OpenBLAS then serialises
-// concurrent calls, and the split products ran at half speed.)
+// slab is OpenBLAS's sgemm/dgemm, single-threaded, instead of Eigen's: the same split, a kernel
+// 2-3x faster on the ChebConv products (bench/README.md, "OpenBLAS on a slab"). Called inside our
+// parallel regions, OpenBLAS's OpenMP build runs on the calling thread. openblas_set_num_threads(1)
+// must not be called: OpenBLAS then serialises concurrent calls.
 #include <omp.h>
 
 #include <Eigen/Core>
@@ -34,8 +35,8 @@ namespace mg::ag {
 
 namespace detail {
 // Eigen never starts threads of its own in a meshgrad process: every product's split is decided
-// by gemm() below. (Running Eigen's GEMM inside a one-thread OpenMP region instead made a
-// 192 x 3 product with an inner dimension of 1000 take 11 ms instead of 0.09 ms.)
+// by gemm() below. (Leaving Eigen's threads on and calling it inside a one-thread OpenMP region
+// instead is two orders of magnitude slower on thin products: bench/README.md, "Eigen's threads".)
 inline const bool eigen_single_threaded = [] {
   Eigen::setNbThreads(1);
   return true;
@@ -77,9 +78,9 @@ bool blas_gemm(D& dst, const A& a, const B& b, bool accumulate) {
     const auto ta = row_major<A>() == rm ? CblasNoTrans : CblasTrans;
     const auto tb = row_major<B>() == rm ? CblasNoTrans : CblasTrans;
     const int m = int(dst.rows()), n = int(dst.cols()), k = int(a.cols());
-    // beta = 0 would have OpenBLAS clear dst in a pass of its own (sgemm_beta), which on Zen 3 ran
-    // at a fraction of a plain fill's speed: ChebConv's 2000 x 64 x 192 product took 5.4 ms per 16
-    // meshes that way, 4.7 ms with dst zeroed here and beta = 1. 0 + x is x, so the bits are BLAS's.
+    // beta = 0 would have OpenBLAS clear dst in a pass of its own (sgemm_beta), at a fraction of a
+    // plain fill's speed (bench/README.md, "BLAS beta"); dst is zeroed here and beta = 1 instead.
+    // 0 + x is x, so the bits are BLAS's.
     if (!accumulate) dst.setZero();
     const T beta = T(1);
     if constexpr (std::is_same_v<T, float>)
@@ -104,9 +105,8 @@ inline constexpr double kGemmThreadedThinWork = double(1 << 18);
 inline constexpr double kGemmLazyWork = 32768;               // below: coefficient-based product
 
 // dst (+)= a * b on the calling thread. Eigen's coefficient-based product only for tiny products:
-// with a deep inner dimension or a transposed operand it is 10-40x slower than GEMM (ChebConv's
-// dTheta, 27 x 128 from an inner dimension of 1000: 5 ms instead of 0.12 ms; G * Theta^T with an
-// inner dimension of 3: 6.4 ms instead of 0.56 ms). Eigen's GEMM is serial (see above).
+// with a deep inner dimension or a transposed operand it is 10-40x slower than GEMM
+// (bench/README.md, "Coefficient-based products"). Eigen's GEMM is serial (see above).
 template <typename D, typename A, typename B>
 void gemm_serial(D&& dst, const A& a, const B& b, bool accumulate) {
   const double work = double(a.rows()) * double(a.cols()) * double(b.cols());
@@ -127,7 +127,7 @@ void gemm_serial(D&& dst, const A& a, const B& b, bool accumulate) {
 // stream the whole of the larger operand. Instead each thread takes one slab of the inner
 // dimension; thread 0 accumulates into dst, the others into private partial products, which are
 // added to dst afterwards in thread order (so the sum order is fixed for a thread count).
-// Measured 1.04-1.26x faster on those shapes (256 x 128: 63 -> 52 ms).
+// bench/README.md, "Inner-dimension split", has what it gains on those shapes.
 inline constexpr int64_t kGemmSplitInner = 65536;
 
 template <typename D, typename A, typename B>

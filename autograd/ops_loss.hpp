@@ -1,5 +1,5 @@
 #pragma once
-// Reductions to a scalar (sum, mean), the losses (L1, the Gaussian KL term of SPEC §5) and the
+// Reductions to a scalar (sum, mean), the losses (L1, the Gaussian KL term of the paper's eq. 3; docs/model.md) and the
 // reparameterised sample. Sums run in double over fixed blocks (parallel.hpp): the value does not
 // depend on the thread count, and float and double agree to float rounding.
 #include <cmath>
@@ -83,7 +83,7 @@ Var<T> l1_loss(const Var<T>& pred, const Var<T>& target) {
 }
 
 // KL(N(mu, e^logvar) || N(0, 1)) = -1/2 sum_d (1 + logvar - mu^2 - e^logvar), summed over the
-// last dim and averaged over the B leading (batch) indices -> [] (SPEC §5, the VAE's L_KL).
+// last dim and averaged over the B leading (batch) indices -> [] (the VAE's L_KL, docs/model.md "Losses").
 // Backward: d/dmu = mu / B, d/dlogvar = (e^logvar - 1) / (2B).
 template <typename T>
 Var<T> kl_normal(const Var<T>& mu, const Var<T>& logvar) {

@@ -22,8 +22,8 @@ inline void for_each_index(int64_t n, F&& f) {
   {
     // Each thread runs a private copy of the closure. Through the shared one (and with captures
     // by reference) every iteration reloads the captured pointers, since the stores might alias
-    // them, and nothing vectorises: leaky_relu on 600k floats took 1.8 ms instead of 0.04 ms.
-    // Callers therefore capture by value ([=]).
+    // them, and nothing vectorises (bench/README.md, "Private closure copies"). Callers therefore
+    // capture by value ([=]).
     auto body = f;
 #pragma omp for simd schedule(static)
     for (int64_t i = 0; i < n; ++i) body(i);

@@ -140,9 +140,9 @@ class Tensor {
     for_each_index(numel_, [=](int64_t i) { dst[i] = src[i]; });
     return t;
   }
-  // One core cannot saturate the memory bus: zeroing a step's gradients (a 251 MB arena, and
-  // every activation gradient) as one serial memset was 4 % of a batch-16 step with the other
-  // core idle. for_each_index splits large buffers into one slab per thread.
+  // One core cannot saturate the memory bus, and a step zeroes hundreds of MB of gradients (the
+  // arena and every activation gradient): for_each_index gives each thread one slab of a large
+  // buffer (bench/README.md, "Parallel fill").
   void fill(T v) {
     T* p = data_;
     for_each_index(numel_, [=](int64_t i) { p[i] = v; });

@@ -1,4 +1,4 @@
-// Roofline context for issue 8: what this machine can do, and how close our kernels get.
+// Roofline context for the step benchmark: what this machine can do, and how close our kernels get.
 //   - STREAM-style triad a = b + s c over 512 MiB double arrays (1 and 2 threads; best of reps,
 //     as STREAM reports; bytes = 3 arrays, no write-allocate counted)
 //   - FP32 GEMM rate of ag::gemm (OpenBLAS in the default build; Eigen's own for reference): 2048^3

@@ -1,4 +1,4 @@
-// Seconds per training step of our DrNet (SPEC §4-§5), the cases of issue 8, as JSON lines that
+// Seconds per training step of our DrNet (docs/model.md), the cases of bench/README.md, as JSON lines that
 // bench/compare.sh pairs with bench/peer/torch_drnet.py. Also writes the graph (and, for the
 // correctness check, the initial parameters, inputs and expected values) that the peer reads.
 //
@@ -125,7 +125,7 @@ void add_graph(nn::SafetensorsWriter& w, const Csr<float>& L) {
   w.add("graph.val", {int64_t(L.val.size())}, L.val.data());
 }
 
-// The model, a random normalised batch (values in the [-0.9, 0.9] range of SPEC §3) and Ḡ.
+// The model, a random normalised batch (values in the [-0.9, 0.9] range of the normalisation, docs/dr.md) and Ḡ.
 struct Setup {
   model::ModelConfig cfg;
   model::TrainConfig train;
@@ -259,7 +259,7 @@ json run_cheb(const Options& o, const Graph& g) {
           {"warmup", o.warmup}, {"steps", o.steps}, {"median_s", bench::median(t)}, {"times", t}};
 }
 
-// Every ChebConv shape of the network (SPEC §4) alone, with its GEMM FLOPs: which layers sit far
+// Every ChebConv shape of the network (docs/model.md) alone, with its GEMM FLOPs: which layers sit far
 // from the GEMM rate is where a step's time beyond the GEMM floor goes.
 json run_shapes(const Options& o, const Graph& g) {
   const int64_t B = o.batch, K = 3;

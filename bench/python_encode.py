@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""DR encoding of 100 meshes of 9409 vertices from Python against the C++ CLI (issue 25: within 10 %).
+"""DR encoding of 100 meshes of 9409 vertices from Python against the C++ CLI (the module's aim: within 10 %).
 
     nice -n 19 python3 bench/python_encode.py [--reps 5] [--threads 2,1] [--build build]
 

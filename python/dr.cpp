@@ -12,7 +12,7 @@ namespace {
 using mg::mesh::kDrDims;
 
 // The reference (rings, cotangent weights, A_i^-1) is built in the constructor; the Laplacian is
-// factored at the first decode (30-55 ms on the ICT face), once, so an encode-only user never pays for it.
+// factored at the first decode, once, so an encode-only user never pays for it.
 class PyDrReference {
  public:
   PyDrReference(const py::handle& V, const py::handle& F, bool normal_term) {

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""The PyTorch peer of bench_step (issue 8): the networks of SPEC §4 with the losses and Adam
-step of SPEC §5, built to match models/net/branch.hpp, models/net/fusion.hpp, models/net/dr_net.hpp and
+"""The PyTorch peer of bench_step (bench/README.md): the networks of docs/model.md with its losses and
+Adam step, built to match models/net/branch.hpp, models/net/fusion.hpp, models/net/dr_net.hpp and
 layers/cheb_conv.hpp exactly, on the graph that `bench_step --export-graph` wrote.
 
   torch_drnet.py --graph FILE --case id|exp|fusion|e2e|cheb [--batch B] [--warmup W] [--steps S]

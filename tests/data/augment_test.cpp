@@ -1,4 +1,4 @@
-// SPEC §5 augmentation: the polar coefficients and the decoded augmented identities.
+// Augmentation (paper §3.4; docs/data.md): the polar coefficients and the decoded augmented identities.
 #include <doctest/doctest.h>
 
 #include <cmath>

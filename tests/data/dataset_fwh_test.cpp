@@ -81,7 +81,7 @@ TEST_CASE("prepare writes nothing under PREP when it fails part-way, and keeps a
 
 }
 
-TEST_CASE("the split of SPEC 2: the last 10 % of identities, at least 2, K overrides") {
+TEST_CASE("the split of the paper: the last 10 % of identities, at least 2, K overrides") {
   CHECK(data::test_split(150) == std::vector<int>{135, 136, 137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 147, 148, 149});
   CHECK(data::test_split(12) == std::vector<int>{10, 11});
   CHECK(data::test_split(12, 3) == std::vector<int>{9, 10, 11});

@@ -1,7 +1,7 @@
 #pragma once
 // Small irregular mesh graphs for the layer tests: a triangle strip (so no vertex is isolated) plus
 // random extra triangles, turned into the scaled Laplacian L~ = 2 L / lambda_max - I with
-// L = I - D^-1/2 A D^-1/2 (SPEC §4). Built here, not via mesh/, to keep the tests of layers/ standalone.
+// L = I - D^-1/2 A D^-1/2 (paper §3.2; docs/model.md). Built here, not via mesh/, to keep the tests of layers/ standalone.
 #include <algorithm>
 #include <array>
 #include <cmath>

@@ -48,7 +48,7 @@ TEST_CASE("layers: every activation has correct gradients (inputs kept away from
     INFO(r.str());
     CHECK(r.max_rel_error <= 1e-6);
   }
-  // LeakyReLU uses the SPEC slope 0.1.
+  // LeakyReLU uses the paper's slope 0.1 (docs/model.md).
   Var<double> y = nn::activate(ag::constant(Tensor<double>::from({2}, {-2.0, 3.0})), nn::Activation::LeakyRelu);
   CHECK(y.value()[0] == doctest::Approx(-0.2));
   CHECK(y.value()[1] == 3.0);

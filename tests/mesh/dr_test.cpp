@@ -173,7 +173,7 @@ const IctSet& ict_set() {
   return s;
 }
 
-// SPEC §3 / issue 3: every mesh within 1e-4 x diameter with the default (refined) decode. The
+// docs/dr.md, "Round trip": every mesh within 1e-4 x diameter with the default (refined) decode. The
 // plain solve (iterations = 0) misses it on the jaw-open expressions (26, 28, 42: 2.5e-4) and on
 // the random identities (1.6-2.2e-4); each refinement step must lower every mesh's error.
 TEST_CASE("dr: round trip of every ICT expression and 10 random identities") {
@@ -281,7 +281,7 @@ TEST_CASE("dr: encoding is deterministic and rejects a mesh of another size") {
 
 TEST_CASE("dr: without the normal term a flat patch still encodes its rigid motions on interior vertices") {
   // A planar 4x4 grid: interior 1-rings are flat, so A_i is rank 2 without the normal term; the
-  // pseudo-inverse then loses the out-of-plane part, which the normal term restores (SPEC §3).
+  // pseudo-inverse then loses the out-of-plane part, which the normal term restores (docs/dr.md).
   Vertices V(16, 3);
   Faces F(18, 3);
   for (int y = 0; y < 4; ++y)

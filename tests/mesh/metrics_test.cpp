@@ -1,4 +1,4 @@
-// E_avd, E_sed (paper eq. 7-8) and E_id / E_exp (SPEC §6) against hand computations.
+// E_avd, E_sed (paper eq. 7-8) and E_id / E_exp (docs/evaluation.md) against hand computations.
 #include <cmath>
 
 #include <doctest/doctest.h>

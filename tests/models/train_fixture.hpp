@@ -44,7 +44,7 @@ inline const std::string& tiny_prep() {
   return prep;
 }
 
-// A small network (the SPEC's topology with narrow layers), epochs per stage as given.
+// A small network (the paper's topology with narrow layers), epochs per stage as given.
 inline nlohmann::json tiny_config(int epochs, const std::string& features = "dr", bool fusion = true) {
   nlohmann::json stage = {{"epochs", epochs}, {"lr", 2e-3}, {"gamma", 0.8}, {"every", 4}, {"batch", 4}};
   nlohmann::json stages = {{"id", stage}, {"exp", stage}, {"e2e", stage}};

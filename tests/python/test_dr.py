@@ -53,7 +53,7 @@ def test_encode_decode_equal_cli(ict, ref, tmp_path, which):
         V_py = ref.decode(dr_cli, iterations=iterations)
         assert V_py.shape == (9409, 3)
         assert np.abs(V_py - V_cli).max() <= 1e-12 * diameter(V)
-    # decode(encode(M)) is M up to translation, within SPEC's 1e-4 x diameter (docs/dr.md).
+    # decode(encode(M)) is M up to translation, within 1e-4 x diameter (docs/dr.md).
     back = ref.decode(dr)
     err = np.linalg.norm((back - back.mean(0)) - (M - M.mean(0)), axis=1).mean()
     assert err <= 1e-4 * diameter(V)
