@@ -1,6 +1,8 @@
 #pragma once
-// Strict reading of a JSON configuration section: every key read is checked for its type, and
-// finish() rejects the keys nobody read, naming the file, the dotted path and the known keys.
+// Strict reading of a JSON object (a config section, a manifest): every key read is checked for
+// its type, and finish() rejects the keys nobody read, naming the file, the dotted path and the
+// known keys. A config is the user's to fix (UsageError, the default); a file a program wrote, such
+// as PREP/manifest.json, is bad data (Blame::Data -> Error).
 //   JsonFields t(root, "configs/demo.json", "train");
 //   double lr = t.get("lr", 1e-4);            t.check(lr > 0, "lr", "a positive number");
 //   auto stages = t.section("stages");         ... stages.finish();
@@ -14,14 +16,15 @@
 #include <nlohmann/json.hpp>
 
 #include "autograd/base/error.hpp"
+#include "autograd/base/read_file.hpp"
 
 namespace mg {
 
 class JsonFields {
  public:
-  JsonFields(const nlohmann::json& j, std::string file, std::string path = "")
-      : j_(j), file_(std::move(file)), path_(std::move(path)) {
-    if (!j_.is_object()) throw UsageError(msg(where(""), ": expected a JSON object, got ", j_.type_name()));
+  JsonFields(const nlohmann::json& j, std::string file, std::string path = "", Blame blame = Blame::Usage)
+      : j_(j), file_(std::move(file)), path_(std::move(path)), blame_(blame) {
+    if (!j_.is_object()) fail(blame_, msg(where(""), ": expected a JSON object, got ", j_.type_name()));
   }
 
   bool has(const std::string& key) const { return j_.contains(key); }
@@ -37,7 +40,7 @@ class JsonFields {
   template <typename T>
   T required(const std::string& key) {
     seen_.insert(key);
-    if (!j_.contains(key)) throw UsageError(msg(where(key), ": missing required key"));
+    if (!j_.contains(key)) fail(blame_, msg(where(key), ": missing required key"));
     return convert<T>(j_.at(key), key);
   }
 
@@ -45,11 +48,19 @@ class JsonFields {
   JsonFields section(const std::string& key) {
     seen_.insert(key);
     static const nlohmann::json empty = nlohmann::json::object();
-    return JsonFields(j_.contains(key) ? j_.at(key) : empty, file_, path_.empty() ? key : path_ + "." + key);
+    return JsonFields(j_.contains(key) ? j_.at(key) : empty, file_, path_.empty() ? key : path_ + "." + key, blame_);
+  }
+
+  // A nested object that must be present.
+  JsonFields required_section(const std::string& key) {
+    if (!j_.contains(key)) fail(blame_, msg(where(key), ": missing required key"));
+    return section(key);
   }
 
   void check(bool ok, const std::string& key, const std::string& expected) const {
-    if (!ok) throw UsageError(msg(where(key), ": expected ", expected, ", got ", j_.contains(key) ? j_.at(key).dump() : "nothing"));
+    if (!ok)
+      fail(blame_, msg(where(key), ": expected ", expected, ", got ",
+                       j_.contains(key) ? j_.at(key).dump() : "nothing"));
   }
 
   void finish() const {
@@ -57,7 +68,7 @@ class JsonFields {
       if (!seen_.count(it.key())) {
         std::string known;
         for (auto& k : seen_) known += (known.empty() ? "" : ", ") + k;
-        throw UsageError(msg(where(printable(it.key())), ": unknown key (known keys here: ", known, ")"));
+        fail(blame_, msg(where(printable(it.key())), ": unknown key (known keys here: ", known, ")"));
       }
   }
 
@@ -80,12 +91,12 @@ class JsonFields {
     } else if constexpr (std::is_same_v<T, std::string>) {
       if (!v.is_string()) bad(key, "a string", v);
       return v.get<std::string>();
-    } else if constexpr (std::is_same_v<T, std::vector<int>>) {
+    } else if constexpr (std::is_same_v<T, std::vector<int>> || std::is_same_v<T, std::vector<int64_t>>) {
       if (!v.is_array()) bad(key, "an array of integers", v);
-      std::vector<int> out;
+      T out;
       for (auto& e : v) {
         if (!e.is_number_integer()) bad(key, "an array of integers", v);
-        out.push_back(integer<int>(e, key, v));
+        out.push_back(integer<typename T::value_type>(e, key, v));
       }
       return out;
     } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
@@ -110,17 +121,18 @@ class JsonFields {
                           : e.get<int64_t>() >= int64_t(std::numeric_limits<T>::min()) &&
                                 (std::is_unsigned_v<T> || e.get<int64_t>() <= int64_t(std::numeric_limits<T>::max()));
     if (!fits)
-      throw UsageError(msg(where(key), ": expected an integer in [", +std::numeric_limits<T>::min(), ", ",
-                           +std::numeric_limits<T>::max(), "], got ", whole.dump()));
+      fail(blame_, msg(where(key), ": expected an integer in [", +std::numeric_limits<T>::min(), ", ",
+                       +std::numeric_limits<T>::max(), "], got ", whole.dump()));
     return e.get<T>();
   }
 
   [[noreturn]] void bad(const std::string& key, const char* expected, const nlohmann::json& v) const {
-    throw UsageError(msg(where(key), ": expected ", expected, ", got ", v.dump()));
+    fail(blame_, msg(where(key), ": expected ", expected, ", got ", v.dump()));
   }
 
   const nlohmann::json& j_;
   std::string file_, path_;
+  Blame blame_;
   std::set<std::string> seen_;
 };
 
