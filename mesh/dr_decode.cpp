@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "autograd/base/error.hpp"
+#include "mesh/cotangent_weights.hpp"
 
 namespace mg::mesh {
 
@@ -44,19 +45,8 @@ DrDecoder::DrDecoder(const DrReference& ref) : ref_(ref) {
   // L p' = b is singular only by translation. Fixing p'_0 = 0 (dropping row and column 0) gives the
   // same minimiser up to that translation, because the dropped equation is implied (sum_i b_i = 0);
   // the solution is then shifted to the reference centroid. Exact, and L stays sparse and SPD.
-  std::vector<Eigen::Triplet<double>> t;
-  t.reserve(ring.size() + size_t(n));
-  for (int i = 1; i < n; ++i) {
-    double d = 0;
-    for (int64_t k = ring_ptr[size_t(i)]; k < ring_ptr[size_t(i) + 1]; ++k) {
-      int j = ring[size_t(k)];
-      d += weight[size_t(k)];
-      if (j > 0) t.emplace_back(i - 1, j - 1, -weight[size_t(k)]);
-    }
-    t.emplace_back(i - 1, i - 1, d);
-  }
-  Eigen::SparseMatrix<double> L(n - 1, n - 1);
-  L.setFromTriplets(t.begin(), t.end());
+  // L is built from the same V and F as ref_.weight, so its entries are those weights.
+  const Eigen::SparseMatrix<double> L = cotangent_laplacian(ref.V, ref.F).bottomRightCorner(n - 1, n - 1);
   ldlt_.compute(L);
   if (ldlt_.info() != Eigen::Success)
     throw Error(msg("DrDecoder: Cholesky factorisation of the reference cotangent Laplacian failed (",
