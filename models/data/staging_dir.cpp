@@ -4,6 +4,7 @@
 #include <csignal>
 #include <filesystem>
 #include <unistd.h>
+#include <vector>
 
 #include "autograd/base/error.hpp"
 
@@ -20,22 +21,37 @@ void check_replaceable(const std::string& dir, const std::string& marker) {
   if (!fs::exists(fs::path(dir) / marker, ec))
     throw Error(msg(dir, ": exists and was not written by meshgrad (no ", marker, "); remove it or choose another output path"));
 }
-// Removes FINAL.tmp-<pid> folders whose process is gone: what a killed earlier run left (one per
-// kill, each possibly as large as the output). A live process's staging folder is kept, and so is
-// one whose PID now belongs to another process (kill(2) cannot tell those apart; it is only space).
-void remove_dead_staging(const std::string& final_dir) {
+// The pid of `name` if it is `prefix` followed by digits only, else 0.
+pid_t pid_suffix(const std::string& name, const std::string& prefix) {
+  if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) return 0;
+  const std::string digits = name.substr(prefix.size());
+  if (digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) return 0;
+  return pid_t(std::stol(digits));
+}
+bool dead(pid_t pid) { return pid > 0 && pid != ::getpid() && ::kill(pid, 0) != 0 && errno == ESRCH; }
+
+// Cleans up after earlier runs that were killed (a live process's folders are kept, and so are
+// those whose PID now belongs to another process: kill(2) cannot tell those apart; it is only space):
+// - FINAL.tmp-<pid>: a staging folder, possibly as large as the output; removed.
+// - FINAL.old-<pid>: the previous output, moved aside by a commit that was killed before its
+//   second rename. Without a FINAL it is complete and the newest whole output, so it goes back to
+//   FINAL; with one (the kill came after the second rename) it is removed.
+void recover_dead_runs(const std::string& final_dir) {
   const fs::path parent = fs::path(final_dir).parent_path().empty() ? fs::path(".") : fs::path(final_dir).parent_path();
-  const std::string prefix = fs::path(final_dir).filename().string() + ".tmp-";
+  const std::string base = fs::path(final_dir).filename().string();
   std::error_code ec;
-  for (auto it = fs::directory_iterator(parent, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
-    const std::string name = it->path().filename().string();
-    if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
-    const std::string digits = name.substr(prefix.size());
-    if (digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
-    const pid_t pid = pid_t(std::stol(digits));
-    if (pid <= 0 || pid == ::getpid() || ::kill(pid, 0) == 0 || errno != ESRCH) continue;
-    std::error_code rm;
-    fs::remove_all(it->path(), rm);
+  std::vector<fs::path> entries;  // listed first: the loop below renames and removes entries
+  for (auto it = fs::directory_iterator(parent, ec); !ec && it != fs::directory_iterator(); it.increment(ec))
+    entries.push_back(it->path());
+  for (const fs::path& p : entries) {
+    const std::string name = p.filename().string();
+    std::error_code fs_ec;
+    if (dead(pid_suffix(name, base + ".tmp-"))) {
+      fs::remove_all(p, fs_ec);
+    } else if (dead(pid_suffix(name, base + ".old-"))) {
+      if (!fs::exists(final_dir, fs_ec)) fs::rename(p, final_dir, fs_ec);
+      else fs::remove_all(p, fs_ec);
+    }
   }
 }
 
@@ -44,8 +60,8 @@ void remove_dead_staging(const std::string& final_dir) {
 StagingDir::StagingDir(std::string final_dir, std::string marker) : final_(std::move(final_dir)), marker_(std::move(marker)) {
   while (final_.size() > 1 && final_.back() == '/') final_.pop_back();
   if (final_.empty()) throw Error("output folder: empty path");
+  recover_dead_runs(final_);
   check_replaceable(final_, marker_);
-  remove_dead_staging(final_);
   tmp_ = final_ + ".tmp-" + std::to_string(::getpid());
   std::error_code ec;
   fs::remove_all(tmp_, ec);  // a leftover of an earlier run of this very pid

@@ -4,8 +4,9 @@
 // unwinds past the StagingDir), the temporary folder is removed and FINAL is untouched.
 // An existing FINAL is replaced only if it holds `marker` (a file meshgrad itself writes, e.g.
 // meta.json or manifest.json), so that a typo in --out never deletes a user's folder.
-// A FINAL.tmp-<pid> whose process no longer exists (a killed earlier run) is removed when the next
-// StagingDir for FINAL is made.
+// What a killed earlier run left is cleaned up when the next StagingDir for FINAL is made: its
+// FINAL.tmp-<pid> is removed, and a previous output it had moved aside (FINAL.old-<pid>) goes back
+// to FINAL if FINAL is missing.
 #include <string>
 
 namespace mg::data {
