@@ -193,17 +193,11 @@ int main(int argc, char** argv) {
   // kernels; the time growing with the non-zeros instead says the gathers' arithmetic is, as it
   // does not overlap the streaming (bench/README.md).
   auto banded = [V](int64_t half) {
-    Csr<float> D;
-    D.rows = D.cols = V;
-    D.row_ptr.push_back(0);
-    for (int64_t v = 0; v < V; ++v) {
-      for (int64_t j = std::max<int64_t>(0, v - half); j <= std::min<int64_t>(V - 1, v + half); ++j) {
-        D.col.push_back(int32_t(j));
-        D.val.push_back(0.5f / float(2 * half + 1));
-      }
-      D.row_ptr.push_back(int64_t(D.col.size()));
-    }
-    return nn::ChebGraph<float>(std::move(D));
+    std::vector<Csr<float>::Entry> band;
+    for (int64_t v = 0; v < V; ++v)
+      for (int64_t j = std::max<int64_t>(0, v - half); j <= std::min<int64_t>(V - 1, v + half); ++j)
+        band.push_back({v, int32_t(j), 0.5f / float(2 * half + 1)});
+    return nn::ChebGraph<float>(Csr<float>::from_entries(V, V, std::move(band)));
   };
   md += "\nThe same theta-first kernels and buffers (B = 16) with a banded operator instead: row v's non-zeros are "
         "the rows v - h .. v + h, so every neighbour gather hits L1; h = 0 is the diagonal (no gathers, only the "

@@ -13,23 +13,9 @@ namespace mg::nn {
 
 template <typename T>
 Csr<T> csr_transpose(const Csr<T>& A) {
-  Csr<T> t;
-  t.rows = A.cols;
-  t.cols = A.rows;
-  t.row_ptr.assign(size_t(A.cols + 1), 0);
-  for (int32_t c : A.col) ++t.row_ptr[size_t(c) + 1];
-  for (int64_t r = 0; r < A.cols; ++r) t.row_ptr[size_t(r + 1)] += t.row_ptr[size_t(r)];
-  t.col.resize(A.col.size());
-  t.val.resize(A.val.size());
-  std::vector<int64_t> next(t.row_ptr.begin(), t.row_ptr.end() - 1);
-  // Rows of A in ascending order -> columns of each transposed row come out ascending.
-  for (int64_t r = 0; r < A.rows; ++r)
-    for (int64_t k = A.row_ptr[size_t(r)]; k < A.row_ptr[size_t(r + 1)]; ++k) {
-      int64_t dst = next[size_t(A.col[size_t(k)])]++;
-      t.col[size_t(dst)] = int32_t(r);
-      t.val[size_t(dst)] = A.val[size_t(k)];
-    }
-  return t;
+  std::vector<typename Csr<T>::Entry> entries = A.entries();
+  for (auto& e : entries) e = {e.col, int32_t(e.row), e.val};
+  return Csr<T>::from_entries(A.cols, A.rows, std::move(entries), "csr_transpose");
 }
 
 template <typename T>

@@ -1,6 +1,10 @@
 #pragma once
-// Compressed sparse rows: the one sparse type of meshgrad. mesh/ builds graph operators in it
-// (adjacency, scaled Laplacian), layers/ runs the Chebyshev kernels over it.
+// Compressed sparse rows: the operator the Chebyshev kernels (layers/cheb_kernels.hpp) sweep, and
+// the form mesh/graph.hpp gives the graph operators in (adjacency, normalised and scaled Laplacian).
+// Geometry that is solved rather than swept (cotangent Laplacians, deformation transfer) uses
+// Eigen's sparse matrices instead. Every Csr is built by Csr::from_entries, so the invariants that
+// validate() checks (ascending columns, consistent offsets) have one place that makes them.
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -15,7 +19,51 @@ struct Csr {
   std::vector<int32_t> col;      // column of each non-zero, ascending within a row
   std::vector<T> val;            // value of each non-zero
 
+  // One stored value: (row, col) = val.
+  struct Entry {
+    int64_t row;
+    int32_t col;
+    T val;
+  };
+
+  // The rows x cols matrix of `entries`, in any order; entries at the same (row, col) are summed in
+  // the order given (as Eigen's setFromTriplets does), zeros are stored. Throws on an entry out of range.
+  static Csr from_entries(int64_t rows, int64_t cols, std::vector<Entry> entries, const char* what = "csr") {
+    for (const Entry& e : entries)
+      if (e.row < 0 || e.row >= rows || e.col < 0 || e.col >= cols)
+        throw Error(msg(what, ": entry (", e.row, ", ", e.col, ") outside ", rows, " x ", cols));
+    std::stable_sort(entries.begin(), entries.end(),
+                     [](const Entry& a, const Entry& b) { return a.row != b.row ? a.row < b.row : a.col < b.col; });
+    Csr m;
+    m.rows = rows;
+    m.cols = cols;
+    m.row_ptr.assign(size_t(rows) + 1, 0);
+    m.col.reserve(entries.size());
+    m.val.reserve(entries.size());
+    for (size_t k = 0; k < entries.size(); ++k) {
+      const Entry& e = entries[k];
+      if (k > 0 && e.row == entries[k - 1].row && e.col == entries[k - 1].col) {
+        m.val.back() += e.val;
+        continue;
+      }
+      m.col.push_back(e.col);
+      m.val.push_back(e.val);
+      ++m.row_ptr[size_t(e.row) + 1];
+    }
+    for (int64_t r = 0; r < rows; ++r) m.row_ptr[size_t(r) + 1] += m.row_ptr[size_t(r)];
+    return m;
+  }
+
   int64_t nnz() const { return int64_t(col.size()); }
+
+  // The stored entries, row by row (from_entries of them gives back this matrix).
+  std::vector<Entry> entries() const {
+    std::vector<Entry> out;
+    out.reserve(col.size());
+    for (int64_t r = 0; r < rows; ++r)
+      for (int64_t k = row_ptr[size_t(r)]; k < row_ptr[size_t(r) + 1]; ++k) out.push_back({r, col[size_t(k)], val[size_t(k)]});
+    return out;
+  }
 
   template <typename U>
   Csr<U> cast() const {

@@ -27,21 +27,11 @@ inline Csr<double> scaled_laplacian_from_triangles(int64_t V, const std::vector<
   std::vector<double> deg(static_cast<size_t>(V), 0.0);
   for (auto& e : edges) deg[size_t(e.first)] += 1.0;
   // L = I - D^-1/2 A D^-1/2, stored with its diagonal.
-  std::vector<std::vector<std::pair<int32_t, double>>> rows(static_cast<size_t>(V));
-  for (int64_t v = 0; v < V; ++v) rows[size_t(v)].push_back({int32_t(v), 1.0});
+  std::vector<Csr<double>::Entry> entries;
+  for (int64_t v = 0; v < V; ++v) entries.push_back({v, int32_t(v), 1.0});
   for (auto& e : edges)
-    rows[size_t(e.first)].push_back({e.second, -1.0 / std::sqrt(deg[size_t(e.first)] * deg[size_t(e.second)])});
-  Csr<double> L;
-  L.rows = L.cols = V;
-  L.row_ptr.push_back(0);
-  for (auto& r : rows) {
-    std::sort(r.begin(), r.end());
-    for (auto& [c, w] : r) {
-      L.col.push_back(c);
-      L.val.push_back(w);
-    }
-    L.row_ptr.push_back(int64_t(L.col.size()));
-  }
+    entries.push_back({e.first, e.second, -1.0 / std::sqrt(deg[size_t(e.first)] * deg[size_t(e.second)])});
+  Csr<double> L = Csr<double>::from_entries(V, V, std::move(entries));
   // lambda_max by power iteration (L is PSD with eigenvalues in [0, 2]).
   std::vector<double> x(static_cast<size_t>(V)), y(static_cast<size_t>(V));
   for (int64_t v = 0; v < V; ++v) x[size_t(v)] = 1.0 + 0.1 * double(v % 7);

@@ -146,13 +146,29 @@ TEST_CASE("cheb kernels: a non-symmetric operator uses its explicit transpose in
   CHECK(m < 1e-12);
 }
 
+TEST_CASE("csr: from_entries sorts, sums repeated entries in order, keeps zeros, refuses out-of-range") {
+  using E = Csr<double>::Entry;
+  // Unsorted, (1, 0) three times (0.1 + 0.2 + 0.3 in that order), an explicit zero at (0, 2).
+  Csr<double> A = Csr<double>::from_entries(2, 3, {{1, 2, 5.0}, {1, 0, 0.1}, {0, 2, 0.0}, {1, 0, 0.2}, {0, 1, 4.0}, {1, 0, 0.3}});
+  A.validate();
+  CHECK(A.row_ptr == std::vector<int64_t>{0, 2, 4});
+  CHECK(A.col == std::vector<int32_t>{1, 2, 0, 2});
+  CHECK(A.val == std::vector<double>{4.0, 0.0, (0.1 + 0.2) + 0.3, 5.0});
+  CHECK(A.val[2] != 0.1 + (0.2 + 0.3));  // the order of the sum is the input's
+  Csr<double> B = Csr<double>::from_entries(A.rows, A.cols, A.entries());
+  CHECK(B.row_ptr == A.row_ptr);
+  CHECK(B.col == A.col);
+  CHECK(B.val == A.val);
+  Csr<double> empty = Csr<double>::from_entries(3, 3, {});
+  empty.validate();
+  CHECK(empty.row_ptr == std::vector<int64_t>{0, 0, 0, 0});
+  CHECK_THROWS_WITH_AS(Csr<double>::from_entries(2, 3, {E{0, 3, 1.0}}, "op"), doctest::Contains("op: entry (0, 3) outside 2 x 3"),
+                       mg::Error);
+  CHECK_THROWS_WITH_AS(Csr<double>::from_entries(2, 3, {E{2, 0, 1.0}}), doctest::Contains("outside"), mg::Error);
+}
+
 TEST_CASE("cheb kernels: csr_transpose is exact and ChebGraph rejects a non-square operator") {
-  Csr<double> A;
-  A.rows = 2;
-  A.cols = 3;
-  A.row_ptr = {0, 2, 3};
-  A.col = {0, 2, 1};
-  A.val = {1.0, 2.0, 3.0};
+  const Csr<double> A = Csr<double>::from_entries(2, 3, {{0, 0, 1.0}, {0, 2, 2.0}, {1, 1, 3.0}});
   Csr<double> t = nn::csr_transpose(A);
   CHECK(t.rows == 3);
   CHECK(t.cols == 2);
