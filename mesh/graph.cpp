@@ -19,17 +19,13 @@ Csr<double> adjacency(int n, const Faces& F) {
       e.push_back({a, b});
       e.push_back({b, a});
     }
+  // An edge of two faces is listed twice; A is 0/1, so each pair is kept once rather than summed.
   std::sort(e.begin(), e.end());
   e.erase(std::unique(e.begin(), e.end()), e.end());
-  Csr<double> A;
-  A.rows = A.cols = n;
-  A.row_ptr.assign(size_t(n) + 1, 0);
-  for (auto& p : e) ++A.row_ptr[size_t(p.first) + 1];
-  for (int i = 0; i < n; ++i) A.row_ptr[size_t(i) + 1] += A.row_ptr[size_t(i)];
-  A.col.reserve(e.size());
-  for (auto& p : e) A.col.push_back(p.second);
-  A.val.assign(e.size(), 1.0);
-  return A;
+  std::vector<Csr<double>::Entry> entries;
+  entries.reserve(e.size());
+  for (auto& p : e) entries.push_back({p.first, p.second, 1.0});
+  return Csr<double>::from_entries(n, n, std::move(entries), "adjacency");
 }
 
 Csr<double> normalized_laplacian(const Csr<double>& A) {
@@ -40,27 +36,17 @@ Csr<double> normalized_laplacian(const Csr<double>& A) {
     for (int64_t k = A.row_ptr[i]; k < A.row_ptr[i + 1]; ++k) d += A.val[k];
     dinv[size_t(i)] = d > 0 ? 1 / std::sqrt(d) : 0;
   }
-  Csr<double> L;
-  L.rows = L.cols = n;
-  L.row_ptr.assign(size_t(n) + 1, 0);
+  std::vector<Csr<double>::Entry> entries;
+  entries.reserve(size_t(A.nnz() + n));
   for (int64_t i = 0; i < n; ++i) {
-    bool diag_done = false;
-    auto put_diag = [&] {
-      L.col.push_back(int32_t(i));
-      L.val.push_back(dinv[size_t(i)] > 0 ? 1.0 : 0.0);
-      diag_done = true;
-    };
+    entries.push_back({i, int32_t(i), dinv[size_t(i)] > 0 ? 1.0 : 0.0});
     for (int64_t k = A.row_ptr[i]; k < A.row_ptr[i + 1]; ++k) {
       int j = A.col[k];
       if (j == i) continue;  // a self-loop in A would only shift the diagonal; meshes have none
-      if (!diag_done && j > i) put_diag();
-      L.col.push_back(j);
-      L.val.push_back(-dinv[size_t(i)] * A.val[k] * dinv[size_t(j)]);
+      entries.push_back({i, j, -dinv[size_t(i)] * A.val[k] * dinv[size_t(j)]});
     }
-    if (!diag_done) put_diag();
-    L.row_ptr[size_t(i) + 1] = L.nnz();
   }
-  return L;
+  return Csr<double>::from_entries(n, n, std::move(entries), "normalized_laplacian");
 }
 
 namespace {
@@ -195,46 +181,34 @@ std::vector<int> inverse_permutation(const std::vector<int>& perm) {
 Csr<double> permute_symmetric(const Csr<double>& A, const std::vector<int>& perm) {
   auto inv = inverse_permutation(perm);
   if (int64_t(perm.size()) != A.rows) throw Error("permute_symmetric: permutation size differs from the matrix");
-  Csr<double> B;
-  B.rows = A.rows;
-  B.cols = A.cols;
-  B.row_ptr.assign(size_t(A.rows) + 1, 0);
-  std::vector<std::pair<int32_t, double>> row;
-  for (int64_t i = 0; i < A.rows; ++i) {
-    int old = perm[size_t(i)];
-    row.clear();
-    for (int64_t k = A.row_ptr[old]; k < A.row_ptr[old + 1]; ++k) row.push_back({inv[size_t(A.col[k])], A.val[k]});
-    std::sort(row.begin(), row.end());
-    for (auto& p : row) {
-      B.col.push_back(p.first);
-      B.val.push_back(p.second);
-    }
-    B.row_ptr[size_t(i) + 1] = B.nnz();
-  }
-  return B;
+  std::vector<Csr<double>::Entry> entries = A.entries();
+  for (auto& e : entries) e = {inv[size_t(e.row)], inv[size_t(e.col)], e.val};
+  return Csr<double>::from_entries(A.rows, A.cols, std::move(entries), "permute_symmetric");
 }
 
+namespace {
+
+// P with (P X).row(i) = X.row(perm[i]); checks that perm is a permutation of the n rows. Eigen's P
+// moves row i to row indices[i], so its indices are the inverse permutation.
+Eigen::PermutationMatrix<Eigen::Dynamic> row_gather(const std::vector<int>& perm, Eigen::Index n, const char* what) {
+  const std::vector<int> inv = inverse_permutation(perm);  // validates
+  if (Eigen::Index(perm.size()) != n) throw Error(msg(what, ": permutation size differs from the rows"));
+  return Eigen::PermutationMatrix<Eigen::Dynamic>(Eigen::Map<const Eigen::VectorXi>(inv.data(), n));
+}
+
+}  // namespace
+
 Features permute_rows(const Features& X, const std::vector<int>& perm) {
-  inverse_permutation(perm);  // validates
-  if (Eigen::Index(perm.size()) != X.rows()) throw Error("permute_rows: permutation size differs from the rows");
-  Features Y(X.rows(), X.cols());
-  for (size_t i = 0; i < perm.size(); ++i) Y.row(Eigen::Index(i)) = X.row(perm[i]);
-  return Y;
+  return row_gather(perm, X.rows(), "permute_rows") * X;
 }
 
 Mesh permute_vertices(const Mesh& m, const std::vector<int>& perm) {
-  auto inv = inverse_permutation(perm);
-  if (Eigen::Index(perm.size()) != m.V.rows()) throw Error("permute_vertices: permutation size differs from #V");
+  const auto P = row_gather(perm, m.V.rows(), "permute_vertices");
+  const Eigen::VectorXi& inv = P.indices();  // old vertex -> new
   Mesh out;
-  out.V.resize(m.V.rows(), 3);
-  for (size_t i = 0; i < perm.size(); ++i) out.V.row(Eigen::Index(i)) = m.V.row(perm[i]);
-  if (m.C.rows()) {
-    out.C.resize(m.C.rows(), 3);
-    for (size_t i = 0; i < perm.size(); ++i) out.C.row(Eigen::Index(i)) = m.C.row(perm[i]);
-  }
-  out.F = m.F;
-  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) out.F(f, k) = inv[size_t(m.F(f, k))];
+  out.V = P * m.V;
+  if (m.C.rows()) out.C = P * m.C;
+  out.F = m.F.unaryExpr([&inv](int v) { return inv[v]; });
   return out;
 }
 
