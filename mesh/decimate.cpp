@@ -124,14 +124,11 @@ Decimation decimate_to_target(const Vertices& V, const Faces& F, int target_vert
 }
 
 Vertices apply_decimation(const Vertices& V_full, const Decimation& d) {
-  Vertices out(static_cast<long>(d.kept.size()), 3);
-  for (size_t k = 0; k < d.kept.size(); ++k) {
-    const int i = d.kept[k];
-    if (i < 0 || i >= V_full.rows())
-      throw Error(msg("apply_decimation: kept[", k, "] = ", i, " is out of range for a mesh of ", V_full.rows(), " vertices"));
-    out.row(static_cast<long>(k)) = V_full.row(i);
-  }
-  return out;
+  for (size_t k = 0; k < d.kept.size(); ++k)
+    if (d.kept[k] < 0 || d.kept[k] >= V_full.rows())
+      throw Error(msg("apply_decimation: kept[", k, "] = ", d.kept[k], " is out of range for a mesh of ", V_full.rows(),
+                      " vertices"));
+  return V_full(d.kept, Eigen::all);
 }
 
 }  // namespace mg::mesh

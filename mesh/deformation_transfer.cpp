@@ -112,8 +112,7 @@ DeformationTransfer::DeformationTransfer(const Vertices& target_neutral, const F
   pinned_.assign(ncomp, -1);
   for (int v = 0; v < nv_; ++v)
     if (pinned_[component_[v]] < 0) pinned_[component_[v]] = v;
-  pinned_pos_.resize(ncomp, 3);
-  for (int k = 0; k < ncomp; ++k) pinned_pos_.row(k) = target_neutral.row(pinned_[k]);
+  pinned_pos_ = target_neutral(pinned_, Eigen::all);
 
   // Unknowns: the #V vertices minus the pinned ones. S&P also solve for a 4th vertex per target
   // triangle, but it only enters its own triangle's rows and can be eliminated in closed form:
@@ -193,7 +192,7 @@ Vertices DeformationTransfer::transfer(const SourceGradients& source) const {
     out.row(v) = unknown_of_[v] >= 0 ? Eigen::RowVector3d(x.row(unknown_of_[v])) : pinned_pos_.row(component_[v]);
   // Per component: centroid = target centroid + the source's centroid displacement.
   const Vertices shift = target_centroid_ + source.centroid_shift - component_centroids(out, component_, ncomp);
-  for (int v = 0; v < nv_; ++v) out.row(v) += shift.row(component_[v]);
+  out += shift(component_, Eigen::all);
   if (!out.allFinite()) throw Error("deformation transfer: solution is not finite");
   return out;
 }

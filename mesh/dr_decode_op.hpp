@@ -18,27 +18,25 @@ ag::Var<T> dr_decode_positions(std::shared_ptr<const DrDecoder> dec, const ag::V
     throw Error(msg("dr_decode_positions: features of shape ", ag::shape_str(s), ", expected [B, ", V, ", ",
                     kDrDims, "]"));
   const int64_t B = s[0];
+  using Rows9 = Eigen::Matrix<T, Eigen::Dynamic, kDrDims, Eigen::RowMajor>;
+  using Rows3 = Eigen::Matrix<T, Eigen::Dynamic, 3, Eigen::RowMajor>;
   auto row_block = [V](const T* p) {  // one batch element as #V by 9 doubles
-    Features f(V, kDrDims);
-    for (int64_t i = 0; i < V * kDrDims; ++i) f.data()[i] = double(p[i]);
-    return f;
+    return Features(Eigen::Map<const Rows9>(p, V, kDrDims).template cast<double>());
   };
   ag::Tensor<T> out({B, V, 3});
   DecodeOptions plain;
   plain.iterations = 0;
   for (int64_t b = 0; b < B; ++b) {
     const Vertices P = dec->decode(row_block(features.value().data() + b * V * kDrDims), plain);
-    for (int64_t i = 0; i < V * 3; ++i) out.data()[b * V * 3 + i] = T(P.data()[i]);
+    Eigen::Map<Rows3>(out.data() + b * V * 3, V, 3) = P.cast<T>();
   }
   ag::BackwardFn<T> backward = [dec, x = features.value(), V, B, row_block](
                                    const ag::Tensor<T>& g, const std::vector<ag::Tensor<T>*>& grad_in) {
     if (!grad_in[0]) return;
     for (int64_t b = 0; b < B; ++b) {
-      Vertices dP(V, 3);
-      for (int64_t i = 0; i < V * 3; ++i) dP.data()[i] = double(g.data()[b * V * 3 + i]);
+      const Vertices dP = Eigen::Map<const Rows3>(g.data() + b * V * 3, V, 3).template cast<double>();
       const Features d = dec->plain_decode_vjp(row_block(x.data() + b * V * kDrDims), dP);
-      T* dst = grad_in[0]->data() + b * V * kDrDims;
-      for (int64_t i = 0; i < V * kDrDims; ++i) dst[i] += T(d.data()[i]);
+      Eigen::Map<Rows9>(grad_in[0]->data() + b * V * kDrDims, V, kDrDims) += d.cast<T>();
     }
   };
   return ag::record<T>("dr_decode_positions", std::move(out), {features}, std::move(backward));
