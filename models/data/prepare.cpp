@@ -23,16 +23,15 @@ namespace {
 
 constexpr int D = mesh::kDrDims;
 
+// Slot `slot` of a float32 array of meshes, #V by 9 each.
+using StoredDr = Eigen::Matrix<float, Eigen::Dynamic, D, Eigen::RowMajor>;
+
 void store(std::vector<float>& dst, size_t slot, const mesh::Features& g) {
-  const size_t row = size_t(g.rows()) * D;
-  for (size_t x = 0; x < row; ++x) dst[slot * row + x] = float(g.data()[x]);
+  Eigen::Map<StoredDr>(dst.data() + slot * size_t(g.rows()) * D, g.rows(), D) = g.cast<float>();
 }
 
 mesh::Features load(const std::vector<float>& src, size_t slot, int V) {
-  mesh::Features g(V, D);
-  const size_t row = size_t(V) * D;
-  for (size_t x = 0; x < row; ++x) g.data()[x] = double(src[slot * row + x]);
-  return g;
+  return Eigen::Map<const StoredDr>(src.data() + slot * size_t(V) * D, V, D).cast<double>();
 }
 
 // Per-dimension min/max over the listed rows of the listed arrays (the values as stored, float32,
@@ -98,7 +97,7 @@ std::vector<int32_t> read_front_face(const std::string& data_dir, const FaceData
 }  // namespace
 
 std::vector<int> test_split(int n, int k) {
-  if (k < 0) k = std::max(2, n / 10);  // SPEC §2: the last 10 % of identities, at least 2
+  if (k < 0) k = std::max(2, n / 10);  // docs/data.md: the last 10 % of identities, at least 2
   if (k < 1 || n - k < 2)
     throw UsageError(msg("prepare: ", n, " identities cannot give ", k,
                          " test identities and at least 2 training identities (set --test-identities)"));
@@ -107,7 +106,9 @@ std::vector<int> test_split(int n, int k) {
   return test;
 }
 
-PrepareResult prepare(const PrepareOptions& o) {
+namespace {
+
+void check_options(const PrepareOptions& o) {
   if (o.data.empty() || o.out.empty()) throw UsageError("prepare: --data and --out are required");
   if (o.layout != "fwh" && o.layout != "coma") throw UsageError(msg("prepare: --layout must be fwh or coma, got '", printable(o.layout), "'"));
   if (o.augment < 0) throw UsageError(msg("prepare: --augment must be >= 0, got ", o.augment));
@@ -115,77 +116,88 @@ PrepareResult prepare(const PrepareOptions& o) {
   if (o.vertices < 0 || (o.vertices > 0 && o.vertices < 100))
     throw UsageError(msg("prepare: --vertices must be 0 (full) or >= 100, got ", o.vertices));
   if (o.threads < 0) throw UsageError(msg("prepare: --threads must be >= 0, got ", o.threads));
-  Progress progress("prepare", o.quiet);
-  StagingDir out(o.out, "manifest.json");  // nothing appears under PREP unless every step succeeds
+}
 
-  PrepArrays a;
-  DatasetOptions read{o.vertices, o.threads, o.quiet};
-  a.data = o.layout == "fwh" ? read_fwh(o.data, read) : read_coma(o.data, {o.coma_neutral, o.coma_frame_step}, read);
-  FaceDataset& d = a.data;
-  const int N = int(d.identities.size()), M = int(d.items.size()), V = int(d.V[0].rows());
-  const size_t row = size_t(V) * D;
-  a.front_face = read_front_face(o.data, d, a.front_face_listed);
-  a.test_ids = test_split(N, o.test_identities);
+// The steps of docs/data.md, "meshgrad prepare", each filling its arrays of `a`.
+
+// Step 2: the last identities are the test split, the others train.
+void split(PrepArrays& a, int test_identities) {
+  const int N = int(a.data.identities.size());
+  a.test_ids = test_split(N, test_identities);
   for (int i = 0; i < N - int(a.test_ids.size()); ++i) a.train_ids.push_back(i);
-  std::vector<bool> is_train(size_t(N), false);
-  for (int i : a.train_ids) is_train[size_t(i)] = true;
+}
 
-  // SPEC §2: the DR reference is the mean neutral of the training identities.
-  a.reference = mesh::Vertices::Zero(V, 3);
+// Step 3: the DR reference is the mean neutral of the training identities.
+void mean_neutral(PrepArrays& a) {
+  const FaceDataset& d = a.data;
+  a.reference = mesh::Vertices::Zero(d.V[0].rows(), 3);
   for (int i : a.train_ids) a.reference += d.V[size_t(d.identity_mesh[size_t(i)])];
   a.reference /= double(a.train_ids.size());
-  mesh::DrReference ref = mesh::make_dr_reference(a.reference, d.F);
-  mesh::DrDecoder decoder(ref);
+}
 
-  // Ḡ = DR of the mean neutral (paper eq. 5; zero up to rounding, since it is the reference).
+// Steps 4-5: Ḡ = DR of the mean neutral (paper eq. 5; zero up to rounding, since it is the
+// reference), and G of every mesh (so also G_id = G of M(i, 0)).
+void encode_meshes(PrepArrays& a, const mesh::DrReference& ref, int threads, Progress& progress) {
+  const FaceDataset& d = a.data;
+  const size_t row = size_t(ref.n_vertices()) * D;
   a.dr_mean.resize(row);
   store(a.dr_mean, 0, mesh::dr_encode(ref, a.reference));
-
-  // G of every mesh (so also G_id = G of M(i, 0)).
+  const int M = int(d.items.size());
   a.dr.resize(size_t(M) * row);
-  for_each_item(M, o.threads, progress, "encode", [&](int k) { store(a.dr, size_t(k), mesh::dr_encode(ref, d.V[size_t(k)])); });
+  for_each_item(M, threads, progress, "encode", [&](int k) { store(a.dr, size_t(k), mesh::dr_encode(ref, d.V[size_t(k)])); });
+}
 
-  // Expression targets.
+// Step 6, fwh (paper §4.1): M_exp(j) = mean over TRAINING identities of M(·, j); G_exp = DR of it.
+void grid_expression_targets(PrepArrays& a, const mesh::DrReference& ref, int threads, Progress& progress) {
+  const FaceDataset& d = a.data;
+  const int M = int(d.items.size()), V = ref.n_vertices(), E = int(d.expressions.size());
   a.mesh_exp_target.resize(size_t(M));
-  if (d.grid) {
-    // fwh (paper §4.1): M_exp(j) = mean over TRAINING identities of M(·, j); G_exp = DR of it.
-    const int E = int(d.expressions.size());
-    a.dr_exp.resize(size_t(E) * row);
-    a.meshes_exp.resize(size_t(E) * V * 3);
-    a.exp_target_identity.assign(size_t(E), -1);
-    for_each_item(E, o.threads, progress, "expression", [&](int j) {
-      mesh::Vertices m = mesh::Vertices::Zero(V, 3);
-      for (int i : a.train_ids) m += d.V[size_t(i * E + j)];
-      m /= double(a.train_ids.size());
-      std::copy(m.data(), m.data() + size_t(V) * 3, a.meshes_exp.begin() + size_t(j) * V * 3);
-      store(a.dr_exp, size_t(j), mesh::dr_encode(ref, m));
-    });
-    for (int k = 0; k < M; ++k) a.mesh_exp_target[size_t(k)] = d.items[size_t(k)].expression;
-  } else {
-    // coma (paper §4.4): no expression grid. The target of mesh k is its residual DR against its
-    // identity mesh, placed on the mean face: G_exp = Ḡ + (G − G_id); M_exp = decode(G_exp).
-    a.dr_exp.resize(size_t(M) * row);
-    a.meshes_exp.resize(size_t(M) * V * 3);
-    a.exp_target_identity.resize(size_t(M));
-    for_each_item(M, o.threads, progress, "residual", [&](int k) {
-      const size_t id_mesh = size_t(d.identity_mesh[size_t(d.items[size_t(k)].identity)]);
-      for (size_t x = 0; x < row; ++x)
-        a.dr_exp[size_t(k) * row + x] = a.dr_mean[x] + (a.dr[size_t(k) * row + x] - a.dr[id_mesh * row + x]);
-      mesh::Vertices m = decoder.decode(load(a.dr_exp, size_t(k), V));
-      std::copy(m.data(), m.data() + size_t(V) * 3, a.meshes_exp.begin() + size_t(k) * V * 3);
-    });
-    for (int k = 0; k < M; ++k) {
-      a.mesh_exp_target[size_t(k)] = k;
-      a.exp_target_identity[size_t(k)] = d.items[size_t(k)].identity;
-    }
-  }
+  a.dr_exp.resize(size_t(E) * size_t(V) * D);
+  a.meshes_exp.resize(size_t(E) * V * 3);
+  a.exp_target_identity.assign(size_t(E), -1);
+  for_each_item(E, threads, progress, "expression", [&](int j) {
+    mesh::Vertices m = mesh::Vertices::Zero(V, 3);
+    for (int i : a.train_ids) m += d.V[size_t(i * E + j)];
+    m /= double(a.train_ids.size());
+    std::copy(m.data(), m.data() + size_t(V) * 3, a.meshes_exp.begin() + size_t(j) * V * 3);
+    store(a.dr_exp, size_t(j), mesh::dr_encode(ref, m));
+  });
+  for (int k = 0; k < M; ++k) a.mesh_exp_target[size_t(k)] = d.items[size_t(k)].expression;
+}
 
-  // Augmentation (SPEC §5) from the training identities' neutral DR only.
+// Step 6, coma (paper §4.4): no expression grid. The target of mesh k is its residual DR against
+// its identity mesh, placed on the mean face: G_exp = Ḡ + (G − G_id); M_exp = decode(G_exp).
+void residual_expression_targets(PrepArrays& a, const mesh::DrDecoder& decoder, int threads, Progress& progress) {
+  const FaceDataset& d = a.data;
+  const int M = int(d.items.size()), V = decoder.n_vertices();
+  const size_t row = size_t(V) * D;
+  a.mesh_exp_target.resize(size_t(M));
+  a.dr_exp.resize(size_t(M) * row);
+  a.meshes_exp.resize(size_t(M) * V * 3);
+  a.exp_target_identity.resize(size_t(M));
+  for_each_item(M, threads, progress, "residual", [&](int k) {
+    const size_t id_mesh = size_t(d.identity_mesh[size_t(d.items[size_t(k)].identity)]);
+    for (size_t x = 0; x < row; ++x)
+      a.dr_exp[size_t(k) * row + x] = a.dr_mean[x] + (a.dr[size_t(k) * row + x] - a.dr[id_mesh * row + x]);
+    mesh::Vertices m = decoder.decode(load(a.dr_exp, size_t(k), V));
+    std::copy(m.data(), m.data() + size_t(V) * 3, a.meshes_exp.begin() + size_t(k) * V * 3);
+  });
+  for (int k = 0; k < M; ++k) {
+    a.mesh_exp_target[size_t(k)] = k;
+    a.exp_target_identity[size_t(k)] = d.items[size_t(k)].identity;
+  }
+}
+
+// Step 7 (paper §3.4): augmented identities from the training identities' neutral DR only.
+void augment(PrepArrays& a, const PrepareOptions& o, const mesh::DrReference& ref, const mesh::DrDecoder& decoder,
+             Progress& progress) {
+  const FaceDataset& d = a.data;
+  const int V = ref.n_vertices();
   a.aug_m = std::min(o.augment_m, int(a.train_ids.size()));
-  std::vector<mesh::Features> neutral_dr(static_cast<size_t>(N));
+  std::vector<mesh::Features> neutral_dr(d.identities.size());
   for (int i : a.train_ids) neutral_dr[size_t(i)] = load(a.dr, size_t(d.identity_mesh[size_t(i)]), V);
   check_augmentation_memory(o.augment, V, a.aug_m, "prepare: --augment");
-  a.dr_aug.resize(size_t(o.augment) * row);
+  a.dr_aug.resize(size_t(o.augment) * size_t(V) * D);
   a.aug_sources.resize(size_t(o.augment) * a.aug_m);
   a.aug_coefficients.resize(size_t(o.augment) * a.aug_m);
   for_each_item(o.augment, o.threads, progress, "augment", [&](int n) {
@@ -194,14 +206,20 @@ PrepareResult prepare(const PrepareOptions& o) {
     std::copy(draw.sources.begin(), draw.sources.end(), a.aug_sources.begin() + size_t(n) * a.aug_m);
     std::copy(draw.coefficients.begin(), draw.coefficients.end(), a.aug_coefficients.begin() + size_t(n) * a.aug_m);
   });
+}
 
-  // SPEC §3 normalisation statistics from the training split only: G of every training mesh
-  // (G_id is among them), the expression targets built from training identities, Ḡ, and the
-  // augmented identities (interpolations of training identities). Test meshes never enter.
+// Step 8: the normalisation statistics from the training split only: G of every training mesh
+// (G_id is among them), the expression targets built from training identities, Ḡ, and the
+// augmented identities (interpolations of training identities). Test meshes never enter.
+void normalisation_statistics(PrepArrays& a, int augmented) {
+  const FaceDataset& d = a.data;
+  const size_t row = a.dr_mean.size();
+  std::vector<bool> is_train(d.identities.size(), false);
+  for (int i : a.train_ids) is_train[size_t(i)] = true;
   a.norm_min.assign(row, std::numeric_limits<double>::infinity());
   a.norm_max.assign(row, -std::numeric_limits<double>::infinity());
   std::vector<int> train_meshes, train_targets;
-  for (int k = 0; k < M; ++k)
+  for (int k = 0; k < int(d.items.size()); ++k)
     if (is_train[size_t(d.items[size_t(k)].identity)]) train_meshes.push_back(k);
   for (int t = 0; t < int(a.exp_target_identity.size()); ++t) {
     int id = a.exp_target_identity[size_t(t)];
@@ -210,11 +228,34 @@ PrepareResult prepare(const PrepareOptions& o) {
   extend_min_max(a.dr, train_meshes, row, a.norm_min, a.norm_max);
   extend_min_max(a.dr_exp, train_targets, row, a.norm_min, a.norm_max);
   extend_min_max(a.dr_mean, {0}, row, a.norm_min, a.norm_max);
-  extend_min_max(a.dr_aug, iota(o.augment), row, a.norm_min, a.norm_max);
+  extend_min_max(a.dr_aug, iota(augmented), row, a.norm_min, a.norm_max);
   a.stats_from = {"dr[train meshes]", "dr_exp[targets of training identities]", "dr_mean", "dr_aug[all]"};
+}
+
+}  // namespace
+
+PrepareResult prepare(const PrepareOptions& o) {
+  check_options(o);
+  Progress progress("prepare", o.quiet);
+  StagingDir out(o.out, "manifest.json");  // nothing appears under PREP unless every step succeeds
+
+  PrepArrays a;
+  DatasetOptions read{o.vertices, o.threads, o.quiet};
+  a.data = o.layout == "fwh" ? read_fwh(o.data, read) : read_coma(o.data, {o.coma_neutral, o.coma_frame_step}, read);
+  a.front_face = read_front_face(o.data, a.data, a.front_face_listed);
+  split(a, o.test_identities);
+  mean_neutral(a);
+  const mesh::DrReference ref = mesh::make_dr_reference(a.reference, a.data.F);
+  const mesh::DrDecoder decoder(ref);
+  encode_meshes(a, ref, o.threads, progress);
+  if (a.data.grid) grid_expression_targets(a, ref, o.threads, progress);
+  else residual_expression_targets(a, decoder, o.threads, progress);
+  augment(a, o, ref, decoder, progress);
+  normalisation_statistics(a, o.augment);
 
   write_prep(out.path(), a, o);
   out.commit();
+  const int N = int(a.data.identities.size()), M = int(a.data.items.size()), V = ref.n_vertices();
   progress.finish_line(msg(N, " identities (", a.train_ids.size(), " train, ", a.test_ids.size(), " test), ", M,
                            " meshes, ", V, " vertices, ", o.augment, " augmented -> ", o.out));
   return {N, int(a.train_ids.size()), int(a.test_ids.size()), M, V, o.augment, progress.seconds()};
