@@ -4,16 +4,12 @@
 // arrays listed in PREP/manifest.json.
 //
 //   auto prep = mg::data::PreparedData::open("PREP");          // validates the manifest
-//   mg::data::BatchIterator it(prep, mg::data::BatchSource::Train, 16, /*seed*/ 1);
-//   mg::data::Batch b;
-//   for (int epoch = 0; epoch < 50; ++epoch) {
-//     it.start_epoch(epoch);                                   // seeded shuffle of this epoch
-//     while (it.next(b)) { ... b.G, b.G_id, b.G_exp: [b.size, V, 9] normalised float32 ... }
-//   }
+//   const float* g = prep.G(k);                                // raw DR features of mesh k, V × 9
+//   prep.normalisation().normalise(g, out, 1);                 // -> [−0.9, 0.9] per dimension
 //
 // Features (G, G_id, G_exp, Ḡ, augmented G) are stored un-normalised (float32, #V by 9 each, the
-// SPEC §3 order). The iterators hand them out NORMALISED to [−0.9, 0.9] per dimension with the
-// training-split min/max (SPEC §3); denormalise() maps network outputs back.
+// order of docs/dr.md). Training (models/train/train_stage.hpp) normalises them with the
+// training-split min/max (docs/data.md "Loader") and batches and shuffles them.
 #include <algorithm>
 #include <cstdint>
 #include <string>
@@ -24,15 +20,24 @@
 
 namespace mg::data {
 
-// Per-dimension min–max normalisation over the V·9 feature dimensions (SPEC §3):
+// Per-dimension min–max normalisation over the V·d feature dimensions (docs/data.md "Loader"):
 //   x̂ = (x − centre) / half_range · 0.9,  centre = (max + min)/2, half_range = (max − min)/2.
 // A dimension with max − min < 1e-12 (constant over the training data, e.g. on a fixed boundary)
-// gets half_range = 1, so it maps to x − centre instead of dividing by zero.
+// gets half_range = 1, so it maps to x − centre instead of dividing by zero. Every user of the
+// map (training, inference, losses in raw units) goes through these members.
 struct Normalisation {
-  std::vector<double> min, max;  // V·9 each, from the training split only (manifest "statistics")
-  void normalise(const float* x, float* out, int64_t rows) const;    // rows × V·9 values
+  std::vector<double> min, max;  // V·d each, from the training split only (manifest "statistics")
+  double centre(size_t d) const { return 0.5 * (max[d] + min[d]); }
+  double half_range(size_t d) const {
+    const double h = 0.5 * (max[d] - min[d]);
+    return h < 0.5e-12 ? 1.0 : h;
+  }
+  void normalise(const float* x, float* out, int64_t rows) const;    // rows × V·d values
   void denormalise(const float* x, float* out, int64_t rows) const;  // the inverse
-  std::vector<float> scale() const;  // V·9: un-normalised units per normalised unit (half_range/0.9), for losses
+  // V·d each, for a map written as ops (x = x̂ · scale + centre): the un-normalised units per
+  // normalised unit (half_range/0.9, also the weights of losses in raw units) and the centre.
+  std::vector<float> scale() const;
+  std::vector<float> centre() const;
 };
 
 class PreparedData {
@@ -52,7 +57,7 @@ class PreparedData {
   const std::vector<std::string>& identity_names() const { return identity_names_; }
   const std::vector<std::string>& expression_names() const { return expression_names_; }
 
-  // Split (SPEC §2): identity indices, ascending; meshes of those identities, ascending.
+  // Split (docs/data.md, `meshgrad prepare` step 2): identity indices, ascending; meshes of those identities, ascending.
   const std::vector<int>& train_identities() const { return train_ids_; }
   const std::vector<int>& test_identities() const { return test_ids_; }
   const std::vector<int>& train_meshes() const { return train_meshes_; }
@@ -117,42 +122,6 @@ class PreparedData {
   std::vector<double> meshes_, meshes_exp_;  // (meshes, V, 3), (targets, V, 3)
   std::vector<float> dr_, dr_exp_, dr_mean_, dr_aug_;
   Normalisation norm_;
-  friend class BatchIterator;
-};
-
-// What a batch is made of:
-//   Train:     training meshes: G = G(M), G_id = G(M_id), G_exp = G(M_exp)
-//   Test:      test meshes, the same triplet (M_exp is built from training identities only)
-//   Augmented: augmented identities (SPEC §5): G = G_id = the augmented feature, G_exp = Ḡ —
-//              an augmented identity is a neutral face, and a neutral expression on the mean face
-//              is the mean face itself.
-enum class BatchSource { Train, Test, Augmented };
-
-struct Batch {
-  int size = 0;                 // B (the last batch of an epoch may be smaller)
-  std::vector<float> G, G_id, G_exp;  // B × V × 9 each, normalised
-  std::vector<int> index;       // B: mesh index (Train/Test) or augmented index (Augmented)
-};
-
-class BatchIterator {
- public:
-  // batch_size ≥ 1. shuffle: a permutation per epoch drawn from (seed, epoch) only, so epoch e is
-  // the same whether or not training was interrupted before it. Without shuffle: ascending order.
-  BatchIterator(const PreparedData& data, BatchSource source, int batch_size, uint64_t seed, bool shuffle = true);
-
-  void start_epoch(int epoch);
-  bool next(Batch& batch);  // fills batch and returns true, or returns false at the end of the epoch
-  int items() const { return int(items_.size()); }
-  int batches_per_epoch() const { return (items() + batch_size_ - 1) / batch_size_; }
-
- private:
-  const PreparedData& d_;
-  BatchSource source_;
-  int batch_size_;
-  uint64_t seed_;
-  bool shuffle_;
-  std::vector<int> items_, order_;
-  size_t pos_ = 0;
 };
 
 }  // namespace mg::data

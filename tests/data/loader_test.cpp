@@ -1,9 +1,9 @@
-// The training-side reader: manifest validation, normalisation, seeded batch iteration.
+// The training-side reader: manifest validation and normalisation (batching is training's,
+// tests/models/batching_test.cpp).
 #include <doctest/doctest.h>
 
 #include <algorithm>
 #include <nlohmann/json.hpp>
-#include <set>
 
 #include "data_test_util.hpp"
 #include "autograd/base/error.hpp"
@@ -53,49 +53,12 @@ TEST_CASE("loader: normalisation maps the training range to [-0.9, 0.9] and back
   CHECK(hi > 0.89f);
   auto s = n.scale();
   CHECK(s.size() == size_t(V) * 9);
-}
-
-TEST_CASE("loader: batches of (G, G_id, G_exp), one seeded permutation per epoch") {
-  auto prep = make_prep(test::scratch_dir("loader-batches"));
-  auto p = data::PreparedData::open(prep);
-  const size_t row = size_t(p.vertices()) * 9;
-  data::BatchIterator it(p, data::BatchSource::Train, 4, 11), again(p, data::BatchSource::Train, 4, 11);
-  CHECK(it.items() == 12);
-  CHECK(it.batches_per_epoch() == 3);
-  auto epoch_order = [](data::BatchIterator& b, int e) {
-    b.start_epoch(e);
-    data::Batch batch;
-    std::vector<int> order;
-    while (b.next(batch)) order.insert(order.end(), batch.index.begin(), batch.index.end());
-    return order;
-  };
-  auto e0 = epoch_order(it, 0), e1 = epoch_order(it, 1), e0b = epoch_order(again, 0);
-  CHECK(e0 == e0b);
-  CHECK(e0 != e1);
-  auto sorted = e0;
-  std::sort(sorted.begin(), sorted.end());
-  CHECK(sorted == p.train_meshes());
-
-  data::Batch b;
-  it.start_epoch(3);
-  REQUIRE(it.next(b));
-  CHECK(b.size == 4);
-  CHECK(b.G.size() == 4 * row);
-  std::vector<float> want(row);
-  int k = b.index[1];
-  p.normalisation().normalise(p.G_id(k), want.data(), 1);
-  CHECK(std::equal(want.begin(), want.end(), b.G_id.begin() + long(row)));
-  p.normalisation().normalise(p.G_exp(k), want.data(), 1);
-  CHECK(std::equal(want.begin(), want.end(), b.G_exp.begin() + long(row)));
-
-  data::BatchIterator test_it(p, data::BatchSource::Test, 5, 1, false), aug(p, data::BatchSource::Augmented, 2, 1);
-  CHECK(test_it.items() == 6);
-  REQUIRE(test_it.next(b));
-  CHECK(b.index == std::vector<int>{12, 13, 14, 15, 16});
-  REQUIRE(aug.next(b));
-  CHECK(b.G == b.G_id);
-  p.normalisation().normalise(p.G_mean(), want.data(), 1);
-  CHECK(std::equal(want.begin(), want.end(), b.G_exp.begin()));
+  // centre() and scale() are the same map written as x = x̂ · scale + centre.
+  const auto c = n.centre();
+  REQUIRE(c.size() == s.size());
+  n.normalise(p.G(p.train_meshes()[0]), x.data(), 1);
+  n.denormalise(x.data(), back.data(), 1);
+  for (size_t d = 0; d < x.size(); ++d) REQUIRE(std::abs(x[d] * s[d] + c[d] - back[d]) <= 1e-5f * std::abs(back[d]) + 1e-6f);
 }
 
 TEST_CASE("loader: a damaged PREP is refused with the file and the key") {
@@ -123,4 +86,19 @@ TEST_CASE("loader: a damaged PREP is refused with the file and the key") {
   mg::write_npy(prep + "/norm_max.npy", {5, 9}, wrong.data());  // right name, wrong shape and dtype
   CHECK_THROWS_WITH_AS(data::PreparedData::open(prep), doctest::Contains("norm_max.npy"), mg::Error);
   CHECK_THROWS_WITH_AS(data::PreparedData::open(prep + "/nothing"), doctest::Contains("manifest.json"), mg::Error);
+  // Bad data, not a bad command line: an Error (exit 1) that names the file and the key, never a UsageError.
+  j = good;
+  j["counts"]["meshes"] = -4;
+  with(j);
+  try {
+    data::PreparedData::open(prep);
+    FAIL("a negative count was accepted");
+  } catch (const mg::UsageError& e) {
+    FAIL("a bad manifest is a usage error: " << e.what());
+  } catch (const mg::Error& e) {
+    CHECK(std::string(e.what()) == prep + "/manifest.json: counts.meshes: expected a non-negative integer, got -4");
+  }
+  test::write_text(prep + "/manifest.json", "{\"format\": ");
+  const std::string not_json = prep + "/manifest.json: not valid JSON (";
+  CHECK_THROWS_WITH_AS(data::PreparedData::open(prep), doctest::Contains(not_json.c_str()), mg::Error);
 }
