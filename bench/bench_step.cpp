@@ -149,8 +149,10 @@ struct Setup {
   }
 };
 
+// The cases are the stages of the paper's model (models/net/model_config.hpp kStages), and cheb.
 model::Stage stage_of(const std::string& c) {
-  if (c == "id" || c == "exp" || c == "fusion" || c == "e2e") return model::stage_from_name(c);
+  for (model::Stage s : model::stages(model::ModelConfig{}))
+    if (c == model::stage_name(s)) return s;
   throw UsageError(msg("bench_step: unknown case '", c, "' (expected id, exp, fusion, e2e or cheb)"));
 }
 
@@ -302,8 +304,8 @@ void write_check(const Options& o, const Graph& g) {
   auto& store = s.net->store();
   const ag::Tensor<float> initial = ag::Tensor<float>::view(store.values(), {store.arena_size()}).clone();
   json expected;
-  for (const char* name : {"id", "exp", "fusion", "e2e"}) {
-    const model::Stage stage = model::stage_from_name(name);
+  for (const model::Stage stage : model::stages(model::ModelConfig{})) {
+    const char* name = model::stage_name(stage);
     std::copy(initial.data(), initial.data() + initial.numel(), store.values());
     auto adam = make_adam(s, stage);
     store.zero_grad();

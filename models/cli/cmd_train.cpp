@@ -3,6 +3,7 @@
 
 #include "autograd/base/error.hpp"
 #include "models/cli/args.hpp"
+#include "models/train/run_files.hpp"
 #include "models/train/train.hpp"
 
 namespace {
@@ -45,7 +46,9 @@ int run(int argc, char** argv) {
         if (k.find("_units") != std::string::npos) std::printf("  %s %.4g", k.c_str(), v);
       std::printf("\n");
     }
-  if (!o.quiet) std::printf("run: %s (model %s/final.safetensors)\n", o.out.c_str(), o.out.c_str());
+  if (!o.quiet)
+    std::printf("run: %s (model %s)\n", o.out.c_str(),
+                mg::model::run_files::in_run(o.out, mg::model::run_files::kFinal).c_str());
   return 0;
 }
 

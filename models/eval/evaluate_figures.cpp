@@ -10,6 +10,7 @@
 #include "models/eval/evaluate.hpp"
 #include "models/eval/evaluate_figure_meshes.hpp"
 #include "mesh/render/plot.hpp"
+#include "models/train/run_log.hpp"
 
 namespace fs = std::filesystem;
 
@@ -45,20 +46,12 @@ void loss_curves(nlohmann::json& files, const std::string& run, size_t index, co
                  const std::string& out_dir) {
   std::vector<mesh::Image> tiles;
   std::vector<std::string> captions;
-  for (const auto& entry : {"id", "exp", "fusion", "e2e", "ae"}) {
-    std::ifstream in(run + "/" + entry + "/log.jsonl");
-    if (!in) continue;
-    plot::Series tr{"train L_total", {}, {31, 119, 180}}, va{"val objective", {}, {255, 127, 14}};
-    std::string line;
-    while (std::getline(in, line)) {
-      auto j = nlohmann::json::parse(line, nullptr, false);
-      if (j.is_discarded()) continue;
-      tr.y.push_back(j.value("train", nlohmann::json::object()).value("L_total", 0.0));
-      va.y.push_back(j.value("val", nlohmann::json::object()).value("objective", 0.0));
-    }
-    if (tr.y.empty()) continue;
+  for (const model::StageCurves& stage : model::training_curves(run)) {
+    if (stage.train_L_total.empty()) continue;
+    const plot::Series tr{"train L_total", stage.train_L_total, {31, 119, 180}},
+        va{"val objective", stage.val_objective, {255, 127, 14}};
     plot::PlotOptions po;
-    po.title = std::string("stage ") + entry;
+    po.title = "stage " + stage.stage;
     tiles.push_back(plot::line_plot({tr, va}, po));
     captions.push_back("");
   }

@@ -1,18 +1,19 @@
 // The eval command's driver: methods, metrics.json (both protocols, baselines, linearity), report.
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <map>
-#include <sstream>
 
 #include "autograd/base/atomic_file.hpp"
 #include "autograd/base/error.hpp"
+#include "autograd/base/json_file.hpp"
 #include "autograd/base/progress.hpp"
 #include "mesh/metrics.hpp"
 #include "mesh/spatial_edge_difference.hpp"
 #include "models/eval/evaluate.hpp"
 #include "models/eval/evaluate_figure_meshes.hpp"
 #include "models/net/model_config.hpp"
+#include "models/train/run_files.hpp"
+#include "models/train/run_log.hpp"
 
 namespace fs = std::filesystem;
 
@@ -44,28 +45,9 @@ namespace {
 // Loss curves of a run: per stage, the train L_total and validation objective per epoch.
 nlohmann::json training_curves(const std::string& run) {
   nlohmann::json out = nlohmann::json::object();
-  const model::Config c = model::load_config(run + "/config.json");
-  for (const auto& stage : model::stage_names(c.model)) {
-    std::ifstream in(run + "/" + stage + "/log.jsonl");
-    if (!in) continue;
-    std::vector<double> tr, va;
-    std::string line;
-    while (std::getline(in, line)) {
-      auto j = nlohmann::json::parse(line, nullptr, false);
-      if (j.is_discarded()) throw Error(msg(run, "/", stage, "/log.jsonl: a line is not JSON"));
-      tr.push_back(j.value("train", nlohmann::json::object()).value("L_total", 0.0));
-      va.push_back(j.value("val", nlohmann::json::object()).value("objective", 0.0));
-    }
-    out[stage] = {{"train_L_total", tr}, {"val_objective", va}};
-  }
+  for (const model::StageCurves& s : model::training_curves(run))
+    out[s.stage] = {{"train_L_total", s.train_L_total}, {"val_objective", s.val_objective}};
   return out;
-}
-
-nlohmann::json read_back(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return nlohmann::json::parse(ss.str());
 }
 
 }  // namespace
@@ -79,7 +61,7 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   for (auto& r : opt.runs) labels.push_back(run_label(r));  // validates every run before any work
   const std::string prep_dir = opt.prep.empty() ? recorded_prep(opt.runs[0]) : opt.prep;
   const std::string out = opt.out.empty() ? opt.runs[0] + "/eval" : opt.out;
-  const model::Config c0 = model::load_config(opt.runs[0] + "/config.json");
+  const model::Config c0 = model::load_config(model::run_files::in_run(opt.runs[0], model::run_files::kConfig));
   const data::PreparedData opened = data::PreparedData::open(prep_dir);
   // The identities the network's gradient steps saw (training minus validation): the baselines'
   // fitting set, and with on_training also the evaluated set, so every method is measured on its
@@ -140,7 +122,7 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   metrics["figures"] = write_figures(figures, methods, opt.runs, out);
   write_file_atomic(out + "/metrics.json", metrics.dump(2) + "\n");
   // The report is rendered from the file just written, never from the in-memory numbers.
-  const std::string report = render_report(read_back(out + "/metrics.json"));
+  const std::string report = render_report(read_json_file(out + "/metrics.json", "the metrics.json just written"));
   write_file_atomic(out + "/report.md", report);
   if (opt.html)
     write_file_atomic(out + "/report.html", render_html_report(figures, report, *opt.html));

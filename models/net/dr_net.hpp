@@ -19,17 +19,6 @@
 
 namespace mg::model {
 
-enum class Stage { Id, Exp, Fusion, E2E, AE };
-
-inline Stage stage_from_name(const std::string& s) {
-  if (s == "id") return Stage::Id;
-  if (s == "exp") return Stage::Exp;
-  if (s == "fusion") return Stage::Fusion;
-  if (s == "e2e") return Stage::E2E;
-  if (s == "ae") return Stage::AE;
-  throw UsageError(msg("unknown stage '", s, "' (expected id, exp, fusion, e2e or ae)"));
-}
-
 // One batch, normalised features. eps_* [B, latent] are the VAE noise; empty -> z = mu.
 template <typename T>
 struct Batch {
@@ -233,14 +222,11 @@ class DrNet {
     return p;
   }
 
-  // Parameter-name prefix trained by a stage (Adam::set_trainable); "" = everything.
+  // Parameter-name prefix trained by a stage (Adam::set_trainable); "" = everything. The id, exp
+  // and fusion stages each train the module of their own name.
   static std::string trainable_prefix(Stage s) {
-    switch (s) {
-      case Stage::Id: return "id.";
-      case Stage::Exp: return "exp.";
-      case Stage::Fusion: return "fusion.";
-      default: return "";
-    }
+    const bool one_module = s == Stage::Id || s == Stage::Exp || s == Stage::Fusion;
+    return one_module ? std::string(stage_name(s)) + "." : "";
   }
 
  private:

@@ -3,21 +3,35 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <fstream>
-#include <sstream>
 
 #include "autograd/base/error.hpp"
 #include "autograd/base/json_fields.hpp"
+#include "autograd/base/json_file.hpp"
 
 namespace mg::model {
 
 const char* to_string(FeatureKind k) { return k == FeatureKind::DR ? "dr" : "euclidean"; }
 const char* to_string(Variant v) { return v == Variant::Disentangled ? "disentangled" : "meshae"; }
 
+Stage stage_from_name(const std::string& name) {
+  std::string known;
+  for (const StageName& n : kStages) {
+    if (name == n.name) return n.stage;
+    known += msg(known.empty() ? "" : ", ", n.name);
+  }
+  throw UsageError(msg("unknown stage '", printable(name), "' (expected one of ", known, ")"));
+}
+
+std::vector<Stage> stages(const ModelConfig& m) {
+  if (m.variant == Variant::MeshAE) return {Stage::AE};
+  if (m.fusion) return {Stage::Id, Stage::Exp, Stage::Fusion, Stage::E2E};
+  return {Stage::Id, Stage::Exp, Stage::E2E};
+}
+
 std::vector<std::string> stage_names(const ModelConfig& m) {
-  if (m.variant == Variant::MeshAE) return {"ae"};
-  if (m.fusion) return {"id", "exp", "fusion", "e2e"};
-  return {"id", "exp", "e2e"};
+  std::vector<std::string> out;
+  for (Stage s : stages(m)) out.push_back(stage_name(s));
+  return out;
 }
 
 namespace {
@@ -110,7 +124,7 @@ TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
   t.skip_nonfinite = nf == "skip";
   // Default (and true): the identity stage, as in the paper (§3.4); MeshAE has none by default.
   const std::vector<std::string> id_stage =
-      m.variant == Variant::Disentangled ? std::vector<std::string>{"id"} : std::vector<std::string>{};
+      m.variant == Variant::Disentangled ? std::vector<std::string>{stage_name(Stage::Id)} : std::vector<std::string>{};
   if (f.is_boolean("augmented")) {
     t.augmented = f.get("augmented", true) ? id_stage : std::vector<std::string>{};
   } else {
@@ -134,9 +148,9 @@ TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
     a.finish();
   }
   auto st = f.section("stages");
-  std::vector<std::string> modules{"ae"};
-  if (m.variant == Variant::Disentangled) modules = m.fusion ? std::vector<std::string>{"id", "exp", "fusion"}
-                                                             : std::vector<std::string>{"id", "exp"};
+  std::vector<std::string> modules;  // every stage but e2e trains a module of its own name
+  for (Stage s : stages(m))
+    if (s != Stage::E2E) modules.push_back(stage_name(s));
   for (auto& n : names) t.stages[n] = parse_stage(st.section(n), defaults, modules);
   // A stage of another variant is a mistake worth naming (e.g. "fusion" with fusion off).
   st.finish();
@@ -157,17 +171,7 @@ Config parse_config(const nlohmann::json& j, const std::string& file) {
 }
 
 Config load_config(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw UsageError(msg(path, ": cannot open the config file"));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::exception& e) {
-    throw UsageError(msg(path, ": not valid JSON (", printable(e.what(), 400), ")"));
-  }
-  return parse_config(j, path);
+  return parse_config(read_json_file(path, "a model configuration (configs/*.json, docs/model.md)", Blame::Usage), path);
 }
 
 nlohmann::json to_json(const Config& c) {

@@ -40,6 +40,24 @@ enum class FeatureKind { DR, Euclidean };
 // What fitting codes to a mesh minimises (TrainedModel::fit, eval --fit-loss).
 enum class FitLoss { Features, Vertices };
 
+// The training stages (paper §3.3, docs/model.md): the identity branch, the expression branch,
+// the fusion net, end to end; the meshae variant's one autoencoder stage. kStages is the one list
+// of their names: configs, run folders (RUN/<name>/), logs and --stage use these.
+enum class Stage { Id, Exp, Fusion, E2E, AE };
+struct StageName {
+  Stage stage;
+  const char* name;
+};
+inline constexpr StageName kStages[] = {
+    {Stage::Id, "id"}, {Stage::Exp, "exp"}, {Stage::Fusion, "fusion"}, {Stage::E2E, "e2e"}, {Stage::AE, "ae"}};
+
+constexpr const char* stage_name(Stage s) {
+  for (const StageName& n : kStages)
+    if (n.stage == s) return n.name;
+  return "?";
+}
+Stage stage_from_name(const std::string& name);  // UsageError listing kStages for an unknown name
+
 struct ModelConfig {
   Variant variant = Variant::Disentangled;
   FeatureKind features = FeatureKind::DR;
@@ -76,7 +94,7 @@ struct TrainConfig {
   // The stages that also train on the augmented identities ("augmented": a list of stage names;
   // true = ["id"], false = []; the meshae variant's default is []). The authors' code uses them in the identity, fusion and end-to-end
   // stages (docs/model.md "Augmented identities").
-  std::vector<std::string> augmented{"id"};
+  std::vector<std::string> augmented{stage_name(Stage::Id)};
   // Each augmented identity is shown with a random training expression added in DR space (its
   // DR + M_exp − Ḡ of a random training mesh's expression target), its neutral as the target, as
   // the authors train the identity branch; false: shown as a neutral face (input = target).
@@ -93,8 +111,9 @@ struct Config {
   TrainConfig train;
 };
 
-// The stage names of a variant, in training order: disentangled: id, exp, fusion (when on), e2e;
+// The stages of a variant, in training order: disentangled: id, exp, fusion (when on), e2e;
 // meshae: ae.
+std::vector<Stage> stages(const ModelConfig& m);
 std::vector<std::string> stage_names(const ModelConfig& m);
 
 Config parse_config(const nlohmann::json& j, const std::string& file);

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "autograd/base/error.hpp"
+#include "models/train/run_files.hpp"
 
 namespace mg::model {
 
@@ -30,14 +31,11 @@ std::string holder_pid(int fd) {
 // NAME.tmp-<pid>, mg::AtomicFile's temporary for NAME, where NAME is a file train writes (eval's
 // files in RUN/eval are not train's to clean up: an eval may be writing them right now).
 bool is_train_temporary(const std::string& name) {
-  static const char* const kTrainFiles[] = {"last.safetensors", "best.safetensors", "final.safetensors",
-                                            "log.jsonl",        "config.json",      "run.json",
-                                            "reference.obj",    "norm_min.npy",     "norm_max.npy"};
   const size_t at = name.rfind(".tmp-");
   if (at == std::string::npos || at + 5 == name.size()) return false;
   for (size_t i = at + 5; i < name.size(); ++i)
     if (name[i] < '0' || name[i] > '9') return false;
-  for (const char* f : kTrainFiles)
+  for (const char* f : run_files::kWritten)
     if (name.compare(0, at, f) == 0) return true;
   return false;
 }
@@ -48,7 +46,7 @@ RunLock::RunLock(const std::string& run) {
   std::error_code ec;
   std::filesystem::create_directories(run, ec);
   if (ec) throw Error(msg(run, ": cannot create the run folder (", ec.message(), ")"));
-  const std::string path = run + "/.lock";
+  const std::string path = run_files::in_run(run, run_files::kLock);
   fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   // On a read-only file system an existing lock file still locks (flock needs no write access);
   // the run's first write then fails by its own name.

@@ -1,13 +1,6 @@
 #pragma once
-// Staged training (SPEC §5, paper §3.4) of a DrNet<float> on a prepared dataset, into a run
-// directory:
-//   RUN/config.json             the resolved configuration (model_config.hpp to_json)
-//   RUN/reference.obj           the reference mesh (mean training neutral) and the faces
-//   RUN/norm_min.npy, norm_max.npy   the per-feature min/max of the model's features (f8, V·d)
-//   RUN/<stage>/last.safetensors     after every epoch (atomic), with the Adam state: --resume
-//   RUN/<stage>/best.safetensors     the lowest validation loss so far (no optimiser state)
-//   RUN/<stage>/log.jsonl            one line per epoch: every loss term, lr, seconds, steps
-//   RUN/final.safetensors            the last stage's best: what transfer/encode/decode load
+// Staged training (paper §3.3, docs/model.md "Stages") of a DrNet<float> on a prepared dataset,
+// into a run folder (its files: run_files.hpp).
 // Stages: id (L_id + α L_id_kld on the training triplets and the augmented identities), exp
 // (L_exp + α L_exp_kld), fusion (L_rec on the frozen branches' outputs decoded from μ), e2e
 // (L_total, eq. 6); meshae: ae. Each stage starts from the previous stage's best.

@@ -27,6 +27,13 @@ std::vector<Sample> with_augmented_expressions(std::vector<Sample> samples, ag::
   return samples;
 }
 
+std::vector<size_t> epoch_order(size_t n, ag::Rng& rng) {
+  std::vector<size_t> v(n);
+  for (size_t i = 0; i < n; ++i) v[i] = i;
+  for (size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[size_t(rng.uniform() * double(i)) % i]);
+  return v;
+}
+
 void pack_batch(const FeatureSource& src, const std::vector<Sample>& samples, const std::vector<size_t>& order,
                 size_t first, size_t n, Batch<float>& b) {
   const int64_t V = src.vertices(), d = src.dim(), row = src.row();

@@ -36,7 +36,12 @@ StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int
 // from rng, one per augmented sample in list order.
 std::vector<Sample> with_augmented_expressions(std::vector<Sample> samples, ag::Rng& rng);
 
-// Fills b.G, b.G_id, b.G_exp [n, V, d] with samples[order[first .. first+n)].
+// The order an epoch steps over n samples: 0 .. n-1 shuffled (Fisher–Yates) with draws from rng
+// only, so epoch e's order depends on its own generator and not on the epochs before it.
+std::vector<size_t> epoch_order(size_t n, ag::Rng& rng);
+
+// Fills b.G, b.G_id, b.G_exp [n, V, d] with samples[order[first .. first+n)]: the one batching path
+// of training and validation, and the one place the augmented-identity rule is written (Sample).
 void pack_batch(const FeatureSource& src, const std::vector<Sample>& samples, const std::vector<size_t>& order,
                 size_t first, size_t n, Batch<float>& b);
 

@@ -1,5 +1,5 @@
-// A damaged RUN/<stage>/log.jsonl met by train --resume: refused with exit 1, naming the log, and
-// the damaged line quoted as text (control and non-UTF-8 bytes escaped), whatever it holds.
+// A damaged RUN/<stage>/log.jsonl met by train --resume: refused with exit 1, naming the log and
+// the line, and the damaged line quoted as text (control and non-UTF-8 bytes escaped), whatever it holds.
 #include <doctest/doctest.h>
 
 #include <fstream>
@@ -19,7 +19,8 @@ TEST_CASE("run log: a damaged log.jsonl on --resume is refused by name and quote
     std::ofstream(run + "/id/log.jsonl", std::ios::binary) << line << "\n";
     Run r = cli(train_args(tiny_prep(), smoke_config(2), run, true));
     CHECK(r.code == 1);
-    CHECK_MESSAGE(r.err.find(run + "/id/log.jsonl: a line is not a log record: ") != std::string::npos, r.err);
+    CHECK_MESSAGE(r.err.find(run + "/id/log.jsonl: line 1 is not a log record (expected a JSON object") != std::string::npos,
+                  r.err);
     CHECK_MESSAGE(mg::test::is_message_text(r.err), r.err);
   }
 }

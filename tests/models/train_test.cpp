@@ -13,6 +13,7 @@
 #include "models/eval/evaluate.hpp"
 #include "models/train/train.hpp"
 #include "models/infer/trained_model.hpp"
+#include "models/train/run_log.hpp"
 #include "tests/models/train_fixture.hpp"
 
 using namespace mg;
@@ -21,12 +22,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<nlohmann::json> read_log(const std::string& path) {
+// The log's records as the one reader sees them (models/train/run_log.hpp).
+std::vector<nlohmann::json> log_json(const std::string& path) {
   std::vector<nlohmann::json> out;
-  std::ifstream in(path);
-  std::string line;
-  while (std::getline(in, line))
-    if (!line.empty()) out.push_back(nlohmann::json::parse(line));
+  for (const LogRecord& r : read_log(path)) out.push_back(r.json);
   return out;
 }
 
@@ -68,7 +67,7 @@ TEST_CASE("models: all four stages train and every loss term falls and the run d
   for (auto& [stage, terms] : falls) {
     CHECK(fs::exists(run + "/" + stage + "/last.safetensors"));
     CHECK(fs::exists(run + "/" + stage + "/best.safetensors"));
-    auto log = read_log(run + "/" + stage + "/log.jsonl");
+    auto log = log_json(run + "/" + stage + "/log.jsonl");
     REQUIRE(log.size() == 15);
     for (int e = 0; e < 15; ++e) CHECK(log[size_t(e)]["epoch"] == e);
     for (auto& t : terms) {
@@ -81,9 +80,9 @@ TEST_CASE("models: all four stages train and every loss term falls and the run d
     CHECK(log.back()["step_seconds"].get<double>() > 0);
   }
   // e2e logs every term of eq. (6) separately.
-  auto e2e = read_log(run + "/e2e/log.jsonl").back()["train"];
+  auto e2e = log_json(run + "/e2e/log.jsonl").back()["train"];
   for (const char* t : {"L_id", "L_id_kld", "L_exp", "L_exp_kld", "L_rec", "L_dis", "L_total"}) CHECK_MESSAGE(e2e.contains(t), t);
-  auto val = read_log(run + "/e2e/log.jsonl").back()["val"];
+  auto val = log_json(run + "/e2e/log.jsonl").back()["val"];
   CHECK(val.contains("L_rec_units"));
 }
 
@@ -149,7 +148,7 @@ TEST_CASE("models: a stage interrupted after epoch k and resumed is bit-identica
   CHECK(std::memcmp(na.store().values(), nb.store().values(), size_t(n) * sizeof(float)) == 0);
   CHECK(std::memcmp(adam_a.v().data(), adam_b.v().data(), size_t(n) * sizeof(float)) == 0);
   CHECK(adam_a.steps() == adam_b.steps());
-  auto la = read_log(root + "/resume_a/exp/log.jsonl"), lb = read_log(root + "/resume_b/exp/log.jsonl");
+  auto la = log_json(root + "/resume_a/exp/log.jsonl"), lb = log_json(root + "/resume_b/exp/log.jsonl");
   REQUIRE(la.size() == 4);
   REQUIRE(lb.size() == 4);
   for (size_t e = 0; e < 4; ++e) CHECK(la[e]["train"] == lb[e]["train"]);
