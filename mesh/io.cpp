@@ -4,16 +4,15 @@
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
 #include <algorithm>
 #include <cctype>
-#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <sstream>
 #include <vector>
 
 #include "autograd/base/atomic_file.hpp"
 #include "autograd/base/error.hpp"
+#include "autograd/base/read_file.hpp"
 #include "mesh/ply_header.hpp"
 #include "mesh/validate.hpp"
 
@@ -35,14 +34,6 @@ std::string extension(const std::string& path) {
   std::string e = path.substr(dot + 1);
   for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
   return e;
-}
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(msg(path, ": cannot open (", std::strerror(errno), ")"));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 // The file as our scan saw it: positions in double, polygons with the line each came from.
@@ -215,7 +206,7 @@ std::vector<std::vector<int>> om_polys(const OmMesh& om) {
 }
 
 Mesh read_text_mesh(const std::string& path, const std::string& ext, const ReadOptions& opt) {
-  std::string text = read_text(path);
+  std::string text = read_file(path);
   Scan s = ext == "obj" ? scan_obj(path, text) : scan_off(path, text);
   Mesh m;
   m.V = Eigen::Map<const Vertices>(s.xyz.data(), Eigen::Index(s.xyz.size() / 3), 3);

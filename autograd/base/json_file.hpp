@@ -12,18 +12,13 @@
 
 namespace mg {
 
-// Parses one JSON text; `where` names its source in the message (a file, or "FILE: line N").
-inline nlohmann::json parse_json(const std::string& text, const std::string& where, const std::string& what,
-                                 Blame blame = Blame::Data) {
+inline nlohmann::json read_json_file(const std::string& path, const std::string& what, Blame blame = Blame::Data) {
+  const std::string text = read_file(path, blame, what);
   try {
     return nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
-    fail(blame, msg(where, ": not valid JSON (", printable(e.what(), 400), "); expected ", what));
+    fail(blame, msg(path, ": not valid JSON (", printable(e.what(), 400), "); expected ", what));
   }
-}
-
-inline nlohmann::json read_json_file(const std::string& path, const std::string& what, Blame blame = Blame::Data) {
-  return parse_json(read_file(path, blame), path, what, blame);
 }
 
 }  // namespace mg

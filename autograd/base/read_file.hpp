@@ -20,15 +20,17 @@ enum class Blame { Usage, Data };
   throw Error(message);
 }
 
-// The file's bytes. A missing, unreadable or directory path is refused by name.
-inline std::string read_file(const std::string& path, Blame blame = Blame::Data) {
+// The file's bytes. A missing, unreadable or directory path is refused by name; `what`, when
+// given, says what the file should have been ("; expected a model configuration").
+inline std::string read_file(const std::string& path, Blame blame = Blame::Data, const std::string& what = "") {
+  const std::string expected = what.empty() ? "" : "; expected " + what;
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) fail(blame, msg(path, ": cannot open (is a directory)"));
+  if (std::filesystem::is_directory(path, ec)) fail(blame, msg(path, ": cannot open (is a directory)", expected));
   std::ifstream in(path, std::ios::binary);
-  if (!in) fail(blame, msg(path, ": cannot open (", std::strerror(errno), ")"));
+  if (!in) fail(blame, msg(path, ": cannot open (", std::strerror(errno), ")", expected));
   std::stringstream ss;
   ss << in.rdbuf();
-  if (in.bad()) fail(blame, msg(path, ": cannot read (", std::strerror(errno), ")"));
+  if (in.bad()) fail(blame, msg(path, ": cannot read (", std::strerror(errno), ")", expected));
   return ss.str();
 }
 
