@@ -1,15 +1,17 @@
-// The methods of Table 1 on the test meshes: trained runs and the two baselines (SPEC §7).
+// The methods of Table 1 on the test meshes: trained runs and the two baselines (docs/baselines.md, docs/evaluation.md).
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
+#include <functional>
 #include <memory>
-#include <sstream>
+#include <utility>
 
 #include "autograd/base/error.hpp"
+#include "autograd/base/json_file.hpp"
 #include "models/baselines/bilinear_model.hpp"
 #include "models/eval/evaluate.hpp"
 #include "models/infer/latent_ops.hpp"
 #include "models/baselines/linear_model.hpp"
+#include "models/train/run_files.hpp"
 #include "models/train/train.hpp"
 #include "models/infer/trained_model.hpp"
 
@@ -25,22 +27,11 @@ mesh::Vertices centred(const mesh::Vertices& V) {
 
 namespace {
 
-nlohmann::json read_json(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(msg(path, ": cannot be read"));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  try {
-    return nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(msg(path, ": not valid JSON (", printable(e.what(), 400), ")"));
-  }
-}
-
 void require_run(const std::string& run) {
   if (!fs::is_directory(run)) throw Error(msg("--run ", run, ": no such directory"));
-  if (!fs::exists(run + "/config.json"))
-    throw Error(msg("--run ", run, ": not a run directory (no config.json; run meshgrad train first)"));
+  if (!fs::exists(model::run_files::in_run(run, model::run_files::kConfig)))
+    throw Error(msg("--run ", run, ": not a run directory (no ", model::run_files::kConfig,
+                    "; run meshgrad train first)"));
 }
 
 Eigen::VectorXd flat(const mesh::Vertices& V) { return Eigen::Map<const Eigen::VectorXd>(V.data(), V.size()); }
@@ -72,9 +63,9 @@ std::vector<int> baseline_identities(const data::PreparedData& prep, double vali
 
 std::string recorded_prep(const std::string& run) {
   require_run(run);
-  const std::string path = run + "/run.json";
+  const std::string path = model::run_files::in_run(run, model::run_files::kRecord);
   if (fs::exists(path)) {
-    auto j = read_json(path);
+    auto j = read_json_file(path, "the run's record of its prepared data, as meshgrad train writes it");
     if (j.contains("prep") && j["prep"].is_string()) return j["prep"].get<std::string>();
   }
   throw UsageError(msg("eval: ", run, " does not record the prepared data it was trained on (no \"prep\" in ", path,
@@ -83,7 +74,7 @@ std::string recorded_prep(const std::string& run) {
 
 std::string run_label(const std::string& run) {
   require_run(run);
-  const model::Config c = model::load_config(run + "/config.json");
+  const model::Config c = model::load_config(model::run_files::in_run(run, model::run_files::kConfig));
   if (c.model.variant == model::Variant::MeshAE) return "MeshAE";
   const bool dr = c.model.features == model::FeatureKind::DR;
   if (dr && c.model.fusion) return "Ours";
@@ -123,34 +114,78 @@ MethodOutputs network_outputs(const std::string& run, const data::PreparedData& 
   return m;
 }
 
-static std::string rank_label(const std::string& name, int rank_id, int rank_exp) {
+namespace {
+
+// A linear face model as eval uses it: the identity and expression weights fitted to a mesh, and
+// the meshes of given weights (3V vectors). The bilinear and the linear composite model are the
+// two instances; baseline_outputs is the one adapter of both to MethodOutputs.
+struct BaselineFace {
+  using Weights = std::pair<Eigen::VectorXd, Eigen::VectorXd>;  // identity, expression
+  std::function<Weights(const Eigen::VectorXd&)> fit;
+  std::function<Eigen::VectorXd(const Eigen::VectorXd&, const Eigen::VectorXd&)> compose;
+  std::function<Eigen::VectorXd(const Eigen::VectorXd&)> identity, expression;
+};
+
+MethodOutputs baseline_outputs(const data::PreparedData& prep, const BaselineFace& face) {
+  MethodOutputs m;
+  for (int k : prep.test_meshes()) {
+    const auto [id, exp] = face.fit(flat(prep.mesh(k)));
+    m.full.push_back(centred(unflat(face.compose(id, exp))));
+    m.identity.push_back(centred(unflat(face.identity(id))));
+    m.expression.push_back(centred(unflat(face.expression(exp))));
+  }
+  // Paper §5.1: the source's expression weights with the target's identity weights.
+  m.transfer = [face](const mesh::Vertices& s, const mesh::Vertices& t) {
+    const auto source = face.fit(flat(s)), target = face.fit(flat(t));
+    return centred(unflat(face.compose(target.first, source.second)));
+  };
+  return m;
+}
+
+// The face of a fitted baseline model from its functions (baselines/*.hpp name them alike).
+template <typename Model, typename Fit>
+BaselineFace face_of(std::shared_ptr<const Model> model, Fit (*fit)(const Model&, const Eigen::VectorXd&),
+                     Eigen::VectorXd Fit::*id, Eigen::VectorXd Fit::*exp,
+                     Eigen::VectorXd (*compose)(const Model&, const Eigen::VectorXd&, const Eigen::VectorXd&),
+                     Eigen::VectorXd (*identity)(const Model&, const Eigen::VectorXd&),
+                     Eigen::VectorXd (*expression)(const Model&, const Eigen::VectorXd&)) {
+  return {[=](const Eigen::VectorXd& x) {
+            Fit f = fit(*model, x);
+            return BaselineFace::Weights{std::move(f.*id), std::move(f.*exp)};
+          },
+          [=](const Eigen::VectorXd& i, const Eigen::VectorXd& e) { return compose(*model, i, e); },
+          [=](const Eigen::VectorXd& i) { return identity(*model, i); },
+          [=](const Eigen::VectorXd& e) { return expression(*model, e); }};
+}
+
+nlohmann::json ranks(int rank_id, int rank_exp, int requested_id, int requested_exp, size_t identities,
+                     int expressions) {
+  return {{"rank_id", rank_id},           {"rank_exp", rank_exp},       {"requested_rank_id", requested_id},
+          {"requested_rank_exp", requested_exp}, {"identities", identities}, {"expressions", expressions}};
+}
+
+std::string rank_label(const std::string& name, int rank_id, int rank_exp) {
   return name + " (" + std::to_string(rank_id) + " x " + std::to_string(rank_exp) + ")";
 }
+
+}  // namespace
 
 MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector<int>& ids, int rank_id, int rank_exp) {
   baselines::BilinearOptions o;
   o.rank_id = rank_id;
   o.rank_exp = rank_exp;
-  auto b = std::make_shared<baselines::BilinearModel>(
+  auto b = std::make_shared<const baselines::BilinearModel>(
       baselines::fit_bilinear(training_tensor(prep, ids), int(ids.size()), prep.expressions(), o));
-  MethodOutputs m;
+  using baselines::BilinearFit;
+  MethodOutputs m = baseline_outputs(
+      prep, face_of(b, &baselines::fit_bilinear_mesh, &BilinearFit::alpha_id, &BilinearFit::alpha_exp,
+                    &baselines::bilinear_reconstruct, &baselines::bilinear_identity_mesh,
+                    &baselines::bilinear_expression_mesh));
   m.label = rank_label("Bilinear", b->rank_id, b->rank_exp);
   m.kind = "bilinear";
   m.source = "HOSVD of the training identities x expressions, ALS fit per test mesh";
-  m.config = {{"rank_id", b->rank_id}, {"rank_exp", b->rank_exp}, {"requested_rank_id", rank_id},
-              {"requested_rank_exp", rank_exp}, {"max_iterations", b->max_iterations},
-              {"identities", ids.size()}, {"expressions", prep.expressions()}};
-  for (int k : prep.test_meshes()) {
-    const auto fit = baselines::fit_bilinear_mesh(*b, flat(prep.mesh(k)));
-    m.full.push_back(centred(unflat(baselines::bilinear_reconstruct(*b, fit.alpha_id, fit.alpha_exp))));
-    m.identity.push_back(centred(unflat(baselines::bilinear_identity_mesh(*b, fit.alpha_id))));
-    m.expression.push_back(centred(unflat(baselines::bilinear_expression_mesh(*b, fit.alpha_exp))));
-  }
-  // Paper §5.1: the source's expression weights with the target's identity weights.
-  m.transfer = [b](const mesh::Vertices& s, const mesh::Vertices& t) {
-    const auto fs_ = baselines::fit_bilinear_mesh(*b, flat(s)), ft = baselines::fit_bilinear_mesh(*b, flat(t));
-    return centred(unflat(baselines::bilinear_reconstruct(*b, ft.alpha_id, fs_.alpha_exp)));
-  };
+  m.config = ranks(b->rank_id, b->rank_exp, rank_id, rank_exp, ids.size(), prep.expressions());
+  m.config["max_iterations"] = b->max_iterations;
   return m;
 }
 
@@ -158,24 +193,16 @@ MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<i
   baselines::LinearOptions o;
   o.rank_id = rank_id;
   o.rank_exp = rank_exp;
-  auto l = std::make_shared<baselines::LinearModel>(
+  auto l = std::make_shared<const baselines::LinearModel>(
       baselines::fit_linear(training_tensor(prep, ids), int(ids.size()), prep.expressions(), o));
-  MethodOutputs m;
+  using baselines::LinearFit;
+  MethodOutputs m = baseline_outputs(
+      prep, face_of(l, &baselines::fit_linear_mesh, &LinearFit::a, &LinearFit::b, &baselines::linear_reconstruct,
+                    &baselines::linear_identity_mesh, &baselines::linear_expression_mesh));
   m.label = rank_label("Linear composite", l->rank_id, l->rank_exp);
   m.kind = "linear";
   m.source = "PCA of training neutrals + PCA of expression residuals, joint least squares per test mesh";
-  m.config = {{"rank_id", l->rank_id}, {"rank_exp", l->rank_exp}, {"requested_rank_id", rank_id},
-              {"requested_rank_exp", rank_exp}, {"identities", ids.size()}, {"expressions", prep.expressions()}};
-  for (int k : prep.test_meshes()) {
-    const auto fit = baselines::fit_linear_mesh(*l, flat(prep.mesh(k)));
-    m.full.push_back(centred(unflat(baselines::linear_reconstruct(*l, fit.a, fit.b))));
-    m.identity.push_back(centred(unflat(baselines::linear_identity_mesh(*l, fit.a))));
-    m.expression.push_back(centred(unflat(baselines::linear_expression_mesh(*l, fit.b))));
-  }
-  m.transfer = [l](const mesh::Vertices& s, const mesh::Vertices& t) {
-    const auto fs_ = baselines::fit_linear_mesh(*l, flat(s)), ft = baselines::fit_linear_mesh(*l, flat(t));
-    return centred(unflat(baselines::linear_reconstruct(*l, ft.a, fs_.b)));
-  };
+  m.config = ranks(l->rank_id, l->rank_exp, rank_id, rank_exp, ids.size(), prep.expressions());
   return m;
 }
 
