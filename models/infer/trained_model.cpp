@@ -8,6 +8,7 @@
 #include "mesh/io.hpp"
 #include "models/net/cheb_graph.hpp"
 #include "models/train/feature_source.hpp"
+#include "models/train/run_files.hpp"
 
 namespace fs = std::filesystem;
 
@@ -16,20 +17,21 @@ namespace mg::model {
 TrainedModel TrainedModel::open(const std::string& run, const std::string& checkpoint) {
   TrainedModel m;
   m.run_ = run;
-  const std::string cfg_path = run + "/config.json";
-  if (!fs::exists(cfg_path)) throw Error(msg(run, ": not a run directory (no config.json; run meshgrad train first)"));
+  using namespace run_files;
+  const std::string cfg_path = in_run(run, kConfig);
+  if (!fs::exists(cfg_path)) throw Error(msg(run, ": not a run directory (no ", kConfig, "; run meshgrad train first)"));
   m.cfg_ = load_config(cfg_path);
-  mesh::Mesh ref = mesh::read_mesh(run + "/reference.obj");
+  mesh::Mesh ref = mesh::read_mesh(in_run(run, kReference));
   m.ref_V_ = ref.V;
   m.F_ = ref.F;
   const int64_t V = m.ref_V_.rows(), d = m.cfg_.model.feature_dim();
-  m.norm_.min = read_npy<double>(run + "/norm_min.npy", {V, d}).data;
-  m.norm_.max = read_npy<double>(run + "/norm_max.npy", {V, d}).data;
+  m.norm_.min = read_npy<double>(in_run(run, kNormMin), {V, d}).data;
+  m.norm_.max = read_npy<double>(in_run(run, kNormMax), {V, d}).data;
   m.dr_ref_ = std::make_shared<mesh::DrReference>(mesh::make_dr_reference(m.ref_V_, m.F_));
   m.dr_dec_ = std::make_shared<mesh::DrDecoder>(*m.dr_ref_);
   m.mean_ = m.features(m.ref_V_);  // Ḡ: the mean neutral is the reference (DR 0, or its positions)
   m.net_ = std::make_shared<DrNet<float>>(m.cfg_.model, make_cheb_graph<float>(int(V), m.F_), m.cfg_.train);
-  const std::string ck = run + "/" + (checkpoint.empty() ? "final.safetensors" : checkpoint);
+  const std::string ck = run + "/" + (checkpoint.empty() ? kFinal : checkpoint);
   if (!fs::exists(ck)) throw Error(msg(ck, ": no trained model in this run (train all stages first)"));
   nn::load_checkpoint<float>(ck, m.net_->store(), nullptr);
   return m;
@@ -99,8 +101,7 @@ Codes TrainedModel::fit(const mesh::Vertices& V, int steps, double lr, FitLoss l
     z = net_->fit_codes(ag::Tensor<float>::from({1, n, d}, features(V)), z_id0, z_exp0, mean, steps, lr);
   } else {
     // Ĝ in the features' own units: the inverse of the min-max map, Ĝ h / 0.9 + c.
-    std::vector<float> offset(size_t(n * d));
-    for (size_t k = 0; k < offset.size(); ++k) offset[k] = float(0.5 * (norm_.max[k] + norm_.min[k]));
+    const std::vector<float> offset = norm_.centre();
     auto scale = ag::constant(ag::Tensor<float>::from({1, n, d}, norm_.scale()));
     auto shift = ag::constant(ag::Tensor<float>::from({1, n, d}, offset));
     // The decode is centred on the reference centroid, so the target is V moved there; Euclidean
