@@ -9,17 +9,26 @@
 
 namespace mg::cli {
 
-Args::Args(int argc, char** argv, std::string usage) : usage_(std::move(usage)) {
-  command_ = argc > 0 ? argv[0] : "";
+Args::Args(int argc, char** argv, std::string usage, std::string command)
+    : command_(std::move(command)), usage_(std::move(usage)) {
+  if (command_.empty() && argc > 0) command_ = argv[0];
   for (int i = 1; i < argc; ++i) tokens_.emplace_back(argv[i]);
   used_.assign(tokens_.size(), false);
 }
 
+namespace {
+
+void print_usage(const std::string& usage) {
+  std::fputs(usage.c_str(), stdout);
+  if (usage.empty() || usage.back() != '\n') std::fputc('\n', stdout);
+}
+
+}  // namespace
+
 bool Args::help() {
   for (size_t i = 0; i < tokens_.size(); ++i)
     if (tokens_[i] == "--help" || tokens_[i] == "-h") {
-      std::fputs(usage_.c_str(), stdout);
-      if (usage_.empty() || usage_.back() != '\n') std::fputc('\n', stdout);
+      print_usage(usage_);
       return true;
     }
   return false;
@@ -98,6 +107,69 @@ double Args::get_double(const std::string& name, double fallback) {
   if (*end != '\0')
     throw UsageError(msg("meshgrad ", command_, ": option ", name, " expects a number, got '", printable(v), "'"));
   return x;
+}
+
+void Args::check_range(const std::string& name, long x, long lo, long hi) const {
+  if (x >= lo && x <= hi) return;
+  const std::string range = hi == std::numeric_limits<long>::max() ? msg(">= ", lo) : msg(lo, "..", hi);
+  throw UsageError(msg("meshgrad ", command_, ": ", name, " ", x, " is out of range (expected ", range, ")"));
+}
+
+long Args::get_int(const std::string& name, long fallback, long lo, long hi) {
+  const bool given = has(name);
+  const long x = get_int(name, fallback);
+  if (given) check_range(name, x, lo, hi);
+  return x;
+}
+
+int Args::get_int32(const std::string& name, int fallback, int lo, int hi) {
+  const bool given = has(name);
+  const int x = get_int32(name, fallback);
+  if (given) check_range(name, x, lo, hi == std::numeric_limits<int>::max() ? std::numeric_limits<long>::max() : hi);
+  return x;
+}
+
+uint64_t Args::get_seed(const std::string& name, uint64_t fallback) { return uint64_t(get_int(name, long(fallback), 0)); }
+
+namespace {
+
+// "a", "a or b", "a, b or c", each between `quote`s.
+std::string alternatives(const std::vector<std::string>& choices, const char* quote = "") {
+  std::string out;
+  for (size_t i = 0; i < choices.size(); ++i)
+    out += std::string(i == 0 ? "" : i + 1 == choices.size() ? " or " : ", ") + quote + choices[i] + quote;
+  return out;
+}
+
+}  // namespace
+
+std::string Args::check_choice(const std::string& name, const std::string& v, const std::vector<std::string>& choices) const {
+  for (const std::string& c : choices)
+    if (v == c) return v;
+  throw UsageError(msg("meshgrad ", command_, ": ", name, " is '", printable(v), "', expected ", alternatives(choices)));
+}
+
+std::string Args::get_choice(const std::string& name, const std::string& fallback, const std::vector<std::string>& choices) {
+  const bool given = has(name);
+  const std::string v = get(name, fallback);
+  return given ? check_choice(name, v, choices) : v;
+}
+
+std::string Args::required_choice(const std::string& name, const std::vector<std::string>& choices) {
+  return check_choice(name, required(name), choices);
+}
+
+std::string Args::subcommand(int argc, char** argv, const std::vector<std::string>& subs, const std::string& usage) {
+  const std::string command = argc > 0 ? argv[0] : "", first = argc > 1 ? argv[1] : "";
+  if (first == "--help" || first == "-h") {
+    print_usage(usage);
+    return "";
+  }
+  const std::string expected = alternatives(subs, "'");
+  if (argc < 2) throw UsageError(msg("meshgrad ", command, ": expected ", expected, "\n", usage));
+  for (const std::string& s : subs)
+    if (first == s) return first;
+  throw UsageError(msg("meshgrad ", command, ": unknown subcommand '", printable(first), "' (expected ", expected, ")\n", usage));
 }
 
 std::vector<std::string> Args::positionals() {

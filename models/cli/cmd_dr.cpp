@@ -1,4 +1,4 @@
-// meshgrad dr encode|decode: one mesh to its deformation representation (SPEC §3) and back.
+// meshgrad dr encode|decode: one mesh to its deformation representation (the paper's §3.1, docs/dr.md) and back.
 #include <cstdio>
 #include <string>
 
@@ -20,20 +20,14 @@ const char* kUsage =
     "        [S00-1, S01, S02, S11-1, S12, S22-1, theta*wx, theta*wy, theta*wz] per vertex.\n"
     "decode: the mesh (R's faces) whose DR is the given V x 9 array, centroid at R's centroid.\n"
     "        --iterations N: refinement steps after the least-squares solve (default 2, 0..100;\n"
-    "        0 is the plain solve of SPEC §3). Each step re-encodes the mesh and solves for the\n"
+    "        0 is the solve alone, docs/dr.md). Each step re-encodes the mesh and solves for the\n"
     "        difference; on the ICT face, 2 steps bring decode(encode(M)) within 1e-4 x diameter.\n"
-    "Meshes: .obj, .off or .ply. --no-normal-term drops the normal term of SPEC §3 (both sides must agree).\n";
+    "Meshes: .obj, .off or .ply. --no-normal-term drops the normal term (docs/dr.md; both sides must agree).\n";
 
 int run(int argc, char** argv) {
-  if (argc >= 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
-  if (argc < 2) throw mg::UsageError(mg::msg("meshgrad dr: expected 'encode' or 'decode'\n", kUsage));
-  std::string sub = argv[1];
-  if (sub != "encode" && sub != "decode")
-    throw mg::UsageError(mg::msg("meshgrad dr: unknown subcommand '", mg::printable(sub), "' (expected 'encode' or 'decode')\n", kUsage));
-  mg::cli::Args a(argc - 1, argv + 1, kUsage);
+  const std::string sub = mg::cli::Args::subcommand(argc, argv, {"encode", "decode"}, kUsage);
+  if (sub.empty()) return 0;
+  mg::cli::Args a(argc - 1, argv + 1, kUsage, "dr " + sub);
   if (a.help()) return 0;
   std::string ref_path = a.required("--ref");
   std::string in_path = a.required(sub == "encode" ? "--mesh" : "--dr");
@@ -41,11 +35,7 @@ int run(int argc, char** argv) {
   mg::mesh::DrOptions opt;
   opt.normal_term = !a.flag("--no-normal-term");
   mg::mesh::DecodeOptions dec;
-  if (sub == "decode") {
-    dec.iterations = a.get_int32("--iterations", dec.iterations);
-    if (dec.iterations < 0 || dec.iterations > 100)
-      throw mg::UsageError(mg::msg("meshgrad dr decode: --iterations ", dec.iterations, " is out of range (expected 0..100)"));
-  }
+  if (sub == "decode") dec.iterations = a.get_int32("--iterations", dec.iterations, 0, 100);
   a.finish();
 
   mg::mesh::Mesh ref = mg::mesh::read_mesh(ref_path);

@@ -58,13 +58,8 @@ int info(mg::cli::Args& a) {
 }
 
 int run(int argc, char** argv) {
-  if (argc >= 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
-  if (argc < 2 || std::string(argv[1]) != "info")
-    throw mg::UsageError(mg::msg("meshgrad mesh: expected 'info'\n", kUsage));
-  mg::cli::Args a(argc - 1, argv + 1, kUsage);
+  if (mg::cli::Args::subcommand(argc, argv, {"info"}, kUsage).empty()) return 0;
+  mg::cli::Args a(argc - 1, argv + 1, kUsage, "mesh info");
   if (a.help()) return 0;
   return info(a);
 }

@@ -27,18 +27,12 @@ int run(int argc, char** argv) {
   mg::data::PrepareOptions o;
   for (int i = 1; i < argc; ++i) o.command_line.push_back(argv[i]);
   o.data = a.required("--data");
-  o.layout = a.required("--layout");
+  o.layout = a.required_choice("--layout", {"fwh", "coma"});
   o.out = a.required("--out");
-  if (o.layout != "fwh" && o.layout != "coma")
-    throw mg::UsageError(mg::msg("meshgrad prepare: --layout must be fwh or coma, got '", mg::printable(o.layout), "'"));
-  o.test_identities = a.get_int32("--test-identities", -1);
-  if (a.has("--test-identities") && o.test_identities < 1)
-    throw mg::UsageError(mg::msg("meshgrad prepare: --test-identities must be >= 1, got ", o.test_identities));
+  o.test_identities = a.get_int32("--test-identities", -1, 1);  // -1: the layout's default split
   o.augment = a.get_int32("--augment", 0);
   o.vertices = a.get_int32("--vertices", 0);
-  long seed = a.get_int("--seed", 1);
-  if (seed < 0) throw mg::UsageError(mg::msg("meshgrad prepare: --seed must be >= 0, got ", seed));
-  o.seed = uint64_t(seed);
+  o.seed = a.get_seed("--seed", 1);
   o.threads = a.get_int32("--threads", 0);
   o.quiet = a.flag("--quiet");
   for (auto& v : a.get_all("--coma-neutral")) {

@@ -39,9 +39,7 @@ int run(int argc, char** argv) {
   o.out = a.required("--out");
   o.identities = a.get_int32("--identities", o.identities);
   o.expressions = a.get_int32("--expressions", o.expressions);
-  long seed = a.get_int("--seed", 1);
-  if (seed < 0) throw mg::UsageError(mg::msg("meshgrad synth: --seed must be >= 0, got ", seed));
-  o.seed = uint64_t(seed);
+  o.seed = a.get_seed("--seed", 1);
   o.vertices = a.get_int32("--vertices", 0);
   o.identity_modes = a.get_int32("--identity-modes", o.identity_modes);
   o.intensity_jitter = a.get_double("--intensity-jitter", o.intensity_jitter);

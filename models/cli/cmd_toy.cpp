@@ -48,11 +48,8 @@ int run(int argc, char** argv) {
   if (a.help()) return 0;
   mg::model::ToyOptions o;
   const std::string out = a.get("--out", "");
-  o.steps = a.get_int("--steps", o.steps);
-  if (o.steps < 1) throw mg::UsageError(mg::msg("meshgrad toy: --steps must be >= 1, got ", o.steps));
-  const long seed = a.get_int("--seed", 1);
-  if (seed < 0) throw mg::UsageError(mg::msg("meshgrad toy: --seed must be >= 0, got ", seed));
-  o.seed = uint64_t(seed);
+  o.steps = a.get_int("--steps", o.steps, 1);
+  o.seed = a.get_seed("--seed", 1);
   const bool quiet = a.flag("--quiet");
   a.finish();
 
