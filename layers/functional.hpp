@@ -50,10 +50,4 @@ Var<T> concat_features(const Var<T>& a, const Var<T>& b) {
   return ag::concat(std::vector<Var<T>>{a, b}, -1);
 }
 
-// The VAE sample z = mu + exp(1/2 log sigma^2) eps, eps ~ N(0, 1) from the caller's generator.
-template <typename T>
-Var<T> sample_latent(const Var<T>& mu, const Var<T>& logvar, ag::Rng& rng) {
-  return ag::reparameterize(mu, logvar, rng);
-}
-
 }  // namespace mg::nn

@@ -67,8 +67,12 @@ class DrNet {
   // L1 terms in the features' own units (DR units, or mm for Euclidean features) instead of the
   // normalised ones: scale [V·d] = half_range / 0.9 of the normalisation, as the authors' losses
   // multiply by (max − min) / 1.8 (docs/model.md "Loss units"). Empty: normalised units.
-  void set_loss_scale(Tensor<T> scale) { l1_ = nn::ScaledL1<T>(std::move(scale)); scaled_ = true; }
-  bool loss_scaled() const { return scaled_; }
+  void set_loss_scale(Tensor<T> scale) {
+    if (scale.numel() == 0) throw Error("DrNet::set_loss_scale: empty scale");
+    scale.reshape_inplace({scale.numel()});
+    loss_scale_ = std::move(scale);
+  }
+  bool loss_scaled() const { return loss_scale_.numel() != 0; }
 
   nn::ParamStore<T>& store() { return store_; }
   const ModelConfig& config() const { return cfg_; }
@@ -230,13 +234,15 @@ class DrNet {
   }
 
  private:
+  // l1_loss scales the last dim, so a mesh's V x d features become one row of the scaled L1.
   Var<T> l1(const Var<T>& pred, const Var<T>& target) const {
-    return scaled_ ? l1_(pred, target) : nn::l1(pred, target);
+    if (!loss_scaled()) return nn::l1(pred, target);
+    const int64_t n = loss_scale_.numel();
+    return ag::l1_loss(ag::reshape(pred, {-1, n}), ag::reshape(target, {-1, n}), loss_scale_);
   }
 
   ModelConfig cfg_;
-  nn::ScaledL1<T> l1_;
-  bool scaled_ = false;
+  Tensor<T> loss_scale_;  // [V * d], or empty for the L1 in normalised units
   double alpha_id_, alpha_exp_;
   nn::ParamStore<T> store_;
   Branch<T> id_, exp_;

@@ -54,21 +54,15 @@ TEST_CASE("layers: every activation has correct gradients (inputs kept away from
   CHECK(y.value()[1] == 3.0);
 }
 
-TEST_CASE("layers: L1 (plain and scaled to un-normalised units) and the Gaussian KL: values and gradients") {
+TEST_CASE("layers: L1 and the Gaussian KL: values and gradients") {
   ag::Rng rng(11);
   Tensor<double> pred = ag::randn<double>({2, 3, 4}, rng), target = pred.clone();
   for (int64_t i = 0; i < target.numel(); ++i) target[i] += (i % 2 ? 0.5 : -0.7) + 0.01 * double(i);
-  Tensor<double> scale = ag::rand_uniform<double>({3, 4}, 0.5, 2.0, rng);
-  nn::ScaledL1<double> scaled(scale);
-  // Value: mean over all elements of |d| * scale[v, f].
   double want = 0;
-  for (int64_t i = 0; i < pred.numel(); ++i) want += std::abs(pred[i] - target[i]) * scale[i % 12];
-  want /= double(pred.numel());
-  CHECK(scaled(ag::constant(pred), ag::constant(target)).value()[0] == doctest::Approx(want).epsilon(1e-12));
+  for (int64_t i = 0; i < pred.numel(); ++i) want += std::abs(pred[i] - target[i]);
+  CHECK(nn::l1(ag::constant(pred), ag::constant(target)).value()[0] == doctest::Approx(want / 24.0).epsilon(1e-12));
   auto r1 = ag::gradcheck([&](const std::vector<Var<double>>& in) { return nn::l1(in[0], in[1]); }, {pred, target});
   CHECK(r1.max_rel_error <= 1e-6);
-  auto r2 = ag::gradcheck([&](const std::vector<Var<double>>& in) { return scaled(in[0], in[1]); }, {pred, target});
-  CHECK(r2.max_rel_error <= 1e-6);
 
   Tensor<double> mu = ag::randn<double>({3, 5}, rng), logvar = ag::randn<double>({3, 5}, rng);
   double kl = 0;
@@ -76,11 +70,9 @@ TEST_CASE("layers: L1 (plain and scaled to un-normalised units) and the Gaussian
   CHECK(nn::gaussian_kl(ag::constant(mu), ag::constant(logvar)).value()[0] == doctest::Approx(kl / 3.0).epsilon(1e-12));
   auto r3 = ag::gradcheck([&](const std::vector<Var<double>>& in) { return nn::gaussian_kl(in[0], in[1]); }, {mu, logvar});
   CHECK(r3.max_rel_error <= 1e-6);
-  CHECK_THROWS_WITH_AS(scaled(ag::constant(Tensor<double>({2, 5})), ag::constant(Tensor<double>({2, 5}))),
-                       doctest::Contains("12 scaled features"), mg::Error);
 }
 
-TEST_CASE("layers: flatten/unflatten, residual, concat_features and the VAE sample have correct gradients") {
+TEST_CASE("layers: flatten/unflatten, residual and concat_features have correct gradients") {
   ag::Rng rng(5);
   Tensor<double> a = ag::randn<double>({2, 3, 2}, rng), b = ag::randn<double>({2, 3, 4}, rng);
   auto r = ag::gradcheck(
@@ -91,14 +83,6 @@ TEST_CASE("layers: flatten/unflatten, residual, concat_features and the VAE samp
       },
       {a, b});
   CHECK(r.max_rel_error <= 1e-6);
-  Tensor<double> mu = ag::randn<double>({2, 4}, rng), lv = ag::randn<double>({2, 4}, rng);
-  auto r2 = ag::gradcheck(
-      [&](const std::vector<Var<double>>& in) {
-        ag::Rng eps(77);  // fixed samples inside f, as gradcheck requires
-        return test::weighted_sum(nn::sample_latent(in[0], in[1], eps), 9);
-      },
-      {mu, lv});
-  CHECK(r2.max_rel_error <= 1e-6);
   CHECK_THROWS_WITH_AS(nn::unflatten(ag::constant(Tensor<double>({2, 10})), 3, 3), doctest::Contains("is not [B, 9]"),
                        mg::Error);
 }

@@ -124,3 +124,34 @@ TEST_CASE("models: parameters are named and laid out in one arena") {
   CHECK(s.var("exp.enc.dense.weight").shape() == ag::Shape{16, 5});  // flatten V x 1 for the expression branch
   CHECK(s.arena_size() >= s.num_parameters());
 }
+
+TEST_CASE("models: set_loss_scale multiplies feature i's L1 difference by scale[i]") {
+  auto g = test::grid_mesh(4, 4);
+  const ModelConfig cfg = tiny_config(true, FeatureKind::DR);
+  DrNet<double> net(cfg, make_cheb_graph<double>(16, g.F));
+  const int64_t V = 16, d = cfg.feature_dim();
+  ag::Rng rng(3);
+  Batch<double> b;  // no eps: z = mu, so every evaluation is the same
+  b.G = rand_features({2, V, d}, rng);
+  b.G_id = rand_features({2, V, d}, rng);
+  b.G_exp = rand_features({2, V, d}, rng);
+  const auto mean_face = rand_features({2, V, d}, rng);
+  auto rec = [&] { return net.losses(Stage::E2E, b, mean_face).L_rec.value()[0]; };
+  const double plain = rec();
+  CHECK(!net.loss_scaled());
+  net.set_loss_scale(ag::Tensor<double>::from({V, d}, std::vector<double>(size_t(V * d), 2.0)));
+  CHECK(net.loss_scaled());
+  CHECK(rec() == 2 * plain);  // doubling is exact
+  // The first half of the features and the second half add up to the unscaled loss.
+  std::vector<double> first(size_t(V * d), 0.0), second(size_t(V * d), 1.0);
+  std::fill(first.begin(), first.begin() + V * d / 2, 1.0);
+  std::fill(second.begin(), second.begin() + V * d / 2, 0.0);
+  net.set_loss_scale(ag::Tensor<double>::from({V * d}, first));
+  const double a = rec();
+  net.set_loss_scale(ag::Tensor<double>::from({V * d}, second));
+  const double c = rec();
+  CHECK(a > 0.1 * plain);
+  CHECK(c > 0.1 * plain);
+  CHECK(a + c == doctest::Approx(plain).epsilon(1e-12));
+  CHECK_THROWS_WITH_AS(net.set_loss_scale(ag::Tensor<double>()), doctest::Contains("empty scale"), mg::Error);
+}
