@@ -3,13 +3,13 @@
 #include <climits>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
 #include "autograd/base/error.hpp"
+#include "autograd/base/json_file.hpp"
 #include "autograd/base/npy.hpp"
 #include "mesh/io.hpp"
 
@@ -82,15 +82,8 @@ IctModel load_ict_model(const std::string& dir) {
   m.identity = read_offsets(dir + "/identity.npy", V);
   m.expression = read_offsets(dir + "/expression.npy", V);
 
-  std::string meta_path = dir + "/meta.json";
-  std::ifstream in(meta_path);
-  if (!in) throw Error(msg(meta_path, ": cannot open"));
-  nlohmann::json meta;
-  try {
-    meta = nlohmann::json::parse(in);
-  } catch (const std::exception& e) {
-    throw Error(msg(meta_path, ": not valid JSON (", printable(e.what(), 400), ")"));
-  }
+  const std::string meta_path = dir + "/meta.json";
+  const nlohmann::json meta = read_json_file(meta_path, "the ICT model's metadata (names, vertex count, source)");
   if (meta.contains("vertex_count") && meta["vertex_count"] != V)
     throw Error(msg(meta_path, ": vertex_count ", meta["vertex_count"].dump(), " but neutral.obj has ", V, " vertices"));
   m.identity_names = names(meta, meta_path, "identity_names", m.identity.size());
