@@ -62,7 +62,7 @@ BilinearModel fit_bilinear(const Eigen::MatrixXd& meshes, int n_id, int n_exp, c
   Eigen::MatrixXd G_id = Eigen::MatrixXd::Zero(n_id, n_id), G_exp = Eigen::MatrixXd::Zero(n_exp, n_exp);
   Eigen::MatrixXd X(D, n_id);
   for (int j = 0; j < n_exp; ++j) {
-    for (int i = 0; i < n_id; ++i) X.col(i) = meshes.col(Eigen::Index(i) * n_exp + j);
+    X = meshes(Eigen::all, Eigen::seqN(j, n_id, n_exp));  // T[:, :, j]: column i * n_exp + j of each identity i
     G_id.noalias() += X.transpose() * X;
   }
   for (int i = 0; i < n_id; ++i) {
@@ -83,7 +83,7 @@ BilinearModel fit_bilinear(const Eigen::MatrixXd& meshes, int n_id, int n_exp, c
   m.core = Eigen::MatrixXd::Zero(D, Eigen::Index(m.rank_id) * m.rank_exp);
   Eigen::MatrixXd Z(D, m.rank_id);
   for (int j = 0; j < n_exp; ++j) {
-    for (int i = 0; i < n_id; ++i) X.col(i) = meshes.col(Eigen::Index(i) * n_exp + j);
+    X = meshes(Eigen::all, Eigen::seqN(j, n_id, n_exp));
     Z.noalias() = X * m.U_id;
     for (int a = 0; a < m.rank_id; ++a)
       for (int b = 0; b < m.rank_exp; ++b) m.core.col(Eigen::Index(a) * m.rank_exp + b) += m.U_exp(j, b) * Z.col(a);

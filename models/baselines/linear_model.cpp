@@ -61,8 +61,7 @@ LinearModel fit_linear(const Eigen::MatrixXd& meshes, int n_id, int n_exp, const
   m.rank_id = int(std::min<Eigen::Index>({opt.rank_id, n_id - 1, D}));
   m.rank_exp = int(std::min<Eigen::Index>({opt.rank_exp, Eigen::Index(n_id) * (n_exp - 1), D}));
 
-  Eigen::MatrixXd neutrals(D, n_id);
-  for (int i = 0; i < n_id; ++i) neutrals.col(i) = meshes.col(Eigen::Index(i) * n_exp);
+  const Eigen::MatrixXd neutrals = meshes(Eigen::all, Eigen::seqN(0, n_id, n_exp));  // column i * n_exp
   m.mean = neutrals.rowwise().mean();
   m.U_id = principal_directions(neutrals.colwise() - m.mean, m.rank_id, m.sigma_id);
 

@@ -40,10 +40,8 @@ std::string base64(const void* data, size_t n) {
 // Positions as little-endian float32 (x0 y0 z0 x1 ...), the layout of a Float32Array on every
 // browser platform.
 std::string positions_b64(const mesh::Vertices& V) {
-  std::vector<float> f(size_t(V.rows()) * 3);
-  for (Eigen::Index v = 0; v < V.rows(); ++v)
-    for (int c = 0; c < 3; ++c) f[size_t(v) * 3 + size_t(c)] = float(V(v, c));
-  return base64(f.data(), f.size() * sizeof(float));
+  const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> f = V.cast<float>();
+  return base64(f.data(), size_t(f.size()) * sizeof(float));
 }
 
 // Per-vertex sRGB bytes of the error on 0..hi, through the PNG figures' colour map.

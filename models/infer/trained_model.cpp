@@ -64,9 +64,7 @@ mesh::Vertices TrainedModel::to_mesh(const float* row) const {
   std::vector<float> raw(size_t(V * d));
   norm_.denormalise(row, raw.data(), 1);
   if (cfg_.model.features == FeatureKind::DR) return dr_dec_->decode(data::PreparedData::to_features(raw.data(), int(V)));
-  mesh::Vertices out(V, 3);
-  for (int64_t i = 0; i < V * 3; ++i) out.data()[i] = double(raw[size_t(i)]);
-  return out;
+  return Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(raw.data(), V, 3).cast<double>();
 }
 
 std::vector<Codes> TrainedModel::encode(const std::vector<mesh::Vertices>& meshes) const {
@@ -110,8 +108,7 @@ Codes TrainedModel::fit(const mesh::Vertices& V, int steps, double lr, FitLoss l
     const Eigen::RowVector3d t = dr ? Eigen::RowVector3d(ref_V_.colwise().mean() - V.colwise().mean())
                                     : Eigen::RowVector3d::Zero();
     std::vector<float> target(size_t(n * 3));
-    for (int64_t i = 0; i < n; ++i)
-      for (int k = 0; k < 3; ++k) target[size_t(i * 3 + k)] = float(V(i, k) + t(k));
+    Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(target.data(), n, 3) = (V.rowwise() + t).cast<float>();
     auto target_var = ag::constant(ag::Tensor<float>::from({1, n, 3}, target));
     auto positions = [&](const ag::Var<float>& G_hat) {
       auto raw = ag::add(ag::mul(G_hat, scale), shift);
