@@ -40,13 +40,8 @@ std::string config_line(const json& m) {
   return o.str();
 }
 
-}  // namespace
-
-std::string render_report(const json& metrics) {
-  std::ostringstream r;
-  const json& d = metrics.at("data");
-  const json& methods = metrics.at("methods");
-  const json& files = metrics.at("figures").at("files");
+// Which identities the tables are about, and on which data.
+void introduction(std::ostream& r, const json& d) {
   r << "# meshgrad evaluation\n\n";
   if (d.value("evaluated_on", "test identities") == "training identities")
     r << "**Evaluated on the training identities** (`eval --identities train`): the identities the network "
@@ -55,32 +50,26 @@ std::string render_report(const json& metrics) {
   r << "Test identities of `" << d.at("prep").get<std::string>() << "` (" << d.at("layout").get<std::string>()
     << " layout): " << d.at("test_meshes").get<int>() << " test meshes of " << d.at("test_identities").size()
     << " identities, " << d.at("vertices").get<int>() << " vertices. All methods use the same split.\n\n";
+}
 
-  table1(r, metrics, "authors");
-  table1(r, metrics, "centroid");
-  per_identity_table(r, metrics);
-  parts_table(r, metrics);
-  r << "FLAME: " << metrics.at("flame").get<std::string>() << "\n\n";
-  baseline_section(r, metrics);
-  linearity_section(r, metrics);
-  verdict(r, metrics);
+void transfer_section(std::ostream& r, const json& transfer) {
+  if (transfer.empty()) return;
+  r << "## Expression transfer (paper §5.1)\n\n| Method | Source | Target | E_avd to ground truth (mm) |\n|---|---|---|---|\n";
+  for (auto& t : transfer)
+    r << "| " << t.at("method").get<std::string>() << " | " << t.at("source").get<std::string>() << " | "
+      << t.at("target").get<std::string>() << " | " << num(t.at("E_avd")) << " |\n";
+  r << "\nGround truth: the synthetic data holds every expression on every identity.\n\n";
+}
 
-  const json& ours = methods.at(0);
-  const json& transfer = metrics.at("figures").at("transfer");
-  if (!transfer.empty()) {
-    r << "## Expression transfer (paper §5.1)\n\n| Method | Source | Target | E_avd to ground truth (mm) |\n|---|---|---|---|\n";
-    for (auto& t : transfer)
-      r << "| " << t.at("method").get<std::string>() << " | " << t.at("source").get<std::string>() << " | "
-        << t.at("target").get<std::string>() << " | " << num(t.at("E_avd")) << " |\n";
-    r << "\nGround truth: the synthetic data holds every expression on every identity.\n\n";
-  }
-
+// One line per method; a network trained for fewer epochs than ours says that its row is not like for like.
+void configuration_section(std::ostream& r, const json& methods) {
   r << "## Configuration\n\n";
   auto epochs = [](const json& m) {
     int n = 0;
     for (auto& [name, s] : m.at("config").at("train").at("stages").items()) n += s.at("epochs").get<int>();
     return n;
   };
+  const json& ours = methods.at(0);
   for (auto& m : methods) {
     r << "- **" << m.at("label").get<std::string>() << "** (`" << m.at("source").get<std::string>() << "`): " << config_line(m);
     if (m.at("kind") == "network" && ours.at("kind") == "network" && epochs(m) < epochs(ours))
@@ -88,6 +77,9 @@ std::string render_report(const json& metrics) {
         << epochs(ours) << "), so its row is not a like-for-like comparison";
     r << "\n";
   }
+}
+
+void data_section(std::ostream& r, const json& d) {
   r << "\n## Data\n\n";
   r << "- prepared data: `" << d.at("prep").get<std::string>() << "`, layout " << d.at("layout").get<std::string>() << "\n";
   r << "- " << d.at("identities").get<int>() << " identities x " << d.at("expressions").get<int>() << " expressions, "
@@ -97,16 +89,20 @@ std::string render_report(const json& metrics) {
   r << "- " << d.at("vertices").get<int>() << " vertices, " << d.at("faces").get<int>() << " faces; units: "
     << d.at("units").get<std::string>() << "\n";
   r << "- alignment: " << d.at("alignment").get<std::string>() << "\n\n";
+}
 
+void curves_section(std::ostream& r, const json& runs, const json& files) {
   r << "## Training curves\n\n";
-  for (size_t i = 0; i < metrics.at("runs").size(); ++i) {
-    const json& run = metrics.at("runs")[i];
+  for (size_t i = 0; i < runs.size(); ++i) {
+    const json& run = runs[i];
     const std::string key = "curves_" + std::to_string(i);
     r << "### " << run.at("label").get<std::string>() << " (`" << run.at("run").get<std::string>() << "`)\n\n";
     if (files.contains(key)) r << "![training curves](" << files.at(key).get<std::string>() << ")\n\n";
     else r << "No log.jsonl found in this run.\n\n";
   }
+}
 
+void figures_section(std::ostream& r, const json& files) {
   r << "## Figures\n\n";
   const std::pair<const char*, const char*> figs[] = {
       {"decomposition", "Decomposition (paper Fig. 3): input, identity mesh, expression mesh"},
@@ -115,6 +111,27 @@ std::string render_report(const json& metrics) {
       {"reconstruction_error", "Per-vertex reconstruction error of every method"}};
   for (auto& [key, title] : figs)
     if (files.contains(key)) r << "### " << title << "\n\n![" << key << "](" << files.at(key).get<std::string>() << ")\n\n";
+}
+
+}  // namespace
+
+std::string render_report(const json& metrics) {
+  std::ostringstream r;
+  const json& files = metrics.at("figures").at("files");
+  introduction(r, metrics.at("data"));
+  table1(r, metrics, "authors");
+  table1(r, metrics, "centroid");
+  per_identity_table(r, metrics);
+  parts_table(r, metrics);
+  r << "FLAME: " << metrics.at("flame").get<std::string>() << "\n\n";
+  baseline_section(r, metrics);
+  linearity_section(r, metrics);
+  verdict(r, metrics);
+  transfer_section(r, metrics.at("figures").at("transfer"));
+  configuration_section(r, metrics.at("methods"));
+  data_section(r, metrics.at("data"));
+  curves_section(r, metrics.at("runs"), files);
+  figures_section(r, files);
   return r.str();
 }
 
