@@ -1,6 +1,6 @@
 #pragma once
 // The configuration of a model and its training (configs/*.json), one struct per section.
-// Every number of SPEC §4-§5 is here with the spec's value as the default; parse_config() reads
+// Every number of docs/model.md is here with the paper's value as the default; parse_config() reads
 // a JSON file strictly (JsonFields: unknown keys, wrong types and impossible values are
 // mg::UsageError naming the file and the dotted key), to_json() writes the resolved config that
 // a run directory keeps (RUN/config.json), so that parse_config(to_json(c)) == c.

@@ -38,7 +38,7 @@ FeatureSource::FeatureSource(const data::PreparedData& prep, FeatureKind kind)
       for (size_t i = 0; i < row; ++i) pos_aug_[size_t(n) * row + i] = float(v.data()[i]);
     }
   }
-  // Min–max over the training split's meshes only (SPEC §2: test identities never in statistics).
+  // Min–max over the training split's meshes only (docs/data.md: test identities never in statistics).
   norm_.min.assign(row, std::numeric_limits<double>::infinity());
   norm_.max.assign(row, -std::numeric_limits<double>::infinity());
   for (int k : prep.train_meshes())

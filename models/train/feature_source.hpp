@@ -1,10 +1,10 @@
 #pragma once
 // The network's per-vertex features of a prepared dataset, normalised to [-0.9, 0.9] per
-// dimension (SPEC §3), for either feature kind of the model config:
+// dimension (docs/dr.md), for either feature kind of the model config:
 //   dr         d = 9: the prepared DR features and the prepared training-split normalisation.
 //   euclidean  d = 3: vertex positions (mm) of the same meshes (the "w/o DR" ablation and MeshAE);
 //              min–max over the training split's meshes like the DR statistics; the augmented
-//              identities are the prepared augmented DR features decoded to meshes (SPEC §5).
+//              identities are the prepared augmented DR features decoded to meshes (docs/model.md).
 // Rows are V·d floats, row-major #V by d.
 #include <vector>
 
