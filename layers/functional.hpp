@@ -1,5 +1,5 @@
 #pragma once
-// The parameter-free pieces of the SPEC §4 networks, named as the paper's architecture reads.
+// The parameter-free pieces of the paper's §3.2 networks (docs/model.md), named as its architecture reads.
 // Each is a thin wrapper over one engine op (the op's forward and backward live in autograd/).
 #include "autograd/autograd.hpp"
 
@@ -7,7 +7,7 @@ namespace mg::nn {
 
 using ag::Var;
 
-// The activations of SPEC §4: LeakyReLU with slope 0.1 unless said, tanh on outputs, sigmoid
+// The activations of docs/model.md: LeakyReLU with slope 0.1 unless said, tanh on outputs, sigmoid
 // before the log-variance head.
 enum class Activation { None, LeakyRelu, Tanh, Sigmoid };
 inline constexpr double kLeakySlope = 0.1;

@@ -20,7 +20,7 @@ Eigen::SparseMatrix<double> cotangent_weights(const Vertices& V, const Faces& F)
     }
   Eigen::SparseMatrix<double> W(V.rows(), V.rows());
   W.setFromTriplets(t.begin(), t.end());
-  // Clamp after summing: the SPEC clamps the weight ½(cot α + cot β), not each angle's term.
+  // Clamp after summing: docs/dr.md clamps the weight ½(cot α + cot β), not each angle's term.
   for (int c = 0; c < W.outerSize(); ++c)
     for (Eigen::SparseMatrix<double>::InnerIterator it(W, c); it; ++it)
       if (it.value() < 0) it.valueRef() = 0;

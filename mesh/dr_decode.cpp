@@ -154,7 +154,7 @@ Vertices DrDecoder::decode(const Features& features, const DecodeOptions& opt, D
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) T[size_t(i)] = dr_transform(features.row(i).data());  // T*_i = exp(theta w) S_i
   const Rhs b_star = right_hand_side(T);
-  Vertices P = solve(b_star);  // p_0 = D(T*), the plain solve of SPEC §3
+  Vertices P = solve(b_star);  // p_0 = D(T*), the plain least-squares solve (docs/dr.md)
   P.rowwise() += centroid_ - P.colwise().mean();
   DecodeReport rep;
   for (int k = 0; k < opt.iterations; ++k) {

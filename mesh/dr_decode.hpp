@@ -1,5 +1,5 @@
 #pragma once
-// DR decode, SPEC §3: positions p' minimising sum_i sum_j c_ij ||(p'_i - p'_j) - 1/2 (T_i + T_j)(p_i - p_j)||^2
+// DR decode (paper §3.1, docs/dr.md): positions p' minimising sum_i sum_j c_ij ||(p'_i - p'_j) - 1/2 (T_i + T_j)(p_i - p_j)||^2
 // (the plain solve D(T)), then a fixed-point refinement that makes decode invert dr_encode:
 //   p_0 = D(T*),  p_{k+1} = p_k + D(T* - E_T(p_k)),
 // with E_T = deformation_gradients (dr_encode.hpp) and D applied to the residual field (the right-hand
@@ -17,8 +17,8 @@
 namespace mg::mesh {
 
 struct DecodeOptions {
-  // Refinement steps after the plain solve; 0 is the plain least-squares decode of SPEC §3.
-  // 2 is the fewest that keep every ICT round trip within SPEC's 1e-4 x diameter.
+  // Refinement steps after the plain solve; 0 is the plain least-squares decode.
+  // 2 is the fewest that keep every ICT round trip within 1e-4 x diameter (docs/dr.md).
   int iterations = 2;
   // Stop early once the mean vertex update is below tolerance x the reference's bbox diagonal.
   double tolerance = 1e-7;

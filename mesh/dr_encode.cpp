@@ -186,7 +186,7 @@ Mat3 dr_transform(const double* f) {
 
 namespace {
 
-// SPEC §3 axis-sign rule: a rotation vector with theta within pi_window of pi keeps or flips its
+// The axis-sign rule of docs/dr.md: a rotation vector with theta within pi_window of pi keeps or flips its
 // sign to be closest to the mean log of already-decided neighbours. Vertices are decided in BFS
 // order from the unambiguous ones (lowest index first), so the result is deterministic.
 void fix_axis_signs(const DrReference& ref, Features& out) {

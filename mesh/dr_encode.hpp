@@ -1,5 +1,5 @@
 #pragma once
-// Deformation representation (DR) encode, SPEC §3 (paper §3.1, after Gao et al.): per vertex,
+// Deformation representation (DR) encode (paper §3.1, after Gao et al.; docs/dr.md): per vertex,
 // the deformation gradient T_i of the 1-ring relative to a reference mesh, split T_i = R_i S_i,
 // stored as 9 numbers [S00-1, S01, S02, S11-1, S12, S22-1, theta*w_x, theta*w_y, theta*w_z].
 #include <Eigen/Core>
@@ -11,7 +11,7 @@
 namespace mg::mesh {
 
 struct DrOptions {
-  // SPEC §3: add c̄_i ||n'_i - T_i n_i||^2 (n = area-weighted unit normal * mean 1-ring edge length)
+  // docs/dr.md: add c̄_i ||n'_i - T_i n_i||^2 (n = area-weighted unit normal * mean 1-ring edge length)
   // so that flat 1-rings do not make the 3x3 system singular. Without it T_i uses the pseudo-inverse.
   bool normal_term = true;
   // Rotation angles within this of pi have an ambiguous axis sign; it is chosen to agree with the
@@ -46,7 +46,7 @@ DrReference make_dr_reference(const Vertices& V, const Faces& F, const DrOptions
 // Parallel over vertices (OpenMP, static schedule); bit-identical for the same input and threads.
 Features dr_encode(const DrReference& ref, const Vertices& V_def);
 
-// E_T: the per-vertex deformation gradients T_i of SPEC §3 before the polar decomposition,
+// E_T: the per-vertex deformation gradients T_i of docs/dr.md before the polar decomposition,
 // T_i = (sum_j c_ij e'_ij e_ij^T + c̄_i n'_i n_i^T) A_i^-1 (the normal term only if ref.opt has it).
 // V_def: #V by 3 (not checked for finiteness). Returns #V matrices; T_i is exactly I where the
 // 1-ring is the reference's. Shared by dr_encode and the refinement of DrDecoder::decode.

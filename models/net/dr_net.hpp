@@ -1,5 +1,5 @@
 #pragma once
-// The full disentangling model (SPEC §4-§5, paper Fig. 2): identity branch, expression branch and
+// The full disentangling model (paper §3.2-§3.3 and Fig. 2, docs/model.md): identity branch, expression branch and
 // fusion network in ONE nn::ParamStore ("id.*", "exp.*", "fusion.*"), and the losses of each
 // training stage. The "meshae" variant is one branch ("ae.*") on the whole face, target = input.
 // Without fusion (ablation), G = Ḡ + D_id + D_exp: in un-normalised units g = u_id + u_exp − ū;
