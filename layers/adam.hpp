@@ -1,6 +1,6 @@
 #pragma once
 // Adam (Kingma & Ba 2015) over a ParamStore, with parameter groups and the step-decay schedule of
-// SPEC §5 (lr 1e-4, x 0.6 every 10 epochs).
+// the paper's §3.3 (lr 1e-4, x 0.6 every 10 epochs; docs/model.md, "Stages").
 //
 // Per parameter p with gradient g (weight decay wd as an L2 term, g <- g + wd p, like torch.optim.Adam):
 //   m <- b1 m + (1 - b1) g,   v <- b2 v + (1 - b2) g^2,   t <- t + 1

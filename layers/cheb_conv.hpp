@@ -1,5 +1,5 @@
 #pragma once
-// ChebConv (SPEC §4): y_b = sum_k (T_k(L~) x_b) Theta_k + bias, for B meshes sharing one graph.
+// ChebConv (paper §3.2, docs/layers.md): y_b = sum_k (T_k(L~) x_b) Theta_k + bias, for B meshes sharing one graph.
 //
 //   x      [B, V, Fin]      input features
 //   theta  [K*Fin, Fout]    Theta_0 .. Theta_(K-1) stacked by rows (block k = rows k*Fin ..)

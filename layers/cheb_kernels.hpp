@@ -1,5 +1,5 @@
 #pragma once
-// The hand-written sparse kernels of the Chebyshev graph convolution (SPEC §4):
+// The hand-written sparse kernels of the Chebyshev graph convolution (paper §3.2, docs/layers.md):
 //   T_0 x = x,  T_1 x = L~ x,  T_k x = 2 L~ T_(k-1) x - T_(k-2) x,
 // applied by the recurrence (T_k is never materialised), batched over B meshes sharing one graph,
 // and the transposed recurrence that carries the gradient back to x.

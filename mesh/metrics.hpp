@@ -1,5 +1,5 @@
 #pragma once
-// Reconstruction and decomposition metrics of SPEC §6 / paper §4.2, on plain arrays.
+// Reconstruction and decomposition metrics of the paper's §4.2 (docs/evaluation.md), on plain arrays.
 // Units are those of the positions (the dataset is in millimetres, so are the metrics),
 // except E_sed, which is relative (dimensionless). E_sed lives in spatial_edge_difference.hpp.
 #include <vector>
@@ -25,7 +25,7 @@ double average_vertex_distance(const Vertices& V_orig, const Vertices& V_rec, co
 // Throws mg::Error on an empty group or mismatched shapes.
 double group_vertex_spread(const std::vector<Vertices>& group);
 
-// E_id / E_exp (SPEC §6): the group_vertex_spread of each group and their mean.
+// E_id / E_exp (docs/evaluation.md): the group_vertex_spread of each group and their mean.
 //   E_id:  groups[i] = meshes decoded from the identity branch for test identity i over all its
 //          expressions.  E_exp: groups[j] = meshes decoded from the expression branch for
 //          expression j over all test identities.

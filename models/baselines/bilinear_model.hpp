@@ -1,5 +1,5 @@
 #pragma once
-// Bilinear face model (Cao et al. 2014, FaceWarehouse; paper §4.3.1 eq. 10; SPEC §7):
+// Bilinear face model (Cao et al. 2014, FaceWarehouse; paper §4.3.1 eq. 10; docs/baselines.md):
 //   M = C_r x_2 alpha_id x_3 alpha_exp
 // with C_r (3V x r_id x r_exp) the HOSVD core of the training tensor T (3V x N_id x N_exp),
 // truncated in the identity and expression modes. T is NOT mean-centred: eq. (10) has no mean
@@ -67,9 +67,9 @@ double bilinear_projection_residual(const BilinearModel& m, const Eigen::MatrixX
 
 // C_r x_2 alpha_id x_3 alpha_exp (3V).
 Eigen::VectorXd bilinear_reconstruct(const BilinearModel& m, const Eigen::VectorXd& alpha_id, const Eigen::VectorXd& alpha_exp);
-// C_r x_2 alpha_id x_3 alpha_exp(neutral): the identity mesh (SPEC §7).
+// C_r x_2 alpha_id x_3 alpha_exp(neutral): the identity mesh (docs/baselines.md).
 Eigen::VectorXd bilinear_identity_mesh(const BilinearModel& m, const Eigen::VectorXd& alpha_id);
-// C_r x_2 alpha_id-bar x_3 alpha_exp: the expression on the mean face (SPEC §7).
+// C_r x_2 alpha_id-bar x_3 alpha_exp: the expression on the mean face (docs/baselines.md).
 Eigen::VectorXd bilinear_expression_mesh(const BilinearModel& m, const Eigen::VectorXd& alpha_exp);
 
 }  // namespace mg::baselines

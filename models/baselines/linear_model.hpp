@@ -1,5 +1,5 @@
 #pragma once
-// Linear composite face model (3DMM-style; SPEC §7):
+// Linear composite face model (3DMM-style; docs/baselines.md):
 //   M = n-bar + U_id a + U_exp b
 // n-bar: the mean neutral (expression 0) of the training identities; U_id: leading principal
 // directions of the neutrals (centred on n-bar); U_exp: leading principal directions of the

@@ -1,5 +1,5 @@
 #pragma once
-// DR-space augmentation of identities (paper §3.4, SPEC §5): interpolate m training identities'
+// DR-space augmentation of identities (paper §3.4, docs/data.md): interpolate m training identities'
 // neutral DR features with coefficients drawn in polar coordinates, decode the result to a mesh
 // and re-encode it, so that every augmented feature is the DR of a real mesh.
 #include <cstdint>
@@ -11,7 +11,7 @@
 
 namespace mg::data {
 
-// (r, θ_1..θ_{m−1}) -> (a_1..a_m), SPEC §5:
+// (r, θ_1..θ_{m−1}) -> (a_1..a_m), docs/data.md:
 //   a_1 = r cos θ_1,  a_k = r (Π_{l<k} sin θ_l) cos θ_k,  a_m = r Π_{l<m} sin θ_l.
 // Σ a_k² = r²; with θ ∈ [0, π/2] every a_k ≥ 0.
 std::vector<double> polar_to_cartesian(double r, const std::vector<double>& theta);

@@ -1,5 +1,5 @@
 #pragma once
-// The COMA layout (SPEC §2, paper §4.4): ROOT/{subject}/{sequence}/{frame}.ply. COMA has no
+// The COMA layout (docs/data.md, paper §4.4): ROOT/{subject}/{sequence}/{frame}.ply. COMA has no
 // expression labels; as in the paper, a mesh's expression label is its sequence name, and each
 // subject's identity mesh M_id is one chosen neutral frame. What the expression target G_exp of
 // a COMA mesh is, is decided by `prepare` (docs/data.md, "COMA").

@@ -1,5 +1,5 @@
 #pragma once
-// The FaceWareHouse layout (SPEC §2): ROOT/Tester_{i}/Blendshape/shape_{j}.obj, i = 1..N,
+// The FaceWareHouse layout (docs/data.md): ROOT/Tester_{i}/Blendshape/shape_{j}.obj, i = 1..N,
 // j = 0..E−1, shape_0 the neutral. N is the number of Tester_* folders (they must be numbered
 // 1..N without gaps); E is one more than the largest j found in any of them, and every tester
 // must have every shape_j (a missing one is an error naming its path).

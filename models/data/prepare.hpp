@@ -1,9 +1,9 @@
 #pragma once
 // `meshgrad prepare`: a dataset (fwh or coma layout) -> PREP, everything training and evaluation
 // need as .npy arrays plus PREP/manifest.json (format: docs/data.md; reader: models/data/loader.hpp).
-// Steps, in order: read (optionally decimating all meshes by one vertex subset), split (SPEC §2),
+// Steps, in order: read (optionally decimating all meshes by one vertex subset), split (docs/data.md),
 // reference = mean training neutral, DR of every mesh, expression targets (fwh: mean over
-// training identities; coma: residual DR), augmentation (SPEC §5), normalisation statistics over
+// training identities; coma: residual DR), augmentation (paper §3.4), normalisation statistics over
 // the training split only, write into PREP.tmp-<pid>, rename.
 #include <cstdint>
 #include <map>
@@ -16,9 +16,9 @@ struct PrepareOptions {
   std::string data;           // dataset root
   std::string layout = "fwh"; // "fwh" or "coma"
   std::string out;            // PREP
-  int test_identities = -1;   // K; −1: SPEC §2 default max(2, ⌊N/10⌋)
+  int test_identities = -1;   // K; −1: docs/data.md's default max(2, ⌊N/10⌋)
   int augment = 0;            // number of augmented identities (paper: 10000)
-  int augment_m = 5;          // identities per augmented sample (SPEC §5: m = 5)
+  int augment_m = 5;          // identities per augmented sample (docs/data.md: m = 5)
   int vertices = 0;           // 0: full resolution; else decimate the first mesh, apply to all
   int threads = 0;            // OpenMP threads (0: default); the output does not depend on it
   uint64_t seed = 1;          // augmentation draws
@@ -34,7 +34,7 @@ struct PrepareResult {
   double seconds = 0;
 };
 
-// The split of SPEC §2: the last K of N identities are test. Returns the test identity indices.
+// The split of docs/data.md: the last K of N identities are test. Returns the test identity indices.
 // Throws mg::UsageError unless 1 ≤ K ≤ N − 2 (statistics and the reference need ≥ 2 training identities).
 std::vector<int> test_split(int n_identities, int k = -1);
 

@@ -1,5 +1,5 @@
 #pragma once
-// `meshgrad eval` (SPEC §6-§7, paper §4.2-4.3 Table 1, §5 Figs 3-5): the trained model, its
+// `meshgrad eval` (docs/evaluation.md; paper §4.2-4.3 Table 1, §5 Figs 3-5): the trained model, its
 // ablation runs and the bilinear / linear baselines on the TEST identities of a prepared dataset.
 //
 //   EvalOptions o; o.runs = {"RUN", "RUN_wo_dr"}; o.baselines = {"bilinear", "linear"};

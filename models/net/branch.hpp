@@ -1,5 +1,5 @@
 #pragma once
-// One VAE branch of the decomposition network (SPEC §4, paper §3.2), e.g. the identity branch:
+// One VAE branch of the decomposition network (paper §3.2, docs/model.md), e.g. the identity branch:
 //   x [B, V, d] -> ChebConv d→128, 128→64, 64→64, 64→64 (LeakyReLU 0.1), ChebConv 64→c (LeakyReLU,
 //   or tanh for the expression branch's c = 1) -> flatten [B, cV] -> hidden = Dense cV→300
 //   mu = Dense 300→latent (LeakyReLU(hidden));  log sigma^2 = Dense 300→latent (sigmoid(hidden))

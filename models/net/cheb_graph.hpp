@@ -1,5 +1,5 @@
 #pragma once
-// The Chebyshev operator of a mesh (SPEC §4): L~ = 2 L / lambda_max - I with L = I - D^-1/2 A D^-1/2
+// The Chebyshev operator of a mesh (paper §3.2, docs/layers.md): L~ = 2 L / lambda_max - I with L = I - D^-1/2 A D^-1/2
 // of the vertex adjacency of F, in the scalar type of the network.
 #include <memory>
 

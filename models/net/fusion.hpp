@@ -1,5 +1,5 @@
 #pragma once
-// The fusion network F (SPEC §4, paper §3.3, eq. 4): G_cat = concat(Ĝ_id, Ĝ_exp) [B, V, 2d] ->
+// The fusion network F (paper §3.3, eq. 4; docs/model.md): G_cat = concat(Ĝ_id, Ĝ_exp) [B, V, 2d] ->
 // ChebConv 2d→256, 256→128 (LeakyReLU 0.1), three residual blocks x <- LeakyReLU(ChebConv 128→128 x) + x,
 // ChebConv 128→64 (LeakyReLU), ChebConv 64→d (tanh); F(G_cat) = that + Ĝ_id + Ĝ_exp − Ḡ.
 // DR offsets from the mean face add (n = n_id + n_exp − n̄ in normalised units, docs/model.md
