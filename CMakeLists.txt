@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.20)
 project(meshgrad VERSION 0.1.0 LANGUAGES CXX)
 
 # A folder is a layer and links only the layers below it: autograd <- layers <- mesh <- models.
-option(MESHGRAD_NATIVE "Tune for this CPU (-march=native)" ON)
+option(MESHGRAD_NATIVE "Compile our own code for this CPU (-march=native); not passed on to find_package users" ON)
 option(MESHGRAD_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(MESHGRAD_BUILD_TESTS "Build the doctest suite" ON)
 option(MESHGRAD_BLAS "Run dense products through OpenBLAS (libopenblas-openmp-dev) instead of Eigen's GEMM" ON)
@@ -44,6 +44,11 @@ set(MESHGRAD_WRITE_REVISION ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} 
     -P ${PROJECT_SOURCE_DIR}/cmake/WriteRevision.cmake)
 execute_process(COMMAND ${MESHGRAD_WRITE_REVISION})
 add_custom_target(meshgrad_revision COMMAND ${MESHGRAD_WRITE_REVISION} BYPRODUCTS ${MESHGRAD_REVISION_CPP} VERBATIM)
+# -march=native tunes the code this build compiles (libraries, CLI, tests, Python module, bench)
+# for this CPU. It stays a flag of this build: no exported target passes it on, and a program that
+# links the installed libraries may use any flags, since their ABI does not follow the instruction
+# set (Eigen's alignment is fixed, cmake/MeshgradLayer.cmake). The installed libraries then need a
+# CPU with this one's instruction set; -DMESHGRAD_NATIVE=OFF builds them for any x86-64.
 if(MESHGRAD_NATIVE)
   add_compile_options(-march=native)
 endif()

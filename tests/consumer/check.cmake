@@ -1,8 +1,18 @@
-# Installs the built tree into WORK/prefix and builds tests/consumer against it.
+# Installs the built tree into WORK/prefix and builds tests/consumer against it with the compiler's
+# default flags (no -march, whatever the library was built with), then runs it on the ICT neutral.
 file(REMOVE_RECURSE ${WORK})
 execute_process(COMMAND ${CMAKE_COMMAND} --install ${BIN} --prefix ${WORK}/prefix RESULT_VARIABLE rc OUTPUT_QUIET)
 if(rc)
   message(FATAL_ERROR "cmake --install failed (${rc})")
+endif()
+# The exported targets carry the ABI (Eigen's alignment) and none of the library's own build flags.
+file(GLOB targets ${WORK}/prefix/lib*/cmake/meshgrad/meshgradTargets.cmake)
+file(READ "${targets}" exported)
+if(NOT exported MATCHES "EIGEN_MAX_ALIGN_BYTES=64" OR NOT exported MATCHES "EIGEN_MAX_STATIC_ALIGN_BYTES=64")
+  message(FATAL_ERROR "${targets} does not carry EIGEN_MAX_ALIGN_BYTES=64 and EIGEN_MAX_STATIC_ALIGN_BYTES=64")
+endif()
+if(exported MATCHES "-march")
+  message(FATAL_ERROR "${targets} passes -march on to its users")
 endif()
 execute_process(COMMAND ${CMAKE_COMMAND} -S ${SRC}/tests/consumer -B ${WORK}/build
                 -DCMAKE_PREFIX_PATH=${WORK}/prefix RESULT_VARIABLE rc)
@@ -13,8 +23,9 @@ execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK}/build RESULT_VARIABLE r
 if(rc)
   message(FATAL_ERROR "building the consumer failed (${rc})")
 endif()
-execute_process(COMMAND ${WORK}/build/consumer RESULT_VARIABLE rc OUTPUT_VARIABLE out)
-if(rc)
-  message(FATAL_ERROR "the consumer failed (${rc}): ${out}")
+execute_process(COMMAND ${WORK}/build/consumer ${SRC}/data/ict-face/neutral.obj
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc STREQUAL "0")
+  message(FATAL_ERROR "the consumer failed (${rc}): ${out}${err}")
 endif()
-message(STATUS "consumer: ${out}")
+message(STATUS "${out}")
