@@ -12,6 +12,10 @@ set(area_libs
   models   meshgrad_models
   cli      meshgrad_models)
 
+# doctest's implementation and main(), compiled once for every test binary.
+add_library(meshgrad_doctest_main OBJECT doctest_main.cpp)
+target_link_libraries(meshgrad_doctest_main PRIVATE doctest::doctest)
+
 list(LENGTH area_libs n)
 math(EXPR last "${n} - 1")
 foreach(i RANGE 0 ${last} 2)
@@ -31,12 +35,11 @@ foreach(i RANGE 0 ${last} 2)
     endif()
   endforeach()
   set(t test_${area})
-  add_executable(${t} doctest_main.cpp ${srcs})
-  target_link_libraries(${t} PRIVATE ${lib} doctest::doctest)
+  add_executable(${t} ${srcs})
+  target_link_libraries(${t} PRIVATE meshgrad_doctest_main ${lib} doctest::doctest)
   target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${t} PRIVATE
     MESHGRAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    MESHGRAD_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
     MESHGRAD_CLI="$<TARGET_FILE:meshgrad_cli>")
   if(lib STREQUAL meshgrad_models)
     add_dependencies(${t} meshgrad_cli)  # these tests also run the binary
