@@ -91,4 +91,13 @@ Var<T> add_bias(const Var<T>& x, const Var<T>& b) {
   });
 }
 
+// Instantiated once for float and double, in autograd/ops_linalg.cpp, not in every file that
+// multiplies: each product pulls in gemm's and Eigen's GEMM templates.
+extern template Var<float> matmul<float>(const Var<float>&, const Var<float>&);
+extern template Var<float> bmm<float>(const Var<float>&, const Var<float>&);
+extern template Var<float> add_bias<float>(const Var<float>&, const Var<float>&);
+extern template Var<double> matmul<double>(const Var<double>&, const Var<double>&);
+extern template Var<double> bmm<double>(const Var<double>&, const Var<double>&);
+extern template Var<double> add_bias<double>(const Var<double>&, const Var<double>&);
+
 }  // namespace mg::ag
