@@ -20,6 +20,7 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(MeshgradDeps)
+include(MeshgradPch)
 include(MeshgradLayer)
 
 add_compile_options(-Wall -Wextra)
@@ -61,7 +62,11 @@ add_subdirectory(autograd)
 add_subdirectory(layers)
 add_subdirectory(mesh)
 add_subdirectory(models)
+meshgrad_precompile(meshgrad_cli)
 include(MeshgradPython)  # python/: the module meshgrad (pybind11), when found
+if(TARGET meshgrad_python)
+  meshgrad_precompile(meshgrad_python FIRST <pybind11/pybind11.h> <pybind11/numpy.h>)
+endif()
 
 # The umbrella target other projects link: find_package(meshgrad) + meshgrad::meshgrad.
 add_library(meshgrad INTERFACE)

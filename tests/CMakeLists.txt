@@ -41,6 +41,7 @@ foreach(i RANGE 0 ${last} 2)
   target_compile_definitions(${t} PRIVATE
     MESHGRAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     MESHGRAD_CLI="$<TARGET_FILE:meshgrad_cli>")
+  meshgrad_precompile(${t} EXTRA <doctest/doctest.h>)
   if(lib STREQUAL meshgrad_models)
     add_dependencies(${t} meshgrad_cli)  # these tests also run the binary
   endif()
