@@ -1,7 +1,8 @@
 cmake_minimum_required(VERSION 3.20)
 project(meshgrad VERSION 0.1.0 LANGUAGES CXX)
 
-# A folder is a layer and links only the layers below it: autograd <- layers <- mesh <- models.
+# A folder is a layer and links only the layers below it (docs/architecture.md): autograd (base/
+# at its bottom), layers, mesh, then models/ data, net, baselines, train, infer, eval and the CLI.
 option(MESHGRAD_NATIVE "Compile our own code for this CPU (-march=native); not passed on to find_package users" ON)
 option(MESHGRAD_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(MESHGRAD_BUILD_TESTS "Build the doctest suite" ON)
@@ -25,13 +26,13 @@ include(MeshgradLayer)
 
 add_compile_options(-Wall -Wextra)
 # No math function's errno is read anywhere. With errno semantics GCC guards every vectorised
-# sqrt with a scalar fallback call: Adam's update (a sqrt and a divide per parameter) ran at
-# 17 GB/s instead of 47 GB/s, 2.7x slower. sqrt stays correctly rounded, so no result changes.
+# sqrt with a scalar fallback call, which slows Adam's update several times (bench/README.md,
+# "No math errno"). sqrt stays correctly rounded, so no result changes.
 add_compile_options(-fno-math-errno)
 # Nothing reads the floating-point exception flags either. While GCC must keep them exact it may
 # not evaluate both arms of a select like LeakyReLU's `v > 0 ? v : slope * v`, so without AVX-512's
-# masked instructions such loops stay scalar and branchy: on a Zen 3 LeakyReLU took 18 % of a
-# batch-16 training step. Values are unchanged (no reassociation; NaN and signed zeros intact).
+# masked instructions such loops stay scalar and branchy (bench/README.md, "No trapping math").
+# Values are unchanged (no reassociation; NaN and signed zeros intact).
 add_compile_options(-fno-trapping-math)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # GCC 12 reports false "may be used uninitialized" inside Eigen's AVX-512 kernels.
