@@ -65,9 +65,6 @@ add_subdirectory(mesh)
 add_subdirectory(models)
 meshgrad_precompile(meshgrad_cli)
 include(MeshgradPython)  # python/: the module meshgrad (pybind11), when found
-if(TARGET meshgrad_python)
-  meshgrad_precompile(meshgrad_python FIRST <pybind11/pybind11.h> <pybind11/numpy.h>)
-endif()
 
 # The umbrella target other projects link: find_package(meshgrad) + meshgrad::meshgrad.
 add_library(meshgrad INTERFACE)

@@ -1,11 +1,11 @@
-# meshgrad_precompile(TARGET [FIRST header...] [EXTRA header...]): TARGET's sources start from one
-# precompiled header of what nearly all of them parse anyway (Eigen, nlohmann/json, the standard
-# library), instead of parsing it again in each file. FIRST headers come before those (pybind11's
-# must precede every standard header), EXTRA after (doctest for the test binaries). A target with
-# fewer than three sources gains nothing (the header is compiled once per target) and is left as
-# it is; MESHGRAD_PCH=OFF turns it off everywhere. Only third-party and standard headers go in, so
+# meshgrad_precompile(TARGET [EXTRA header...]): TARGET's sources start from one precompiled header
+# of what nearly all of them parse anyway (Eigen, nlohmann/json, the standard library), instead of
+# parsing it again in each file; EXTRA headers follow (doctest for the test binaries). Building the
+# header costs about as much as three files save, and loading it costs a file that does not use
+# Eigen about a second, so only targets of eight or more files use one (bench/README.md, "Build
+# time"); MESHGRAD_PCH=OFF turns it off everywhere. Only third-party and standard headers go in, so
 # no file sees a declaration of ours that it does not include itself.
-option(MESHGRAD_PCH "Precompile the common third-party headers of each multi-file target" ON)
+option(MESHGRAD_PCH "Precompile the common third-party headers of each target of eight or more files" ON)
 
 set(MESHGRAD_PCH_HEADERS
   <Eigen/Dense> <nlohmann/json.hpp>
@@ -13,15 +13,15 @@ set(MESHGRAD_PCH_HEADERS
   <sstream> <string> <vector>)
 
 function(meshgrad_precompile target)
-  cmake_parse_arguments(P "" "" "FIRST;EXTRA" ${ARGN})
+  cmake_parse_arguments(P "" "" "EXTRA" ${ARGN})
   if(NOT MESHGRAD_PCH)
     return()
   endif()
   get_target_property(srcs ${target} SOURCES)
   list(FILTER srcs INCLUDE REGEX "\\.cpp$")
   list(LENGTH srcs n)
-  if(n LESS 3)
+  if(n LESS 8)
     return()
   endif()
-  target_precompile_headers(${target} PRIVATE ${P_FIRST} ${MESHGRAD_PCH_HEADERS} ${P_EXTRA})
+  target_precompile_headers(${target} PRIVATE ${MESHGRAD_PCH_HEADERS} ${P_EXTRA})
 endfunction()
