@@ -1,8 +1,9 @@
 cmake_minimum_required(VERSION 3.20)
 project(meshgrad VERSION 0.1.0 LANGUAGES CXX)
 
-# A folder is a layer and links only the layers below it: autograd <- layers <- mesh <- models.
-option(MESHGRAD_NATIVE "Tune for this CPU (-march=native)" ON)
+# A folder is a layer and links only the layers below it (docs/architecture.md): autograd (base/
+# at its bottom), layers, mesh, then models/ data, net, baselines, train, infer, eval and the CLI.
+option(MESHGRAD_NATIVE "Compile our own code for this CPU (-march=native); not passed on to find_package users" ON)
 option(MESHGRAD_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(MESHGRAD_BUILD_TESTS "Build the doctest suite" ON)
 option(MESHGRAD_BLAS "Run dense products through OpenBLAS (libopenblas-openmp-dev) instead of Eigen's GEMM" ON)
@@ -20,17 +21,18 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(MeshgradDeps)
+include(MeshgradPch)
 include(MeshgradLayer)
 
 add_compile_options(-Wall -Wextra)
 # No math function's errno is read anywhere. With errno semantics GCC guards every vectorised
-# sqrt with a scalar fallback call: Adam's update (a sqrt and a divide per parameter) ran at
-# 17 GB/s instead of 47 GB/s, 2.7x slower. sqrt stays correctly rounded, so no result changes.
+# sqrt with a scalar fallback call, which slows Adam's update several times (bench/README.md,
+# "No math errno"). sqrt stays correctly rounded, so no result changes.
 add_compile_options(-fno-math-errno)
 # Nothing reads the floating-point exception flags either. While GCC must keep them exact it may
 # not evaluate both arms of a select like LeakyReLU's `v > 0 ? v : slope * v`, so without AVX-512's
-# masked instructions such loops stay scalar and branchy: on a Zen 3 LeakyReLU took 18 % of a
-# batch-16 training step. Values are unchanged (no reassociation; NaN and signed zeros intact).
+# masked instructions such loops stay scalar and branchy (bench/README.md, "No trapping math").
+# Values are unchanged (no reassociation; NaN and signed zeros intact).
 add_compile_options(-fno-trapping-math)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # GCC 12 reports false "may be used uninitialized" inside Eigen's AVX-512 kernels.
@@ -44,6 +46,11 @@ set(MESHGRAD_WRITE_REVISION ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} 
     -P ${PROJECT_SOURCE_DIR}/cmake/WriteRevision.cmake)
 execute_process(COMMAND ${MESHGRAD_WRITE_REVISION})
 add_custom_target(meshgrad_revision COMMAND ${MESHGRAD_WRITE_REVISION} BYPRODUCTS ${MESHGRAD_REVISION_CPP} VERBATIM)
+# -march=native tunes the code this build compiles (libraries, CLI, tests, Python module, bench)
+# for this CPU. It stays a flag of this build: no exported target passes it on, and a program that
+# links the installed libraries may use any flags, since their ABI does not follow the instruction
+# set (Eigen's alignment is fixed, cmake/MeshgradLayer.cmake). The installed libraries then need a
+# CPU with this one's instruction set; -DMESHGRAD_NATIVE=OFF builds them for any x86-64.
 if(MESHGRAD_NATIVE)
   add_compile_options(-march=native)
 endif()
@@ -56,6 +63,7 @@ add_subdirectory(autograd)
 add_subdirectory(layers)
 add_subdirectory(mesh)
 add_subdirectory(models)
+meshgrad_precompile(meshgrad_cli)
 include(MeshgradPython)  # python/: the module meshgrad (pybind11), when found
 
 # The umbrella target other projects link: find_package(meshgrad) + meshgrad::meshgrad.
