@@ -54,9 +54,9 @@ Var<T> cheb_conv(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>&
                      : detail::cheb_conv_expand_first(graph, x, theta, bias, kind, act, K);
 }
 
-// Instantiated once, in layers/cheb_conv.cpp, not in every file that uses the layer: the two
-// instantiations pull in the layer's GEMM, Eigen product and kernel templates, and compiled for 71 s
-// at -O3 (31 s of them before any code generation) in each such file.
+// Instantiated once each, float in layers/cheb_conv.cpp and double in layers/cheb_conv_double.cpp
+// (so the two compile in parallel), not in every file that uses the layer: each pulls in the
+// layer's GEMM, Eigen product and kernel templates (bench/README.md, "One instantiation of cheb_conv").
 extern template Var<float> cheb_conv<float>(const std::shared_ptr<const ChebGraph<float>>&, const Var<float>&,
                                             const Var<float>&, const Var<float>&, BiasKind, ChebOrder, const float*);
 extern template Var<double> cheb_conv<double>(const std::shared_ptr<const ChebGraph<double>>&, const Var<double>&,
