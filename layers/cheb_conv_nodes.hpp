@@ -107,8 +107,9 @@ ag::Tensor<T> cheb_kept_output(ag::Tensor<T>& y, ChebAct<T> act) {
 }
 
 // The sum of a row's n values in a fixed order: 8 running lanes (value o into lane o % 8), the
-// lanes added pairwise, then the tail. One running sum was a chain of dependent adds, 4 cycles per
-// value: the per-vertex bias gradient of the fusion net took 2.6 % of a batch-16 step.
+// lanes added pairwise, then the tail. One running sum is a chain of dependent adds, 4 cycles per
+// value, which the fusion net's per-vertex bias gradient pays on every row (bench/README.md,
+// "Row sums in lanes").
 template <typename T>
 inline T row_sum(const T* __restrict d, int64_t n) {
   constexpr int64_t L = 8;

@@ -142,8 +142,9 @@ void sweep_rows_plain(const Csr<T>& L, const T* in, const ChebLayout& lay, const
 // The register paths: each (row v, mesh b) in column blocks of N units X -- X = Vec<T> (F a
 // multiple of one vector register) or X = T (the network's narrow widths F = 1, 3, 9, 18, one block of F
 // scalars) -- each block summing its non-zeros in registers and emitting from them. The plain
-// path loads and stores its in-memory accumulator for every non-zero, which bound it to about
-// 6.5 GB/s per thread whether the data was in cache or not.
+// path loads and stores its in-memory accumulator for every non-zero, which caps it at one
+// store-and-reload per non-zero whether the data is in cache or not (bench/README.md, "Register
+// accumulators").
 template <typename X, int N, typename T, typename Emit>
 void sweep_rows_regs(const Csr<T>& L, const T* in, const ChebLayout& lay, const Emit& emit) {
   constexpr int64_t lanes = int64_t(sizeof(X) / sizeof(T)), W = N * lanes;

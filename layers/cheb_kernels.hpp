@@ -31,9 +31,8 @@ namespace mg::nn {
 inline constexpr int64_t kChebParallelMin = 16384;
 
 // How many meshes of a batch one pass of the recurrence handles (cheb_kernels.cpp says why):
-// about kChebChunkValues values per vertex row. 128 (one mesh at F = 128, two at F = 64) was the
-// fastest of 64..8192 on a Zen 3 at B = 16: F = 128 theta first 39-44 ms vs 53 ms at 512 (which
-// suited a larger-cache AVX-512 machine), F = 64 20-23 ms vs 31 ms.
+// about kChebChunkValues values per vertex row: 128 (one mesh at F = 128, two at F = 64), the
+// fastest measured at B = 16 (bench/README.md, "Chebyshev chunk size").
 inline constexpr int64_t kChebChunkValues = 128;
 inline int64_t cheb_chunk(int64_t B, int64_t F) {
   const int64_t c = F > 0 ? kChebChunkValues / F : B;
@@ -44,8 +43,8 @@ inline int64_t cheb_chunk(int64_t B, int64_t F) {
 // in one go (and, backward, through the adjoint recurrence and the dx product): as many as keep the
 // group's interleaved buffer (V * KF values of elem_bytes a mesh) within kChebGroupBytes, at least
 // one, the groups as even as they go. One mesh at a time, its U (7-14 MB at V = 9409) is still in
-// cache when the recurrence and the output pass read it, and its dU when dx's product does: a
-// 9409-vertex batch-16 step went from 4.13 to 3.79 s. Narrow layers (K*F of a few channels) take
+// cache when the recurrence and the output pass read it, and its dU when dx's product does
+// (bench/README.md, "Chebyshev groups"). Narrow layers (K*F of a few channels) take
 // the whole batch at once, as the parallel passes over one small mesh would cost more than they do.
 inline constexpr int64_t kChebGroupBytes = int64_t(1) << 20;
 int64_t cheb_group(int64_t B, int64_t V, int64_t KF, int64_t elem_bytes);
