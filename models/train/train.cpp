@@ -25,16 +25,13 @@ std::vector<StageSummary> train(const TrainOptions& opt) {
   Config cfg = load_config(opt.config_path);
   if (opt.has_seed) cfg.train.seed = opt.seed;
   const auto names = stage_names(cfg.model);
-  std::vector<std::string> todo;
-  if (opt.stage == "all") {
-    todo = names;
-  } else {
-    if (std::find(names.begin(), names.end(), opt.stage) == names.end()) {
-      std::string known;
-      for (auto& n : names) known += " " + n;
-      throw UsageError(msg("train: --stage '", printable(opt.stage), "' is not a stage of this model (stages:", known, ", all)"));
-    }
-    todo = {opt.stage};
+  std::vector<size_t> selected;  // indices into names, in training order
+  for (size_t i = 0; i < names.size(); ++i)
+    if (opt.stage == "all" || opt.stage == names[i]) selected.push_back(i);
+  if (selected.empty()) {
+    std::string known;
+    for (auto& n : names) known += " " + n;
+    throw UsageError(msg("train: --stage '", printable(opt.stage), "' is not a stage of this model (stages:", known, ", all)"));
   }
   if (opt.threads > 0) omp_set_num_threads(opt.threads);
   data::PreparedData prep = data::PreparedData::open(opt.prep);
@@ -42,10 +39,7 @@ std::vector<StageSummary> train(const TrainOptions& opt) {
   const RunLock lock(opt.out);  // before the first write into RUN; refuses a second writer at once
   Trainer t(prep, cfg, opt.out, opt.quiet);
   std::vector<StageSummary> out;
-  for (auto& name : todo) {
-    const size_t index = size_t(std::find(names.begin(), names.end(), name) - names.begin());
-    out.push_back(t.run(name, index, opt.resume));
-  }
+  for (size_t index : selected) out.push_back(t.run(names[index], index, opt.resume));
   return out;
 }
 
