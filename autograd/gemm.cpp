@@ -1,0 +1,198 @@
+// The one compiled dense product (gemm.hpp): the split over threads, and on each slab the serial
+// product on Eigen maps in the operands' own storage orders.
+#include "autograd/gemm.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <vector>
+
+#include "autograd/profile.hpp"
+
+#ifdef MESHGRAD_OPENBLAS
+#include <cblas.h>
+#endif
+
+namespace mg::ag {
+
+namespace {
+
+template <typename T>
+int64_t inner_size(const GemmOperand<T>& x) {
+  return x.row_major ? x.cols : x.rows;
+}
+
+// Rows [s, s + n) or columns [s, s + n) of an operand: Eigen's middleRows / middleCols.
+template <typename T>
+GemmOperand<T> rows_of(const GemmOperand<T>& x, int64_t s, int64_t n) {
+  return {n ? (x.row_major ? x.data + s * x.outer : x.data + s) : x.data, n, x.cols, x.outer, x.row_major};
+}
+template <typename T>
+GemmOperand<T> cols_of(const GemmOperand<T>& x, int64_t s, int64_t n) {
+  return {n ? (x.row_major ? x.data + s : x.data + s * x.outer) : x.data, x.rows, n, x.outer, x.row_major};
+}
+
+template <typename T, int Order>
+using OperandMap = Eigen::Map<Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Order>, 0, Eigen::OuterStride<>>;
+template <typename T, int Order>
+using ConstOperandMap =
+    Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Order>, 0, Eigen::OuterStride<>>;
+
+// An empty operand may have a leading dimension of 0, which a map's stride must not be.
+template <typename T>
+Eigen::OuterStride<> stride_of(const GemmOperand<T>& x) {
+  return Eigen::OuterStride<>(std::max<int64_t>({x.outer, inner_size(x), 1}));
+}
+
+#ifdef MESHGRAD_OPENBLAS
+// The smallest leading dimension BLAS accepts for an operand in its own order.
+template <typename T>
+bool blas_layout_ok(const GemmOperand<T>& x) {
+  return x.outer >= std::max<int64_t>(1, inner_size(x));
+}
+
+// dst (+)= a * b by ?gemm (returns false when an operand's layout does not qualify). The call is in
+// dst's storage order; an operand stored the other way is passed transposed.
+template <typename T>
+bool blas_gemm(const GemmOperand<T>& d, const GemmOperand<const T>& a, const GemmOperand<const T>& b,
+               bool accumulate) {
+  if (!blas_layout_ok(d) || !blas_layout_ok(a) || !blas_layout_ok(b)) return false;
+  const auto order = d.row_major ? CblasRowMajor : CblasColMajor;
+  const auto ta = a.row_major == d.row_major ? CblasNoTrans : CblasTrans;
+  const auto tb = b.row_major == d.row_major ? CblasNoTrans : CblasTrans;
+  const int m = int(d.rows), n = int(d.cols), k = int(a.cols);
+  // beta = 0 would have OpenBLAS clear dst in a pass of its own (sgemm_beta), at a fraction of a
+  // plain fill's speed (bench/README.md, "BLAS beta"); dst is zeroed here and beta = 1 instead.
+  // 0 + x is x, so the bits are BLAS's.
+  if (!accumulate) {
+    if (d.row_major) OperandMap<T, Eigen::RowMajor>(d.data, d.rows, d.cols, stride_of(d)).setZero();
+    else OperandMap<T, Eigen::ColMajor>(d.data, d.rows, d.cols, stride_of(d)).setZero();
+  }
+  if constexpr (std::is_same_v<T, float>)
+    cblas_sgemm(order, ta, tb, m, n, k, 1.0f, a.data, int(a.outer), b.data, int(b.outer), 1.0f, d.data, int(d.outer));
+  else
+    cblas_dgemm(order, ta, tb, m, n, k, 1.0, a.data, int(a.outer), b.data, int(b.outer), 1.0, d.data, int(d.outer));
+  return true;
+}
+#endif
+
+// dst (+)= a * b on the calling thread, on maps in the three operands' storage orders. Eigen's
+// coefficient-based product only for tiny products: with a deep inner dimension or a transposed
+// operand it is 10-40x slower than GEMM (bench/README.md, "Coefficient-based products").
+template <typename T, int DO, int AO, int BO>
+void serial_in_orders(const GemmOperand<T>& d, const GemmOperand<const T>& a, const GemmOperand<const T>& b,
+                      bool accumulate) {
+  OperandMap<T, DO> dst(d.data, d.rows, d.cols, stride_of(d));
+  const ConstOperandMap<T, AO> am(a.data, a.rows, a.cols, stride_of(a));
+  const ConstOperandMap<T, BO> bm(b.data, b.rows, b.cols, stride_of(b));
+  const double work = double(a.rows) * double(a.cols) * double(b.cols);
+  if (work < kGemmLazyWork) {
+    if (accumulate) dst.noalias() += am.lazyProduct(bm);
+    else dst.noalias() = am.lazyProduct(bm);
+    return;
+  }
+#ifdef MESHGRAD_OPENBLAS
+  if (blas_gemm(d, a, b, accumulate)) return;
+#endif
+  if (accumulate) dst.noalias() += am * bm;
+  else dst.noalias() = am * bm;
+}
+
+template <typename T>
+void gemm_serial(const GemmOperand<T>& d, const GemmOperand<const T>& a, const GemmOperand<const T>& b,
+                 bool accumulate) {
+  constexpr int R = Eigen::RowMajor, C = Eigen::ColMajor;
+  const int orders = (d.row_major ? 4 : 0) | (a.row_major ? 2 : 0) | (b.row_major ? 1 : 0);
+  switch (orders) {
+    case 7: return serial_in_orders<T, R, R, R>(d, a, b, accumulate);
+    case 6: return serial_in_orders<T, R, R, C>(d, a, b, accumulate);
+    case 5: return serial_in_orders<T, R, C, R>(d, a, b, accumulate);
+    case 4: return serial_in_orders<T, R, C, C>(d, a, b, accumulate);
+    case 3: return serial_in_orders<T, C, R, R>(d, a, b, accumulate);
+    case 2: return serial_in_orders<T, C, R, C>(d, a, b, accumulate);
+    case 1: return serial_in_orders<T, C, C, R>(d, a, b, accumulate);
+    default: return serial_in_orders<T, C, C, C>(d, a, b, accumulate);
+  }
+}
+
+// A small output from a deep inner dimension (ChebConv's dTheta = x^T dU: 128 x 128 from the
+// 150 544 rows of a 9409-vertex batch of 16): split over the output, every thread would pack and
+// stream the whole of the larger operand. Instead each thread takes one slab of the inner
+// dimension; thread 0 accumulates into dst, the others into private partial products, which are
+// added to dst afterwards in thread order (so the sum order is fixed for a thread count).
+// bench/README.md, "Inner-dimension split", has what it gains on those shapes.
+template <typename T>
+void gemm_split_inner(const GemmOperand<T>& d, const GemmOperand<const T>& a, const GemmOperand<const T>& b,
+                      bool accumulate, int threads) {
+  using Partial = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const int64_t R = d.rows, C = d.cols, n = a.cols;
+  std::vector<Partial> partial(size_t(threads > 1 ? threads - 1 : 0));
+  OperandMap<T, Eigen::RowMajor> dst_rm(d.data, R, C, stride_of(d));
+  OperandMap<T, Eigen::ColMajor> dst_cm(d.data, R, C, stride_of(d));
+#pragma omp parallel num_threads(threads)
+  {
+    const int64_t T_ = omp_get_num_threads(), t = omp_get_thread_num();
+    const int64_t chunk = ((n + T_ - 1) / T_ + 15) / 16 * 16;
+    const int64_t s = std::min(n, t * chunk), e = std::min(n, s + chunk);
+    if (t == 0) {
+      gemm_serial(d, cols_of(a, s, e - s), rows_of(b, s, e - s), accumulate);
+    } else {
+      Partial& p = partial[size_t(t - 1)];
+      p.resize(R, C);  // sized first: BLAS writes into dst, it cannot resize it
+      if (e > s) gemm_serial(GemmOperand<T>{p.data(), R, C, C, true}, cols_of(a, s, e - s), rows_of(b, s, e - s), false);
+      else p.setZero();
+    }
+#pragma omp barrier
+#pragma omp for schedule(static)
+    for (int64_t r = 0; r < R; ++r)
+      for (int64_t q = 1; q < T_; ++q) {
+        if (d.row_major) dst_rm.row(r) += partial[size_t(q - 1)].row(r);
+        else dst_cm.row(r) += partial[size_t(q - 1)].row(r);
+      }
+  }
+}
+
+}  // namespace
+
+// Small work runs on the calling thread; large work is split into one contiguous slab of the
+// larger output dimension per thread (multiples of 16 rows or columns), each thread running a
+// serial GEMM on its slab; a small output from a deep inner dimension is split over the inner
+// dimension instead. The split depends only on the shapes and the thread count, so results do not
+// depend on timing; they may differ between thread counts.
+template <typename T>
+void gemm_operands(const GemmOperand<T>& d, const GemmOperand<const T>& a, const GemmOperand<const T>& b,
+                   bool accumulate) {
+  const int64_t R = d.rows, C = d.cols;
+  const double work = double(R) * double(C) * double(a.cols);
+  OpProfile::add_flops(2 * work);
+  const int threads = omp_in_parallel() ? 1 : omp_get_max_threads();
+  const bool thin = std::min({R, C, a.cols}) <= 16;
+  if (threads <= 1 || work < (thin ? kGemmThreadedThinWork : kGemmThreadedWork) || std::max(R, C) < 32) {
+    gemm_serial(d, a, b, accumulate);
+    return;
+  }
+  const int64_t inner = a.cols;
+  if (inner >= kGemmSplitInner && inner >= 16 * std::max(R, C)) {
+    gemm_split_inner(d, a, b, accumulate, threads);
+    return;
+  }
+  const bool by_rows = R >= C;
+  const int64_t n = by_rows ? R : C;
+#pragma omp parallel num_threads(threads)
+  {
+    const int64_t T_ = omp_get_num_threads(), t = omp_get_thread_num();
+    const int64_t chunk = ((n + T_ - 1) / T_ + 15) / 16 * 16;
+    const int64_t s = std::min(n, t * chunk), e = std::min(n, s + chunk);
+    if (e > s) {
+      if (by_rows) gemm_serial(rows_of(d, s, e - s), rows_of(a, s, e - s), b, accumulate);
+      else gemm_serial(cols_of(d, s, e - s), a, cols_of(b, s, e - s), accumulate);
+    }
+  }
+}
+
+template void gemm_operands<float>(const GemmOperand<float>&, const GemmOperand<const float>&,
+                                   const GemmOperand<const float>&, bool);
+template void gemm_operands<double>(const GemmOperand<double>&, const GemmOperand<const double>&,
+                                    const GemmOperand<const double>&, bool);
+
+}  // namespace mg::ag
