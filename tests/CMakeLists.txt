@@ -12,6 +12,18 @@ set(area_libs
   models   meshgrad_models
   cli      meshgrad_models)
 
+# Each test binary's files are compiled together as one translation unit (a unity build): most of a
+# test file's compile time is instantiating the same Eigen, doctest and nlohmann/json templates as
+# its neighbours, which a unity file does once (bench/README.md, "Build time"). So no two files of
+# one area may define the same name at namespace scope, anonymous namespaces included (a unity file
+# shares them); shared helpers live in the area's *_fixture.hpp / *_util.hpp headers. Editing one
+# test file then recompiles its whole binary: -DMESHGRAD_UNITY_TESTS_BATCH=N (files per unity file)
+# or -DMESHGRAD_UNITY_TESTS=OFF trade the fresh build's time for an edit's. The library targets are
+# not unity-built: a batch lets the compiler inline across files, which may contract a * b + c into
+# an FMA where it did not before and change the numbers.
+option(MESHGRAD_UNITY_TESTS "Compile each test binary's files as unity files" ON)
+set(MESHGRAD_UNITY_TESTS_BATCH 0 CACHE STRING "Test files per unity file (0: a whole test binary in one)")
+
 # doctest's implementation and main(), compiled once for every test binary.
 add_library(meshgrad_doctest_main OBJECT doctest_main.cpp)
 target_link_libraries(meshgrad_doctest_main PRIVATE doctest::doctest)
@@ -41,7 +53,13 @@ foreach(i RANGE 0 ${last} 2)
   target_compile_definitions(${t} PRIVATE
     MESHGRAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     MESHGRAD_CLI="$<TARGET_FILE:meshgrad_cli>")
-  meshgrad_precompile(${t} EXTRA <doctest/doctest.h>)
+  if(MESHGRAD_UNITY_TESTS)
+    # A batch parses the common headers once already: a precompiled header would save little more
+    # than it costs to build.
+    set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${MESHGRAD_UNITY_TESTS_BATCH})
+  else()
+    meshgrad_precompile(${t} EXTRA <doctest/doctest.h>)
+  endif()
   if(lib STREQUAL meshgrad_models)
     add_dependencies(${t} meshgrad_cli)  # these tests also run the binary
   endif()

@@ -17,6 +17,7 @@
 
 #include "autograd/base/error.hpp"
 #include "autograd/base/npy.hpp"
+#include "fault_fixture.hpp"
 #include "layers/safetensors.hpp"
 #include "mesh/io.hpp"
 #include "models/data/dataset_fwh.hpp"
@@ -69,23 +70,6 @@ std::string read_with_its_reader(const std::string& name) {
   return "";
 }
 
-struct Run {
-  int code;
-  std::string err;
-};
-
-Run run_cli(const std::string& args) {
-  char tmpl[] = "/tmp/meshgrad-bad-input-XXXXXX";
-  REQUIRE(::mkdtemp(tmpl) != nullptr);
-  const std::string dir = tmpl, err = dir + "/stderr.txt";
-  int status = std::system((std::string(MESHGRAD_CLI) + " " + args + " > /dev/null 2> '" + err + "'").c_str());
-  std::ifstream f(err);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  fs::remove_all(dir);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str()};
-}
-
 }  // namespace
 
 TEST_CASE("bad input: the manifest covers every file of tests/data/bad and nothing else") {
@@ -123,13 +107,13 @@ TEST_CASE("bad input: the CLI exits 1 on a bad mesh and 2 on a bad config, with 
     const std::string ext = ext_of(name), path = kBad + "/" + name;
     CAPTURE(name);
     if (ext == "obj" || ext == "ply" || ext == "off") {
-      Run r = run_cli("mesh info '" + path + "'");
+      const auto r = mg::test::fault::cli_shell("mesh info '" + path + "'");
       CHECK(r.code == 1);
       CHECK_MESSAGE(r.err.find(want.get<std::string>()) != std::string::npos, r.err);
       CHECK_MESSAGE(mg::test::is_message_text(r.err), "raw bytes in: " << mg::printable(r.err, r.err.size()));
     } else if (ext == "json") {
       // The config is read before the prepared data, so a missing --prep does not mask it.
-      Run r = run_cli("train --prep /nonexistent-prep --out /nonexistent-run --config '" + path + "' --quiet");
+      const auto r = mg::test::fault::cli_shell("train --prep /nonexistent-prep --out /nonexistent-run --config '" + path + "' --quiet");
       CHECK(r.code == 2);
       CHECK_MESSAGE(r.err.find(want.get<std::string>()) != std::string::npos, r.err);
       CHECK_MESSAGE(mg::test::is_message_text(r.err), "raw bytes in: " << mg::printable(r.err, r.err.size()));

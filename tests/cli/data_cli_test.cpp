@@ -13,7 +13,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int run(const std::string& args) {
+int exit_code_of(const std::string& args) {
   std::string cmd = std::string(MESHGRAD_CLI) + " " + args + " >/dev/null 2>&1";
   int status = std::system(cmd.c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -41,26 +41,26 @@ int run_synth(const std::string& args, std::string& err) {
 TEST_CASE("data CLI: synth and prepare exit 0 on success and write their outputs") {
   auto d = scratch("synth"), prep = scratch("prep");
   const std::string model = std::string(" --model ") + MESHGRAD_SOURCE_DIR + "/data/ict-face";
-  CHECK(run("synth --help") == 0);
-  CHECK(run("prepare --help") == 0);
-  REQUIRE(run("synth --out " + d + " --identities 4 --expressions 3 --vertices 600 --seed 3 --quiet" + model) == 0);
+  CHECK(exit_code_of("synth --help") == 0);
+  CHECK(exit_code_of("prepare --help") == 0);
+  REQUIRE(exit_code_of("synth --out " + d + " --identities 4 --expressions 3 --vertices 600 --seed 3 --quiet" + model) == 0);
   CHECK(fs::exists(d + "/Tester_4/Blendshape/shape_2.obj"));
   CHECK(fs::exists(d + "/meta.json"));
-  REQUIRE(run("prepare --data " + d + " --layout fwh --out " + prep + " --augment 2 --threads 2 --quiet") == 0);
+  REQUIRE(exit_code_of("prepare --data " + d + " --layout fwh --out " + prep + " --augment 2 --threads 2 --quiet") == 0);
   CHECK(fs::exists(prep + "/manifest.json"));
   CHECK(fs::exists(prep + "/dr.npy"));
 }
 
 TEST_CASE("data CLI: usage errors exit 2, runtime errors exit 1") {
   auto out = scratch("bad");
-  CHECK(run("synth") == 2);                                         // --out missing
-  CHECK(run("synth --out " + out + " --identities 0") == 2);        // impossible count
-  CHECK(run("synth --out " + out + " --bogus 1") == 2);             // unknown option
-  CHECK(run("synth --out " + out + " --seed x") == 2);              // not an integer
-  CHECK(run("prepare --data " + out + " --layout xyz --out " + out + "p") == 2);
-  CHECK(run("prepare --layout fwh --out " + out + "p") == 2);       // --data missing
-  CHECK(run("prepare --data " + out + "/none --layout fwh --out " + out + "p") == 1);  // no such folder
-  CHECK(run("synth --out " + out + " --model " + out + "/no-model") == 1);
+  CHECK(exit_code_of("synth") == 2);                                         // --out missing
+  CHECK(exit_code_of("synth --out " + out + " --identities 0") == 2);        // impossible count
+  CHECK(exit_code_of("synth --out " + out + " --bogus 1") == 2);             // unknown option
+  CHECK(exit_code_of("synth --out " + out + " --seed x") == 2);              // not an integer
+  CHECK(exit_code_of("prepare --data " + out + " --layout xyz --out " + out + "p") == 2);
+  CHECK(exit_code_of("prepare --layout fwh --out " + out + "p") == 2);       // --data missing
+  CHECK(exit_code_of("prepare --data " + out + "/none --layout fwh --out " + out + "p") == 1);  // no such folder
+  CHECK(exit_code_of("synth --out " + out + " --model " + out + "/no-model") == 1);
   CHECK(!fs::exists(out + "p"));
   CHECK(!fs::exists(out));
 }

@@ -13,12 +13,12 @@
 
 namespace {
 
-struct Run {
+struct Output {
   int code;
   std::string out;
 };
 
-Run run(const std::string& args) {
+Output cli_output(const std::string& args) {
   std::string cmd = std::string(MESHGRAD_CLI) + " " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   REQUIRE(p);
@@ -46,13 +46,13 @@ TEST_CASE("cli dr: encode then decode an ICT expression round-trips within 1e-4 
   for (Eigen::Index i = 0; i < m.V.size(); ++i) m.V.data()[i] += expr.data[size_t(26 * m.V.size() + i)];
   std::string mesh = tmp("m.obj"), dr = tmp("m.npy"), back = tmp("back.obj");
   write_mesh(mesh, m);
-  Run e = run("dr encode --ref " + kRef + " --mesh " + mesh + " --out " + dr);
+  Output e = cli_output("dr encode --ref " + kRef + " --mesh " + mesh + " --out " + dr);
   REQUIRE_MESSAGE(e.code == 0, e.out);
   auto f = mg::read_npy<double>(dr);
   CHECK(f.shape == std::vector<int64_t>{9409, 9});
   double diam = (ref.V.colwise().maxCoeff() - ref.V.colwise().minCoeff()).norm();
   for (const char* iters : {"", " --iterations 0"}) {
-    Run d = run("dr decode --ref " + kRef + " --dr " + dr + " --out " + back + iters);
+    Output d = cli_output("dr decode --ref " + kRef + " --dr " + dr + " --out " + back + iters);
     REQUIRE_MESSAGE(d.code == 0, d.out);
     Mesh b = read_mesh(back);
     CHECK(b.F == ref.F);
@@ -70,12 +70,12 @@ TEST_CASE("cli dr: encode then decode an ICT expression round-trips within 1e-4 
 TEST_CASE("cli dr: --iterations out of range or not an integer exits 2, encode does not take it") {
   const std::string base = "dr decode --ref " + kRef + " --dr " + tmp("none.npy") + " --out " + tmp("b.obj");
   for (const char* bad : {"-1", "101", "two", "1.5", ""}) {
-    Run r = run(base + " --iterations " + bad);
+    Output r = cli_output(base + " --iterations " + bad);
     CHECK_MESSAGE(r.code == 2, "--iterations '", bad, "': ", r.out);
   }
-  CHECK(run(base + " --iterations -1").out.find("--iterations -1 is out of range (expected 0..100)") != std::string::npos);
-  CHECK(run("dr encode --ref " + kRef + " --mesh m.obj --out x.npy --iterations 2").code == 2);
-  CHECK(run("dr --help").out.find("--iterations N") != std::string::npos);
+  CHECK(cli_output(base + " --iterations -1").out.find("--iterations -1 is out of range (expected 0..100)") != std::string::npos);
+  CHECK(cli_output("dr encode --ref " + kRef + " --mesh m.obj --out x.npy --iterations 2").code == 2);
+  CHECK(cli_output("dr --help").out.find("--iterations N") != std::string::npos);
 }
 
 TEST_CASE("cli dr: topology mismatch exits 1 naming both files, usage errors exit 2") {
@@ -83,27 +83,27 @@ TEST_CASE("cli dr: topology mismatch exits 1 naming both files, usage errors exi
   FILE* f = std::fopen(other.c_str(), "w");
   std::fputs("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", f);
   std::fclose(f);
-  Run r = run("dr encode --ref " + kRef + " --mesh " + other + " --out " + tmp("x.npy"));
+  Output r = cli_output("dr encode --ref " + kRef + " --mesh " + other + " --out " + tmp("x.npy"));
   CHECK(r.code == 1);
   CHECK(r.out.find("have different topology: vertex count 9409 vs 3") != std::string::npos);
   CHECK(r.out.find(other) != std::string::npos);
-  CHECK(run("dr encode --ref " + kRef + " --out x.npy").code == 2);
-  CHECK(run("dr transcode --ref " + kRef).code == 2);
-  CHECK(run("dr decode --ref " + kRef + " --dr a.npy --out b.obj --bogus").code == 2);
-  Run missing = run("dr decode --ref " + kRef + " --dr " + tmp("none.npy") + " --out " + tmp("b.obj"));
+  CHECK(cli_output("dr encode --ref " + kRef + " --out x.npy").code == 2);
+  CHECK(cli_output("dr transcode --ref " + kRef).code == 2);
+  CHECK(cli_output("dr decode --ref " + kRef + " --dr a.npy --out b.obj --bogus").code == 2);
+  Output missing = cli_output("dr decode --ref " + kRef + " --dr " + tmp("none.npy") + " --out " + tmp("b.obj"));
   CHECK(missing.code == 1);
   CHECK(missing.out.find("none.npy: cannot open") != std::string::npos);
   std::remove(other.c_str());
 }
 
 TEST_CASE("cli mesh info: counts, boundary loops and manifoldness of the ICT neutral") {
-  Run r = run("mesh info " + kRef);
+  Output r = cli_output("mesh info " + kRef);
   REQUIRE_MESSAGE(r.code == 0, r.out);
   CHECK(r.out.find("vertices        9409") != std::string::npos);
   CHECK(r.out.find("faces           18460") != std::string::npos);
   CHECK(r.out.find("boundary loops  4") != std::string::npos);
   CHECK(r.out.find("manifold        yes") != std::string::npos);
   CHECK(r.out.find("euler           -2") != std::string::npos);
-  CHECK(run("mesh info").code == 2);
-  CHECK(run("mesh info " + tmp("nope.obj")).code == 1);
+  CHECK(cli_output("mesh info").code == 2);
+  CHECK(cli_output("mesh info " + tmp("nope.obj")).code == 1);
 }

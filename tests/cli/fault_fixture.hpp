@@ -95,6 +95,14 @@ inline Run cli(const std::vector<std::string>& args, const std::vector<std::stri
   return {code, file_bytes(log)};
 }
 
+// Runs `meshgrad ARGS` through the shell, ARGS one command line quoted as the shell wants; returns
+// its exit code and what it wrote on stderr (its stdout is dropped).
+inline Run cli_shell(const std::string& args) {
+  const std::string err = root() + "/cli-shell.stderr";
+  const int status = std::system((std::string(MESHGRAD_CLI) + " " + args + " > /dev/null 2> '" + err + "'").c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, file_bytes(err)};
+}
+
 inline const std::string& source_dir() {
   static const std::string s = MESHGRAD_SOURCE_DIR;
   return s;

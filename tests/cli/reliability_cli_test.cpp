@@ -20,49 +20,13 @@
 #include <nlohmann/json.hpp>
 
 #include "autograd/base/npy.hpp"
+#include "fault_fixture.hpp"
+
+using namespace mg::test::fault;
 
 namespace {
 
-namespace fs = std::filesystem;
-
-const std::string& root() {
-  static const std::string r = [] {
-    fs::path p = fs::temp_directory_path() / ("meshgrad-reliability-cli-" + std::to_string(::getpid()));
-    fs::remove_all(p);
-    fs::create_directories(p);
-    return p.string();
-  }();
-  return r;
-}
-
-struct Run {
-  int code;
-  std::string err;
-};
-
-Run cli(const std::string& args) {
-  const std::string err = root() + "/stderr.txt";
-  int status = std::system((std::string(MESHGRAD_CLI) + " " + args + " > /dev/null 2> '" + err + "'").c_str());
-  std::ifstream f(err);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str()};
-}
-
 const std::string kModel = std::string(" --model ") + MESHGRAD_SOURCE_DIR + "/data/ict-face";
-
-// 4 identities x 2 expressions at 300 vertices, synthesised and prepared once.
-const std::string& prep() {
-  static const std::string p = [] {
-    const std::string synth = root() + "/synth", out = root() + "/prep";
-    Run s = cli("synth --out " + synth + " --identities 4 --expressions 2 --vertices 300 --seed 2 --quiet" + kModel);
-    REQUIRE_MESSAGE(s.code == 0, s.err);
-    Run r = cli("prepare --data " + synth + " --layout fwh --out " + out + " --test-identities 1 --quiet");
-    REQUIRE_MESSAGE(r.code == 0, r.err);
-    return out;
-  }();
-  return p;
-}
 
 std::string write_config(const std::string& name, const nlohmann::json& j) {
   const std::string path = root() + "/" + name;
@@ -73,8 +37,7 @@ std::string write_config(const std::string& name, const nlohmann::json& j) {
 }  // namespace
 
 TEST_CASE("reliability CLI: synth --vertices 300 writes 300 vertices (within 5 %), not the 452 of locked boundaries") {
-  prep();
-  std::ifstream in(root() + "/synth/meta.json");
+  std::ifstream in(synth_data() + "/meta.json");
   REQUIRE(in);
   const auto meta = nlohmann::json::parse(in);
   const int v = meta.at("counts").at("vertices").get<int>();
@@ -85,10 +48,10 @@ TEST_CASE("reliability CLI: synth --vertices 300 writes 300 vertices (within 5 %
 
 TEST_CASE("reliability CLI: integer options beyond int are refused, not wrapped") {
   const std::string out = root() + "/never";
-  Run r = cli("synth --out " + out + " --identities 4294967297" + kModel);  // would wrap to 1
+  Run r = cli_shell("synth --out " + out + " --identities 4294967297" + kModel);  // would wrap to 1
   CHECK(r.code == 2);
   CHECK(r.err.find("--identities expects an integer in [-2147483648, 2147483647], got 4294967297") != std::string::npos);
-  r = cli("prepare --data " + out + " --layout fwh --out " + out + "p --augment 99999999999999999999");
+  r = cli_shell("prepare --data " + out + " --layout fwh --out " + out + "p --augment 99999999999999999999");
   CHECK(r.code == 2);
   CHECK(r.err.find("--augment expects an integer") != std::string::npos);
   CHECK(!fs::exists(out));
@@ -97,8 +60,7 @@ TEST_CASE("reliability CLI: integer options beyond int are refused, not wrapped"
 
 TEST_CASE("reliability CLI: prepare --augment with more than memory holds is refused with the size, before allocating") {
   const std::string out = root() + "/prep-huge";
-  (void)prep();  // the synth dataset
-  Run r = cli("prepare --data " + root() + "/synth --layout fwh --out " + out + " --test-identities 1 --augment 2000000000 --quiet");
+  Run r = cli_shell("prepare --data " + synth_data() + " --layout fwh --out " + out + " --test-identities 1 --augment 2000000000 --quiet");
   CHECK(r.code == 2);
   CHECK_MESSAGE(r.err.find("prepare: --augment 2000000000 needs ") != std::string::npos, r.err);
   CHECK(r.err.find("more than this machine's") != std::string::npos);
@@ -110,7 +72,7 @@ TEST_CASE("reliability CLI: a config too large for memory is refused with its es
       {"model", {{"enc_channels", {4096, 4096}}, {"hidden", 4096}, {"fusion_pre", {4096, 4096}}, {"fusion_residual", 64}}},
       {"train", {{"batch", 65536}}}};
   const std::string run = root() + "/run-huge";
-  Run r = cli("train --prep " + prep() + " --config " + write_config("huge.json", huge) + " --out " + run + " --quiet");
+  Run r = cli_shell("train --prep " + tiny_prep() + " --config " + write_config("huge.json", huge) + " --out " + run + " --quiet");
   CHECK(r.code == 2);
   CHECK_MESSAGE(r.err.find("huge.json: this model needs about ") != std::string::npos, r.err);
   CHECK(r.err.find(" vertices (") != std::string::npos);
@@ -124,7 +86,7 @@ TEST_CASE("reliability CLI: final.safetensors is replaced atomically (new inode)
       {"model", {{"variant", "meshae"}, {"latent_ae", 4}, {"enc_channels", {8}}, {"hidden", 8}}},
       {"train", {{"seed", 3}, {"stages", {{"ae", stage}}}}}};
   const std::string run = root() + "/run-final", config = write_config("final.json", cfg);
-  Run r = cli("train --prep " + prep() + " --config " + config + " --out " + run + " --quiet --threads 1");
+  Run r = cli_shell("train --prep " + tiny_prep() + " --config " + config + " --out " + run + " --quiet --threads 1");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const std::string final_path = run + "/final.safetensors", link = run + "/final-before.safetensors";
   REQUIRE(fs::exists(final_path));
@@ -132,30 +94,21 @@ TEST_CASE("reliability CLI: final.safetensors is replaced atomically (new inode)
   struct stat before {}, after {};
   REQUIRE(::stat(final_path.c_str(), &before) == 0);
   // The stage is complete: --resume trains nothing and writes final again.
-  r = cli("train --prep " + prep() + " --config " + config + " --out " + run + " --resume --quiet --threads 1");
+  r = cli_shell("train --prep " + tiny_prep() + " --config " + config + " --out " + run + " --resume --quiet --threads 1");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   REQUIRE(::stat(final_path.c_str(), &after) == 0);
   // An in-place copy (the old fs::copy_file) keeps the inode: a kill mid-copy leaves a torn final.
   CHECK(after.st_ino != before.st_ino);
-  auto bytes = [](const std::string& p) {
-    std::ifstream in(p, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  };
-  CHECK(bytes(final_path) == bytes(run + "/ae/best.safetensors"));
-  CHECK(bytes(link) == bytes(final_path));  // the old file was left whole
+  CHECK(file_bytes(final_path) == file_bytes(run + "/ae/best.safetensors"));
+  CHECK(file_bytes(link) == file_bytes(final_path));  // the old file was left whole
 }
 
 namespace {
 
-std::string file_bytes(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
 std::string copy_prep(const std::string& name) {
   const std::string out = root() + "/" + name;
   fs::remove_all(out);
-  fs::copy(prep(), out, fs::copy_options::recursive);
+  fs::copy(tiny_prep(), out, fs::copy_options::recursive);
   return out;
 }
 
@@ -181,13 +134,13 @@ nlohmann::json nan_config(int epochs, int batch, const char* on_nonfinite) {
 TEST_CASE("reliability CLI: a NaN in the data stops the stage naming step, loss term and tensor and keeps the last checkpoint") {
   // One clean epoch, then the same PREP path with NaN features, resumed for two more epochs.
   const std::string data = copy_prep("prep-nan-stop"), run = root() + "/run-nan-stop";
-  Run r = cli("train --prep " + data + " --config " + write_config("nan1.json", nan_config(1, 4, "stop")) + " --out " +
+  Run r = cli_shell("train --prep " + data + " --config " + write_config("nan1.json", nan_config(1, 4, "stop")) + " --out " +
               run + " --quiet --threads 1");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const std::string last = run + "/ae/last.safetensors", before = file_bytes(last);
   REQUIRE(!before.empty());
   poison(data, {});
-  r = cli("train --prep " + data + " --config " + write_config("nan3.json", nan_config(3, 4, "stop")) + " --out " + run +
+  r = cli_shell("train --prep " + data + " --config " + write_config("nan3.json", nan_config(3, 4, "stop")) + " --out " + run +
           " --resume --quiet --threads 1");
   CHECK(r.code == 1);
   CHECK_MESSAGE(r.err.find("stage ae: non-finite L_") != std::string::npos, r.err);
@@ -201,7 +154,7 @@ TEST_CASE("reliability CLI: on_nonfinite skip skips and counts each bad batch an
   // The stop message names a training mesh; poison only that one (validation stays finite).
   const std::string all = copy_prep("prep-nan-find"), run0 = root() + "/run-nan-find";
   poison(all, {});
-  Run r = cli("train --prep " + all + " --config " + write_config("nanf.json", nan_config(1, 1, "stop")) + " --out " +
+  Run r = cli_shell("train --prep " + all + " --config " + write_config("nanf.json", nan_config(1, 1, "stop")) + " --out " +
               run0 + " --quiet --threads 1");
   REQUIRE(r.code == 1);
   const std::string key = "prepared mesh ";
@@ -210,7 +163,7 @@ TEST_CASE("reliability CLI: on_nonfinite skip skips and counts each bad batch an
   const int mesh = std::stoi(r.err.substr(at + key.size()));
   const std::string one = copy_prep("prep-nan-skip"), run = root() + "/run-nan-skip";
   poison(one, {mesh});
-  r = cli("train --prep " + one + " --config " + write_config("nans.json", nan_config(2, 1, "skip")) + " --out " + run +
+  r = cli_shell("train --prep " + one + " --config " + write_config("nans.json", nan_config(2, 1, "skip")) + " --out " + run +
           " --quiet --threads 1");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   std::ifstream log(run + "/ae/log.jsonl");

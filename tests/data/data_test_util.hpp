@@ -8,6 +8,7 @@
 #include <unistd.h>
 #include <vector>
 
+#include "ict_dir.hpp"
 #include "mesh/io.hpp"
 #include "mesh/types.hpp"
 

@@ -10,11 +10,10 @@
 using namespace mg;
 
 namespace {
-const std::string kIct = std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face";
 }
 
 TEST_CASE("ICT model: 9409 vertices, 100 identity modes, 53 blendshapes, named, every recipe resolves") {
-  auto m = data::load_ict_model(kIct);
+  auto m = data::load_ict_model(test::kIct);
   CHECK(m.neutral.V.rows() == 9409);
   CHECK(m.neutral.F.rows() == 18460);
   CHECK(m.identity.size() == 100);
@@ -41,7 +40,7 @@ TEST_CASE("ICT model: 9409 vertices, 100 identity modes, 53 blendshapes, named, 
 
 TEST_CASE("ICT model: inconsistent files give errors naming the file") {
   auto dir = test::scratch_dir("ict-bad");
-  for (auto f : {"neutral.obj", "identity.npy", "meta.json"}) test::fs::copy(kIct + "/" + f, dir + "/" + f);
+  for (auto f : {"neutral.obj", "identity.npy", "meta.json"}) test::fs::copy(test::kIct + "/" + f, dir + "/" + f);
   std::vector<float> few(2 * 9409 * 3, 0.f), short_v(53 * 100 * 3, 0.f);
   write_npy(dir + "/expression.npy", {2, 9409, 3}, few.data());
   CHECK_THROWS_WITH_AS(data::load_ict_model(dir), doctest::Contains("meta.json: 'expression_names' has 53 names"), mg::Error);

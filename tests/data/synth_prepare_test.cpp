@@ -19,12 +19,11 @@ using namespace mg;
 
 namespace {
 
-const std::string kIct = std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face";
 
 data::SynthOptions small_synth(const std::string& out, uint64_t seed = 7, int threads = 2) {
   data::SynthOptions o;
   o.out = out;
-  o.model_dir = kIct;
+  o.model_dir = test::kIct;
   o.identities = 12;
   o.expressions = 8;
   o.seed = seed;

@@ -18,13 +18,12 @@ using namespace mg;
 
 namespace {
 
-const std::string kIct = std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face";
 constexpr int kVertices = 300;
 
 data::SynthOptions opts(const std::string& out, double jitter, double hinge, int identities = 3, int expressions = 4) {
   data::SynthOptions o;
   o.out = out;
-  o.model_dir = kIct;
+  o.model_dir = test::kIct;
   o.identities = identities;
   o.expressions = expressions;  // shape_1 jaw_open (jawOpen 0.8), shape_2 smile, shape_3 surprise (jawOpen 0.4)
   o.seed = 5;
@@ -79,7 +78,7 @@ TEST_CASE("synth variation: --intensity-jitter 0 --jaw-hinge 0 is the recipe-onl
   data::synthesize(o);
   // The recipe-only path, written out here: identity = neutral + all 100 modes, one shared source
   // per recipe, deformation transfer, nothing else.
-  auto g = data::synthesis_geometry(kIct, kVertices);
+  auto g = data::synthesis_geometry(test::kIct, kVertices);
   const auto& m = g.model;
   auto recipes = data::make_recipes(m, o.expressions - 1, o.seed);
   for (int i = 0; i < o.identities; ++i) {
@@ -140,7 +139,7 @@ TEST_CASE("synth variation: the jaw's b = 1 vertices are a rigid rotation about 
   auto root = test::scratch_dir("variation-hinge");
   data::synthesize(opts(root + "/off", 0.3, 0.0));
   data::synthesize(opts(root + "/on", 0.3, 15.0));
-  auto g = data::synthesis_geometry(kIct, kVertices);
+  auto g = data::synthesis_geometry(test::kIct, kVertices);
   const Eigen::VectorXd& b = g.hinge.weight;
   int rigid = 0, fixed = 0;
   for (int v = 0; v < b.size(); ++v) {
@@ -192,7 +191,7 @@ TEST_CASE("synth variation: front_face.txt is the documented front-face mask") {
   std::ifstream in(root + "/d/front_face.txt");
   std::vector<int> file;
   for (int v; in >> v;) file.push_back(v);
-  auto g = data::synthesis_geometry(kIct, kVertices);
+  auto g = data::synthesis_geometry(test::kIct, kVertices);
   REQUIRE(!file.empty());
   CHECK(std::is_sorted(file.begin(), file.end()));
   CHECK(std::adjacent_find(file.begin(), file.end()) == file.end());
@@ -201,7 +200,7 @@ TEST_CASE("synth variation: front_face.txt is the documented front-face mask") {
   CHECK(file == g.front_face);
   CHECK(meta(root + "/d")["front_face"]["vertices"] == file.size());
   // The same rule at full resolution: the restriction through the kept vertices is the file.
-  auto full = data::synthesis_geometry(kIct, 0);
+  auto full = data::synthesis_geometry(test::kIct, 0);
   std::vector<int> mapped;
   for (size_t t = 0; t < g.kept.size(); ++t)
     if (std::binary_search(full.front_face.begin(), full.front_face.end(), g.kept[t])) mapped.push_back(int(t));

@@ -8,6 +8,7 @@
 #include <unistd.h>
 #include <vector>
 
+#include "tmp_path.hpp"
 #include "layers/checkpoint.hpp"
 #include "layers/linear.hpp"
 
@@ -17,9 +18,7 @@ using ag::Var;
 
 namespace {
 
-std::string tmp_path(const std::string& name) {
-  return "/tmp/meshgrad-test-layers-" + std::to_string(::getpid()) + "-" + name;
-}
+using mg::test::tmp_path;
 
 struct Model {
   nn::ParamStore<float> store;

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tmp_path.hpp"
 #include "autograd/base/error.hpp"
 #include "layers/safetensors.hpp"
 
@@ -16,9 +17,7 @@ using namespace mg;
 
 namespace {
 
-std::string tmp_path(const std::string& name) {
-  return "/tmp/meshgrad-test-layers-" + std::to_string(::getpid()) + "-" + name;
-}
+using mg::test::tmp_path;
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include "autograd/base/error.hpp"
+#include "ict_dir.hpp"
 #include "mesh/decimate.hpp"
 #include "mesh/io.hpp"
 #include "mesh/topology.hpp"
@@ -13,7 +14,6 @@ using namespace mg::mesh;
 
 namespace {
 
-const std::string kNeutral = std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face/neutral.obj";
 
 void check_reduced(const Mesh& full, const Decimation& d, int target) {
   const int n = static_cast<int>(d.kept.size());
@@ -47,7 +47,7 @@ void check_reduced(const Mesh& full, const Decimation& d, int target) {
 }  // namespace
 
 TEST_CASE("decimate: the ICT face to ~1500 and ~2000 vertices is valid, connected and deterministic") {
-  const Mesh full = read_mesh(kNeutral);
+  const Mesh full = read_mesh(mg::test::kNeutral);
   for (int target : {1500, 2000}) {
     const Decimation d = decimate(full.V, full.F, target);
     check_reduced(full, d, target);
@@ -58,7 +58,7 @@ TEST_CASE("decimate: the ICT face to ~1500 and ~2000 vertices is valid, connecte
 }
 
 TEST_CASE("decimate: boundary stride lets loops coarsen along themselves, keeping every k-th vertex") {
-  const Mesh full = read_mesh(kNeutral);
+  const Mesh full = read_mesh(mg::test::kNeutral);
   DecimateOptions opt;
   opt.boundary_stride = 3;
   const Decimation d = decimate(full.V, full.F, 1500, opt);
@@ -97,7 +97,7 @@ TEST_CASE("decimate: bad input is an error") {
 // `meshgrad synth --vertices 300` used to give 452 vertices: with every boundary vertex locked the
 // ICT face cannot get below that. decimate_to_target coarsens the boundary loops as far as needed.
 TEST_CASE("decimate: decimate_to_target reaches 300 vertices on the ICT face, where locked boundaries stop near 450") {
-  const Mesh full = read_mesh(kNeutral);
+  const Mesh full = read_mesh(mg::test::kNeutral);
   const Decimation locked = decimate(full.V, full.F, 300);
   MESSAGE("all boundary vertices locked: " << locked.kept.size() << " vertices for a target of 300");
   CHECK(locked.kept.size() > 315);  // why decimate_to_target exists

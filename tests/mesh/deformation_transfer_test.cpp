@@ -5,6 +5,7 @@
 #include <doctest/doctest.h>
 
 #include "autograd/base/error.hpp"
+#include "ict_dir.hpp"
 #include "autograd/base/npy.hpp"
 #include "mesh/deformation_transfer.hpp"
 #include "mesh/io.hpp"
@@ -14,7 +15,6 @@ using namespace mg::mesh;
 
 namespace {
 
-const std::string kIct = std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face/";
 
 // neutral + a (K or E, V, 3) offset array's row k scaled by w.
 Vertices plus_offset(const Vertices& V, const mg::NpyArray<float>& offsets, int k, double w) {
@@ -28,10 +28,10 @@ double diameter(const Vertices& V) { return (V.colwise().maxCoeff() - V.colwise(
 
 Vertices centred(const Vertices& V) { return V.rowwise() - V.colwise().mean(); }
 
-struct Ict {
-  Mesh neutral = read_mesh(kIct + "neutral.obj");
-  mg::NpyArray<float> identity = mg::read_npy<float>(kIct + "identity.npy");
-  mg::NpyArray<float> expression = mg::read_npy<float>(kIct + "expression.npy");
+struct IctModel {
+  Mesh neutral = read_mesh(mg::test::kIct + "/neutral.obj");
+  mg::NpyArray<float> identity = mg::read_npy<float>(mg::test::kIct + "/identity.npy");
+  mg::NpyArray<float> expression = mg::read_npy<float>(mg::test::kIct + "/expression.npy");
   Vertices person() const {  // a fixed non-generic identity
     return plus_offset(plus_offset(plus_offset(neutral.V, identity, 0, 1.5), identity, 3, -1.0), identity, 7, 0.8);
   }
@@ -40,7 +40,7 @@ struct Ict {
 }  // namespace
 
 TEST_CASE("deformation_transfer: neutral->neutral returns the target and a rigid rotation rotates it") {
-  const Ict ict;
+  const IctModel ict;
   const Vertices target = ict.person();
   const DeformationTransfer dt(target, ict.neutral.F);
   const double d = diameter(target);
@@ -63,7 +63,7 @@ TEST_CASE("deformation_transfer: neutral->neutral returns the target and a rigid
 }
 
 TEST_CASE("deformation_transfer: source = target reproduces the source expression and reuse is deterministic") {
-  const Ict ict;
+  const IctModel ict;
   const Faces& F = ict.neutral.F;
   const DeformationTransfer dt(ict.neutral.V, F);
   const double d = diameter(ict.neutral.V);

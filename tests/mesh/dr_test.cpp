@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "autograd/base/error.hpp"
+#include "ict_dir.hpp"
 #include "autograd/base/npy.hpp"
 #include "mesh/dr_decode.hpp"
 #include "mesh/dr_encode.hpp"
@@ -20,22 +21,21 @@ using namespace mg::mesh;
 
 namespace {
 
-const std::string kIct = MESHGRAD_SOURCE_DIR "/data/ict-face/";
 
-struct Ict {
+struct IctReference {
   Mesh neutral;
   DrReference ref;
   DrDecoder decoder;
   double diameter;  // bounding-box diagonal, cm
-  Ict()
-      : neutral(read_mesh(kIct + "neutral.obj")),
+  IctReference()
+      : neutral(read_mesh(mg::test::kIct + "/neutral.obj")),
         ref(make_dr_reference(neutral.V, neutral.F)),
         decoder(ref),
         diameter((neutral.V.colwise().maxCoeff() - neutral.V.colwise().minCoeff()).norm()) {}
 };
 
-const Ict& ict() {
-  static Ict d;
+const IctReference& ict() {
+  static IctReference d;
   return d;
 }
 
@@ -157,8 +157,8 @@ struct IctSet {
 const IctSet& ict_set() {
   static const IctSet s = [] {
     IctSet r;
-    auto expr = mg::read_npy<float>(kIct + "expression.npy", {53, 9409, 3});
-    auto ident = mg::read_npy<float>(kIct + "identity.npy", {100, 9409, 3});
+    auto expr = mg::read_npy<float>(mg::test::kIct + "/expression.npy", {53, 9409, 3});
+    auto ident = mg::read_npy<float>(mg::test::kIct + "/identity.npy", {100, 9409, 3});
     for (int e = 0; e < 53; ++e) r.mesh.push_back(offset_mesh(expr, e, 1.0));
     std::mt19937 gen(2019);
     std::normal_distribution<double> normal(0, 1);
@@ -266,7 +266,7 @@ TEST_CASE("dr: decode_batch gives each mesh exactly its single decode and names 
 
 TEST_CASE("dr: encoding is deterministic and rejects a mesh of another size") {
   const auto& d = ict();
-  auto expr = mg::read_npy<float>(kIct + "expression.npy", {53, 9409, 3});
+  auto expr = mg::read_npy<float>(mg::test::kIct + "/expression.npy", {53, 9409, 3});
   Vertices M = offset_mesh(expr, 20, 1.0);
   Features a = dr_encode(d.ref, M), b = dr_encode(d.ref, M);
   CHECK((a.array() == b.array()).all());

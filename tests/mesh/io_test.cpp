@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "autograd/base/error.hpp"
+#include "ict_dir.hpp"
 #include "mesh/io.hpp"
 #include "mesh/topology.hpp"
 #include "mesh/validate.hpp"
@@ -16,7 +17,6 @@ using namespace mg::mesh;
 
 namespace {
 
-const std::string kNeutral = MESHGRAD_SOURCE_DIR "/data/ict-face/neutral.obj";
 
 std::string tmp(const std::string& name) { return "/tmp/meshgrad-io-" + std::to_string(::getpid()) + "-" + name; }
 
@@ -87,7 +87,7 @@ TEST_CASE("io: polygons are fan-triangulated in file order") {
 }
 
 TEST_CASE("io: the ICT neutral reads with its documented topology") {
-  Mesh m = read_mesh(kNeutral);
+  Mesh m = read_mesh(mg::test::kNeutral);
   CHECK(m.V.rows() == 9409);
   CHECK(m.F.rows() == 18460);
   // First vertex and face as written in the file (1-based there).
@@ -106,7 +106,7 @@ TEST_CASE("io: the ICT neutral reads with its documented topology") {
 
 TEST_CASE("io: bad files give an error naming the file and the first offending element") {
   // Truncated in the middle of a face line.
-  std::ifstream in(kNeutral);
+  std::ifstream in(mg::test::kNeutral);
   std::stringstream ss;
   ss << in.rdbuf();
   std::string text = ss.str();
