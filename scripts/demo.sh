@@ -18,7 +18,9 @@ done
 
 start=$(date +%s)
 scripts/install-deps.sh
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+generator=()
+[ -f build/CMakeCache.txt ] || generator=(-G Ninja)  # as scripts/test.sh: Ninja for a new folder
+cmake -S . -B build "${generator[@]}" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j "$(nproc)" --target meshgrad_cli
 mg=build/bin/meshgrad
 mkdir -p "$out"

@@ -6,7 +6,7 @@
 #   scripts/install-deps.sh --fuzz     also clang + libFuzzer runtime (for scripts/fuzz.sh)
 set -euo pipefail
 
-pkgs=(cmake g++ make libeigen3-dev libopenblas-openmp-dev libopenmesh-dev nlohmann-json3-dev doctest-dev libstb-dev
+pkgs=(cmake g++ make ninja-build libeigen3-dev libopenblas-openmp-dev libopenmesh-dev nlohmann-json3-dev doctest-dev libstb-dev
       pybind11-dev python3-dev python3-numpy python3-pytest   # the Python module (docs/python.md)
       chromium python3-pil)  # the browser test of report.html (docs/evaluation.md; chromium: ~80 MB download)
 # npm fetches three.js for report.html at configure time (cmake/ThreeJs.cmake). A nodejs from

@@ -28,9 +28,17 @@ done
 
 scripts/install-deps.sh
 jobs=$(nproc)
-cmake -S . -B "$build" "${cmake_args[@]}" >/dev/null
+# Ninja for a new build folder (it schedules the two cores better than Make); a folder configured
+# earlier keeps the generator it has.
+generator=()
+[ -f "$build/CMakeCache.txt" ] || generator=(-G Ninja)
+cmake -S . -B "$build" "${generator[@]}" "${cmake_args[@]}" >/dev/null
 cmake --build "$build" -j "$jobs" ${targets[@]:+--target "${targets[@]}"}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
+# ctest runs two tests at once on two cores, each with two OpenMP threads: threads that spin while
+# they wait take the cores from the other test. Waiting threads sleep instead, which halves the
+# suite's time (bench/README.md, "Fresh clones"); results do not depend on it.
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
 # Leak checking stays on; tests/lsan.supp holds the (library-internal) reports we accept, each with its reason.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp:print_suppressions=0}
