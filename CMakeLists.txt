@@ -69,6 +69,10 @@ include(MeshgradPython)  # python/: the module meshgrad (pybind11), when found
 # The umbrella target other projects link: find_package(meshgrad) + meshgrad::meshgrad.
 add_library(meshgrad INTERFACE)
 target_link_libraries(meshgrad INTERFACE meshgrad_autograd meshgrad_layers meshgrad_mesh meshgrad_models)
+if(MESHGRAD_SANITIZE)
+  # Sanitized libraries call into the sanitizers' runtimes: a program that links them links those too.
+  target_link_options(meshgrad INTERFACE -fsanitize=address,undefined)
+endif()
 
 if(MESHGRAD_BUILD_TESTS)
   enable_testing()
