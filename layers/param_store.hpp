@@ -31,6 +31,10 @@ class ParamStore {
     Var<T> var;      // defined after allocate()
   };
 
+ private:
+  struct Impl;  // declared before Param names it (clang requires it; GCC looks ahead)
+
+ public:
   // A module's handle on one of its parameters; cheap to copy, valid as long as any copy of the store lives.
   class Param {
    public:
