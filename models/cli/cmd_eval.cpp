@@ -37,24 +37,17 @@ int run(int argc, char** argv) {
   o.prep = a.get("--prep", "");
   const std::string b = a.get("--baselines", "bilinear,linear");
   o.out = a.get("--out", "");
-  o.figure_meshes = int(a.get_int("--figure-meshes", 4));
-  o.fit_codes = int(a.get_int("--fit-codes", 0));
-  const std::string fit_loss = a.get("--fit-loss", "features");
+  o.figure_meshes = a.get_int32("--figure-meshes", 4, 1, 16);
+  o.fit_codes = a.get_int32("--fit-codes", 0, 0, 10000);
+  const std::string fit_loss = a.get_choice("--fit-loss", "features", {"features", "vertices"});
   o.fit_lr = a.get_double("--fit-lr", 0.02);
-  const std::string ids = a.get("--identities", "test");
+  o.on_training = a.get_choice("--identities", "test", {"test", "train"}) == "train";
   o.quiet = a.flag("--quiet");
   o.html = mg::cli::report_assets();
   a.finish();
-  if (o.runs.empty()) throw mg::UsageError("eval: --run RUN is required");
-  if (o.figure_meshes < 1 || o.figure_meshes > 16) throw mg::UsageError("eval: --figure-meshes must be in 1..16");
-  if (o.fit_codes < 0 || o.fit_codes > 10000) throw mg::UsageError("eval: --fit-codes must be in 0..10000");
-  if (fit_loss != "vertices" && fit_loss != "features")
-    throw mg::UsageError("eval: --fit-loss is '" + fit_loss + "', expected vertices or features");
+  if (o.runs.empty()) throw mg::UsageError("meshgrad eval: --run RUN is required");
   o.fit_loss = fit_loss == "vertices" ? mg::model::FitLoss::Vertices : mg::model::FitLoss::Features;
-  if (!(o.fit_lr > 0) || !(o.fit_lr <= 10)) throw mg::UsageError("eval: --fit-lr must be in (0, 10]");
-  if (ids != "test" && ids != "train")
-    throw mg::UsageError("eval: --identities is '" + ids + "', expected test or train");
-  o.on_training = ids == "train";
+  if (!(o.fit_lr > 0) || !(o.fit_lr <= 10)) throw mg::UsageError("meshgrad eval: --fit-lr must be in (0, 10]");
   if (b != "none") {
     std::stringstream ss(b);
     std::string item;

@@ -28,13 +28,9 @@ int run(int argc, char** argv) {
   o.out = a.required("--out");
   o.stage = a.get("--stage", "all");
   o.resume = a.flag("--resume");
-  o.threads = a.get_int32("--threads", 0);
-  if (a.has("--seed")) {
-    long s = a.get_int("--seed", 0);
-    if (s < 0) throw mg::UsageError(mg::msg("meshgrad train: --seed must be >= 0, got ", s));
-    o.has_seed = true;
-    o.seed = uint64_t(s);
-  }
+  o.threads = a.get_int32("--threads", 0, 0);
+  o.has_seed = a.has("--seed");
+  o.seed = a.get_seed("--seed", 0);
   o.quiet = a.flag("--quiet");
   a.finish();
   auto stages = mg::model::train(o);
