@@ -121,16 +121,16 @@ SafetensorsReader::SafetensorsReader(std::string path) : path_(std::move(path)) 
       throw Error(where + ": entry needs dtype, shape and data_offsets");
     SafetensorsEntry ent;
     if (!e["dtype"].is_string() || dtype_size(e["dtype"].get<std::string>()) == 0)
-      throw Error(msg(where, ": unknown dtype ", e["dtype"].dump()));
+      throw Error(msg(where, ": unknown dtype ", printable(e["dtype"].dump())));
     ent.dtype = e["dtype"].get<std::string>();
     if (!e["shape"].is_array()) throw Error(where + ": shape must be an array");
     for (auto& d : e["shape"]) {
-      if (!d.is_number_integer() || d.get<int64_t>() < 0) throw Error(msg(where, ": invalid shape ", e["shape"].dump()));
+      if (!d.is_number_integer() || d.get<int64_t>() < 0) throw Error(msg(where, ": invalid shape ", printable(e["shape"].dump())));
       ent.shape.push_back(d.get<int64_t>());
     }
     auto& off = e["data_offsets"];
     if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() || !off[1].is_number_unsigned())
-      throw Error(msg(where, ": data_offsets must be [begin, end], got ", off.dump()));
+      throw Error(msg(where, ": data_offsets must be [begin, end], got ", printable(off.dump())));
     ent.begin = off[0].get<uint64_t>();
     ent.end = off[1].get<uint64_t>();
     if (ent.begin > ent.end || ent.end > data_size)

@@ -60,7 +60,7 @@ class JsonFields {
   void check(bool ok, const std::string& key, const std::string& expected) const {
     if (!ok)
       fail(blame_, msg(where(key), ": expected ", expected, ", got ",
-                       j_.contains(key) ? j_.at(key).dump() : "nothing"));
+                       j_.contains(key) ? printable(j_.at(key).dump()) : "nothing"));
   }
 
   void finish() const {
@@ -122,12 +122,12 @@ class JsonFields {
                                 (std::is_unsigned_v<T> || e.get<int64_t>() <= int64_t(std::numeric_limits<T>::max()));
     if (!fits)
       fail(blame_, msg(where(key), ": expected an integer in [", +std::numeric_limits<T>::min(), ", ",
-                       +std::numeric_limits<T>::max(), "], got ", whole.dump()));
+                       +std::numeric_limits<T>::max(), "], got ", printable(whole.dump())));
     return e.get<T>();
   }
 
   [[noreturn]] void bad(const std::string& key, const char* expected, const nlohmann::json& v) const {
-    fail(blame_, msg(where(key), ": expected ", expected, ", got ", v.dump()));
+    fail(blame_, msg(where(key), ": expected ", expected, ", got ", printable(v.dump())));
   }
 
   const nlohmann::json& j_;

@@ -41,7 +41,7 @@ std::vector<std::string> names(const nlohmann::json& meta, const std::string& pa
     throw Error(msg(path, ": missing array '", key, "'"));
   std::vector<std::string> out;
   for (auto& n : meta[key]) {
-    if (!n.is_string()) throw Error(msg(path, ": '", key, "' must hold strings, found ", n.dump()));
+    if (!n.is_string()) throw Error(msg(path, ": '", key, "' must hold strings, found ", printable(n.dump())));
     out.push_back(n.get<std::string>());
   }
   if (out.size() != expected)
@@ -85,7 +85,7 @@ IctModel load_ict_model(const std::string& dir) {
   const std::string meta_path = dir + "/meta.json";
   const nlohmann::json meta = read_json_file(meta_path, "the ICT model's metadata (names, vertex count, source)");
   if (meta.contains("vertex_count") && meta["vertex_count"] != V)
-    throw Error(msg(meta_path, ": vertex_count ", meta["vertex_count"].dump(), " but neutral.obj has ", V, " vertices"));
+    throw Error(msg(meta_path, ": vertex_count ", printable(meta["vertex_count"].dump()), " but neutral.obj has ", V, " vertices"));
   m.identity_names = names(meta, meta_path, "identity_names", m.identity.size());
   m.expression_names = names(meta, meta_path, "expression_names", m.expression.size());
   if (meta.contains("source")) m.source = meta["source"].dump();

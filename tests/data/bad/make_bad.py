@@ -117,6 +117,9 @@ put("huge_epochs.json", json.dumps({"train": {"stages": {"id": {"epochs": 2**31}
 # User bytes quoted in a message come out as text (mg::printable): control bytes and malformed
 # UTF-8 as \xNN, whatever the file held.
 put("control_key.json", '{"model": {"\\u001b[31mlatent": 4}}')  # a terminal escape in a key name
+# Fuzz round 6: a value with a DEL byte, which nlohmann's dump() leaves as it is, echoed by the
+# "expected an integer, got ..." message.
+put("control_value.json", b'{"train": {"seed": "\x7fne"}}')
 put("binary_token.obj", good.encode() + b"f 1 2 \xff\xfe\x01\n")
 put("binary_type.ply", ply_head.replace(b"property float x", b"property fl\xffoat x"))
 h = b"{'descr': '<\xff\x07', 'fortran_order': False, 'shape': (1,), }"
