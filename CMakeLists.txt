@@ -8,6 +8,9 @@ option(MESHGRAD_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitiz
 option(MESHGRAD_BUILD_TESTS "Build the doctest suite" ON)
 option(MESHGRAD_BLAS "Run dense products through OpenBLAS (libopenblas-openmp-dev) instead of Eigen's GEMM" ON)
 option(MESHGRAD_BUILD_BENCH "Build the benchmarks in bench/ (needs libbenchmark-dev)" OFF)
+# Data-parallel training under mpirun (docs/scale-out.md). Default: on when MPI is found; without
+# it the library and CLI build as before and `meshgrad train` under mpirun says so and exits 2.
+set(MESHGRAD_MPI AUTO CACHE STRING "Data-parallel training over MPI: AUTO (when found), ON (required) or OFF")
 option(MESHGRAD_PYTHON "Build the Python module meshgrad (pybind11-dev, python3-dev; skipped when not found)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)

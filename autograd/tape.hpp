@@ -206,9 +206,11 @@ Var<T> record(const char* op_name, Tensor<T> value, std::vector<Var<T>> inputs, 
 
 // Seeds d loss / d loss = 1, walks the tape in reverse, then clears it. Each node leaves the tape
 // as soon as its closure has run, so activations and their grads are freed during the walk
-// (unless the caller holds a handle).
+// (unless the caller holds a handle). after_node(k), when given, runs once node k of the tape is
+// done: every gradient that only nodes k and later feed is then final (data parallelism sends
+// those while the walk goes on, layers/dist/grad_sync.hpp).
 template <typename T>
-void backward(const Var<T>& loss) {
+void backward(const Var<T>& loss, const std::function<void(size_t)>& after_node = nullptr) {
   Node<T>& root = loss.node();
   if (root.value.numel() != 1)
     throw Error(msg("backward: the loss must have one element, got shape ", shape_str(root.value.shape())));
@@ -234,6 +236,7 @@ void backward(const Var<T>& loss) {
       // peak held every activation AND every activation gradient until the end of backward.
       n.on_tape = false;
       nodes[k].reset();
+      if (after_node) after_node(k);
     }
   } catch (...) {
     clear_tape<T>();

@@ -31,3 +31,19 @@ if(MESHGRAD_BLAS)
                         "'libopenblas-openmp-dev' (or run scripts/install-deps.sh), or configure with -DMESHGRAD_BLAS=OFF.")
   endif()
 endif()
+
+# MPI (OpenMPI from Debian: libopenmpi-dev, openmpi-bin) for data-parallel training; only
+# layers/dist/comm.cpp includes mpi.h.
+set(MESHGRAD_HAVE_MPI OFF)
+if(NOT MESHGRAD_MPI STREQUAL "OFF")
+  # The C API through the C++ compiler; OpenMPI's deprecated C++ bindings are not linked.
+  set(MPI_CXX_SKIP_MPICXX ON)
+  find_package(MPI COMPONENTS CXX QUIET)
+  if(MPI_CXX_FOUND)
+    set(MESHGRAD_HAVE_MPI ON)
+  elseif(MESHGRAD_MPI STREQUAL "ON")
+    message(FATAL_ERROR "meshgrad: MPI not found. Install the Debian packages 'libopenmpi-dev openmpi-bin' "
+                        "(or run scripts/install-deps.sh), or configure with -DMESHGRAD_MPI=OFF.")
+  endif()
+endif()
+message(STATUS "meshgrad: MPI data parallelism ${MESHGRAD_HAVE_MPI}")

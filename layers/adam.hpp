@@ -8,6 +8,11 @@
 // m and v are arenas laid out like the store's value arena. The step count t is kept PER PARAMETER:
 // a module frozen for some stages (set_trainable(prefix, false)) is neither updated nor counted, so
 // when it is unfrozen its bias correction starts afresh, exactly as a new optimiser for that stage.
+//
+// Sharded (ZeRO stage 1, docs/scale-out.md): an Adam given the arena range [shard_begin, shard_end)
+// holds m and v for that range only and updates only the parameters' elements in it; the step
+// counts stay per parameter and advance for every trainable one, so all ranks agree on them.
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -36,9 +41,15 @@ template <typename T>
 class Adam {
  public:
   // The store is a shared handle: Adam keeps its own copy of it.
-  Adam(ParamStore<T> store, AdamConfig cfg) : store_(std::move(store)), cfg_(cfg) {
+  // shard_end < 0: the whole arena.
+  Adam(ParamStore<T> store, AdamConfig cfg, int64_t shard_begin = 0, int64_t shard_end = -1)
+      : store_(std::move(store)), cfg_(cfg) {
     store_.allocate();
-    const int64_t n = store_.arena_size();
+    shard_begin_ = shard_begin;
+    shard_end_ = shard_end < 0 ? store_.arena_size() : shard_end;
+    if (shard_begin_ < 0 || shard_begin_ > shard_end_ || shard_end_ > store_.arena_size())
+      throw Error(msg("Adam: shard [", shard_begin, ", ", shard_end, ") is not inside the arena of ", store_.arena_size()));
+    const int64_t n = shard_end_ - shard_begin_;
     m_ = Tensor<T>(Shape{n});
     v_ = Tensor<T>(Shape{n});
     steps_.assign(store_.entries().size(), 0);
@@ -63,7 +74,8 @@ class Adam {
   double lr() const { return cfg_.lr; }
   const AdamConfig& config() const { return cfg_; }
 
-  // One update of every trainable parameter from its gradient in the store's grad arena.
+  // One update of every trainable parameter (of its elements in the shard) from its gradient in
+  // the store's grad arena.
   void step() {
     T* p = store_.values();
     const T* g = store_.grads();
@@ -74,8 +86,9 @@ class Adam {
       const double bc1 = 1.0 - std::pow(cfg_.beta1, double(t)), bc2 = 1.0 - std::pow(cfg_.beta2, double(t));
       const T b1 = T(cfg_.beta1), b2 = T(cfg_.beta2), wd = T(weight_decay_[i]), eps = T(cfg_.eps);
       const T step_size = T(cfg_.lr / bc1), inv_sqrt_bc2 = T(1.0 / std::sqrt(bc2));
-      const int64_t off = es[i].offset, n = es[i].numel;
-      T *pp = p + off, *mm = m_.data() + off, *vv = v_.data() + off;
+      const int64_t off = std::max(es[i].offset, shard_begin_), n = std::min(es[i].offset + es[i].numel, shard_end_) - off;
+      if (n <= 0) continue;
+      T *pp = p + off, *mm = m_.data() + (off - shard_begin_), *vv = v_.data() + (off - shard_begin_);
       const T* gg = g + off;
 #pragma omp parallel for simd schedule(static) if (n > 32768)
       for (int64_t j = 0; j < n; ++j) {
@@ -87,7 +100,12 @@ class Adam {
     }
   }
 
-  // State, laid out like the store (for checkpoints).
+  // The arena range whose m and v this optimiser holds; sharded() when it is not the whole arena.
+  int64_t shard_begin() const { return shard_begin_; }
+  int64_t shard_end() const { return shard_end_; }
+  bool sharded() const { return shard_begin_ != 0 || shard_end_ != store_.arena_size(); }
+
+  // State, laid out like the store's arena range [shard_begin, shard_end) (for checkpoints).
   Tensor<T>& m() { return m_; }
   Tensor<T>& v() { return v_; }
   const Tensor<T>& m() const { return m_; }
@@ -114,6 +132,7 @@ class Adam {
 
   ParamStore<T> store_;
   AdamConfig cfg_;
+  int64_t shard_begin_ = 0, shard_end_ = 0;
   Tensor<T> m_, v_;
   std::vector<int64_t> steps_;
   std::vector<bool> trainable_;

@@ -29,6 +29,7 @@ struct CheckpointMeta {
 template <typename T>
 void save_checkpoint(const std::string& path, const ParamStore<T>& store, const Adam<T>* adam,
                      const CheckpointMeta& meta, const std::map<std::string, Tensor<T>>& extra = {}) {
+  if (adam && adam->sharded()) throw Error(msg(path, ": a sharded optimiser's state is gathered before it is saved"));
   SafetensorsWriter w;
   const T* values = store.values();
   for (auto& e : store.entries()) w.add<T>(e.name, e.shape, values + e.offset);
@@ -73,6 +74,7 @@ CheckpointMeta load_checkpoint(const std::string& path, ParamStore<T>& store, Ad
   SafetensorsReader r(path);
   if (r.metadata("format") != kCheckpointFormat)
     throw Error(msg(path, ": format '", printable(r.metadata("format")), "', expected '", kCheckpointFormat, "'"));
+  if (adam && adam->sharded()) throw Error(msg(path, ": a sharded optimiser's state is loaded whole, then scattered"));
   const bool has_opt = r.metadata("has_optimizer") == "1";
   if (adam && !has_opt) throw Error(msg(path, ": holds no optimiser state, but it was asked for"));
 

@@ -8,7 +8,8 @@ set -euo pipefail
 
 pkgs=(cmake g++ make ninja-build libeigen3-dev libopenblas-openmp-dev libopenmesh-dev nlohmann-json3-dev doctest-dev libstb-dev
       pybind11-dev python3-dev python3-numpy python3-pytest   # the Python module (docs/python.md)
-      chromium python3-pil)  # the browser test of report.html (docs/evaluation.md; chromium: ~80 MB download)
+      chromium python3-pil  # the browser test of report.html (docs/evaluation.md; chromium: ~80 MB download)
+      libopenmpi-dev openmpi-bin)  # data-parallel training under mpirun (docs/scale-out.md)
 # npm fetches three.js for report.html at configure time (cmake/ThreeJs.cmake). A nodejs from
 # NodeSource already brings npm and conflicts with Debian's npm package, so it is asked for only
 # when no npm is on PATH.
