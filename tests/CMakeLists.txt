@@ -11,6 +11,9 @@ set(area_libs
   data     meshgrad_data
   models   meshgrad_models
   cli      meshgrad_models)
+if(MESHGRAD_HAVE_MPI AND MPIEXEC_EXECUTABLE)
+  list(APPEND area_libs dist meshgrad_models)  # mpirun -np 2 on loopback (docs/scale-out.md)
+endif()
 
 # Each test binary's files are compiled together as one translation unit (a unity build): most of a
 # test file's compile time is instantiating the same Eigen, doctest and nlohmann/json templates as
@@ -65,6 +68,9 @@ foreach(i RANGE 0 ${last} 2)
   endif()
   doctest_discover_tests(${t} TEST_PREFIX "${area}: " PROPERTIES TIMEOUT 600)
 endforeach()
+if(TARGET test_dist)
+  target_compile_definitions(test_dist PRIVATE MESHGRAD_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
 
 # The layering rule (docs/architecture.md): no file includes a folder above its own; and the check
 # itself finds the two violations planted in tests/layering/bad/, naming file and line.

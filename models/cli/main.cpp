@@ -8,6 +8,7 @@
 
 #include "autograd/base/error.hpp"
 #include "autograd/base/build_revision.hpp"
+#include "layers/dist/comm.hpp"
 #include "models/cli/args.hpp"
 
 namespace {
@@ -38,15 +39,28 @@ int main(int argc, char** argv) {
   }
   for (auto* c : mg::cli::commands()) {
     if (name != c->name) continue;
+    auto& world = mg::nn::dist::Comm::world();
+    int code = 0;
     try {
-      return c->fn(argc - 1, argv + 1);
-    } catch (const mg::UsageError& e) {
-      std::fprintf(stderr, "error: %s\n", e.what());
-      return 2;
+      code = c->fn(argc - 1, argv + 1);
+    } catch (const mg::nn::dist::AgreedError& e) {
+      // Every rank reached it together: rank 0 reports it, all exit cleanly.
+      if (world.rank() == 0) std::fprintf(stderr, "error: %s\n", e.what());
+      code = 1;
     } catch (const std::exception& e) {
-      std::fprintf(stderr, "error: %s\n", e.what());
-      return 1;
+      code = dynamic_cast<const mg::UsageError*>(&e) ? 2 : 1;
+      if (!world.distributed()) {
+        std::fprintf(stderr, "error: %s\n", e.what());
+        return code;
+      }
+      // One rank's own error: the others may be waiting for it in a collective, so it ends the
+      // whole job (MPI_Abort) after saying which rank it was.
+      std::fprintf(stderr, "error: rank %d of %d: %s\n", world.rank(), world.size(), e.what());
+      std::fflush(stderr);
+      world.abort(code);
     }
+    mg::nn::dist::Comm::finalize();
+    return code;
   }
   std::fprintf(stderr, "meshgrad: unknown command '%s'\n\n", mg::printable(name).c_str());
   print_usage(stderr);

@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
+#include "layers/dist/comm.hpp"
 #include "models/train/run_lock.hpp"
 #include "models/train/trainer.hpp"
 
@@ -33,11 +35,14 @@ std::vector<StageSummary> train(const TrainOptions& opt) {
     for (auto& n : names) known += " " + n;
     throw UsageError(msg("train: --stage '", printable(opt.stage), "' is not a stage of this model (stages:", known, ", all)"));
   }
+  nn::dist::Comm::init();
   if (opt.threads > 0) omp_set_num_threads(opt.threads);
   data::PreparedData prep = data::PreparedData::open(opt.prep);
   check_training_memory(cfg, prep.vertices(), opt.config_path);
-  const RunLock lock(opt.out);  // before the first write into RUN; refuses a second writer at once
-  Trainer t(prep, cfg, opt.out, opt.quiet);
+  // Before the first write into RUN; refuses a second writer at once. Rank 0 alone writes RUN.
+  std::unique_ptr<RunLock> lock;
+  if (nn::dist::Comm::world().rank() == 0) lock = std::make_unique<RunLock>(opt.out);
+  Trainer t(prep, cfg, opt.out, opt.quiet, {opt.shard_optimizer, opt.check_replicas});
   std::vector<StageSummary> out;
   for (size_t index : selected) out.push_back(t.run(names[index], index, opt.resume));
   return out;

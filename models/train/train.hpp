@@ -24,6 +24,8 @@ struct TrainOptions {
   int threads = 0;            // 0: OpenMP default
   bool has_seed = false;      // --seed overrides train.seed
   uint64_t seed = 0;
+  bool shard_optimizer = false;  // under mpirun: each rank keeps Adam's m and v for its shard only
+  bool check_replicas = false;   // under mpirun: compare every rank's parameters after every step
 };
 
 struct StageSummary {
@@ -34,7 +36,8 @@ struct StageSummary {
   std::map<std::string, double> last_train, last_val;  // the final epoch's terms
 };
 
-// Runs the requested stage(s). Throws mg::UsageError for a bad config / option, mg::Error for data
+// Runs the requested stage(s), as one of the ranks of a data-parallel job when mpirun started it
+// (docs/scale-out.md; rank 0 writes the run folder). Throws mg::UsageError for a bad config / option, mg::Error for data
 // problems and for a non-finite loss or gradient (on_nonfinite "stop"; the message names the
 // epoch, step and term, and the last good checkpoint is untouched).
 std::vector<StageSummary> train(const TrainOptions& opt);

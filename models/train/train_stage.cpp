@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "models/train/rank_step.hpp"
+
 namespace mg::model {
 
 StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int>& validation_ids,
@@ -93,16 +95,23 @@ struct L1Sum {
 }  // namespace
 
 std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage stage, const FeatureSource& src,
-                                               const std::vector<Sample>& samples, int batch) {
+                                               const std::vector<Sample>& samples, int batch, nn::dist::Comm& comm) {
   const std::vector<float> scale = src.normalisation().scale();
+  // The terms a stage validates on, in a fixed order that every rank shares.
+  const bool dis = stage == Stage::E2E;
+  const std::vector<std::pair<const char*, bool>> used = {
+      {"L_dis", dis},
+      {"L_exp", stage == Stage::Exp || stage == Stage::E2E},
+      {"L_id", stage == Stage::Id || stage == Stage::E2E},
+      {"L_rec", stage == Stage::AE || stage == Stage::Fusion || stage == Stage::E2E}};
   std::map<std::string, L1Sum> sums;
+  const Part part = rank_part(samples.size(), comm.rank(), comm.size());
   std::vector<size_t> order(samples.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   Batch<float> b;
   double count = 0;
-  const bool dis = stage == Stage::E2E;
-  for (size_t first = 0; first < samples.size(); first += size_t(batch)) {
-    const size_t n = std::min(size_t(batch), samples.size() - first);
+  for (size_t first = part.begin; first < part.begin + part.count; first += size_t(batch)) {
+    const size_t n = std::min(size_t(batch), part.begin + part.count - first);
     pack_batch(src, samples, order, first, n, b);
     auto mean = mean_face_batch(src, int64_t(n));
     auto p = net.predict(b.G, mean, dis);
@@ -116,12 +125,24 @@ std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage st
     }
     count += double(b.G.numel());
   }
+  // Every rank's sums, added in rank order (on one process: this rank's, unchanged).
+  std::vector<double> mine;
+  for (auto& [name, on] : used) mine.insert(mine.end(), {sums[name].plain, sums[name].units});
+  mine.push_back(count);
+  const std::vector<double> all = comm.allgather(mine);
+  std::vector<double> total(mine.size(), 0.0);
+  for (int r = 0; r < comm.size(); ++r)
+    for (size_t i = 0; i < mine.size(); ++i) total[i] += all[size_t(r) * mine.size() + i];
   std::map<std::string, double> out;
   double objective = 0;
-  for (auto& [name, s] : sums) {
-    out[name] = s.plain / count;
-    out[name + "_units"] = s.units / count;
-    objective += (net.loss_scaled() ? s.units : s.plain) / count;
+  count = total.back();
+  for (size_t k = 0; k < used.size(); ++k) {
+    if (!used[k].second) continue;
+    const std::string name = used[k].first;
+    const double plain = total[2 * k], units = total[2 * k + 1];
+    out[name] = plain / count;
+    out[name + "_units"] = units / count;
+    objective += (net.loss_scaled() ? units : plain) / count;
   }
   out["objective"] = objective;
   return out;

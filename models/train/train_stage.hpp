@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "layers/dist/comm.hpp"
 #include "models/net/dr_net.hpp"
 #include "models/train/feature_source.hpp"
 
@@ -52,7 +53,9 @@ ag::Tensor<float> mean_face_batch(const FeatureSource& src, int64_t n);
 // "L_dis" as the stage uses them, each also as "<term>_units" (mean |difference| × per-feature scale,
 // i.e. in DR units or millimetres), and "objective" (the sum the stage selects "best" on: of the
 // plain terms, or of the _units terms when the net's losses are in raw units).
+// With several ranks each takes its contiguous part of samples and the sums are added in rank order.
 std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage stage, const FeatureSource& src,
-                                               const std::vector<Sample>& samples, int batch);
+                                               const std::vector<Sample>& samples, int batch,
+                                               nn::dist::Comm& comm = nn::dist::Comm::world());
 
 }  // namespace mg::model

@@ -13,6 +13,7 @@
 #include "mesh/io.hpp"
 #include "models/net/cheb_graph.hpp"
 #include "models/train/run_files.hpp"
+#include "models/train/rank_step.hpp"
 #include "models/train/run_log.hpp"
 
 namespace fs = std::filesystem;
@@ -55,6 +56,17 @@ std::string nonfinite_gradient(const nn::ParamStore<float>& store) {
   return "?";
 }
 
+// Rows [p.begin, p.begin + p.count) of t: this rank's part of a batch-sized draw.
+ag::Tensor<float> rows(const ag::Tensor<float>& t, Part p) {
+  if (p.begin == 0 && int64_t(p.count) == t.shape()[0]) return t;
+  ag::Shape shape = t.shape();
+  shape[0] = int64_t(p.count);
+  ag::Tensor<float> out(shape);
+  const int64_t row = t.numel() / t.shape()[0];
+  std::copy(t.data() + int64_t(p.begin) * row, t.data() + int64_t(p.begin + p.count) * row, out.data());
+  return out;
+}
+
 using Terms = std::pair<const char*, const Var<float>*>;
 std::vector<Terms> loss_terms(const Losses<float>& L) {
   return {{"L_id", &L.L_id},   {"L_id_kld", &L.L_id_kld}, {"L_exp", &L.L_exp}, {"L_exp_kld", &L.L_exp_kld},
@@ -88,22 +100,27 @@ void write_run_assets(const std::string& run, const nlohmann::json& resolved, co
   write_npy<double>(in_run(run, kNormMax), shape, n.max.data());
   // Which prepared data the run was trained on, so `meshgrad eval --run RUN` needs no --prep.
   const nlohmann::json info{{"prep", fs::absolute(src.prep().dir()).lexically_normal().string()},
-                            {"threads", omp_get_max_threads()}};
+                            {"threads", omp_get_max_threads()},
+                            {"ranks", nn::dist::Comm::world().size()}};
   write_file_atomic(in_run(run, kRecord), info.dump(2) + "\n");
 }
 
 }  // namespace
 
-Trainer::Trainer(const data::PreparedData& prep, const Config& cfg, std::string run, bool quiet)
-    : prep_(prep), cfg_(cfg), resolved_(to_json(cfg)), run_(std::move(run)), quiet_(quiet),
+Trainer::Trainer(const data::PreparedData& prep, const Config& cfg, std::string run, bool quiet, RankOptions ranks)
+    : prep_(prep), cfg_(cfg), resolved_(to_json(cfg)), run_(std::move(run)),
+      quiet_(quiet || nn::dist::Comm::world().rank() != 0), comm_(nn::dist::Comm::world()),
       src_(prep, cfg.model.features),
       net_(cfg.model, make_cheb_graph<float>(prep.vertices(), prep.faces()), cfg.train),
-      val_ids_(validation_identities(prep.train_identities(), cfg.train.validation_fraction)) {
+      val_ids_(validation_identities(prep.train_identities(), cfg.train.validation_fraction)),
+      ranks_(ranks) {
   if (cfg.train.raw_loss) {
     const std::vector<float> s = src_.normalisation().scale();
     net_.set_loss_scale(ag::Tensor<float>::from({int64_t(s.size())}, s));
   }
-  write_run_assets(run_, resolved_, src_);
+  if (writer()) write_run_assets(run_, resolved_, src_);
+  check_same_run(comm_, resolved_.dump(), net_.store().arena_size(), prep.meshes(), prep.vertices(), prep.augmented());
+  if (comm_.distributed()) sync_ = std::make_unique<nn::dist::GradSync>(net_.store(), comm_);
 }
 
 nn::CheckpointMeta Trainer::meta(const std::string& stage, const Resumable& r) const {
@@ -130,6 +147,26 @@ void Trainer::configure(nn::Adam<float>& adam, Stage stage, const StageConfig& s
 // The stage's own last checkpoint on --resume, else the previous stage's best (the first stage
 // starts from the initialisation).
 Resumable Trainer::start(const std::string& name, size_t index, bool resume, nn::Adam<float>& adam) {
+  Resumable r;
+  auto& store = net_.store();
+  // A sharded optimiser is loaded whole on rank 0, then each rank takes its segment.
+  std::unique_ptr<nn::Adam<float>> whole;
+  if (adam.sharded() && writer()) whole = std::make_unique<nn::Adam<float>>(store, adam.config());
+  if (writer()) r = read_start(name, index, resume, whole ? *whole : adam);
+  if (!comm_.distributed()) return r;
+  comm_.broadcast(&r, sizeof r, 0);
+  comm_.broadcast(store.values(), store.arena_size() * int64_t(sizeof(float)), 0);
+  if (adam.sharded()) {
+    nn::dist::scatter_adam(whole.get(), adam, comm_, sync_->shard_offsets());
+  } else {
+    comm_.broadcast(adam.m().data(), adam.m().numel() * int64_t(sizeof(float)), 0);
+    comm_.broadcast(adam.v().data(), adam.v().numel() * int64_t(sizeof(float)), 0);
+    comm_.broadcast(adam.steps().data(), int64_t(adam.steps().size() * sizeof(int64_t)), 0);
+  }
+  return r;
+}
+
+Resumable Trainer::read_start(const std::string& name, size_t index, bool resume, nn::Adam<float>& adam) {
   Resumable r;
   const std::string last = run_files::in_stage(run_, name, run_files::kLast);
   auto& store = net_.store();
@@ -180,40 +217,72 @@ Trainer::Epoch Trainer::train_epoch(const std::string& name, size_t index, int e
   for (size_t s = 0; s < e.steps; ++s) {
     const auto t_step = Clock::now();
     const size_t first = s * B, n = std::min(B, order.size() - first);
-    pack_batch(src_, epoch_samples, order, first, n, batch);
-    batch.eps_id = ag::randn<float>({int64_t(n), net_.latent_id()}, rng);
-    if (net_.latent_exp()) batch.eps_exp = ag::randn<float>({int64_t(n), net_.latent_exp()}, rng);
-    auto mean = mean_face_batch(src_, int64_t(n));
+    // This rank's part of the global batch; the noise is drawn for the whole batch on every rank,
+    // so the generator advances as in one process and each sample gets the same ε.
+    const Part part = rank_part(n, comm_.rank(), comm_.size());
+    const ag::Tensor<float> eps_id = ag::randn<float>({int64_t(n), net_.latent_id()}, rng);
+    const ag::Tensor<float> eps_exp =
+        net_.latent_exp() ? ag::randn<float>({int64_t(n), net_.latent_exp()}, rng) : ag::Tensor<float>();
     store.zero_grad();
-    Losses<float> L = net_.losses(stage, batch, mean);
-    const std::vector<Terms> terms = loss_terms(L);
+    Losses<float> L;
+    std::vector<double> local(7, std::nan(""));
     std::string bad;
-    for (auto& [tname, v] : terms)
-      if (v->defined() && !std::isfinite(v->value()[0]) && bad.empty()) bad = tname;
+    if (part.count > 0) {
+      pack_batch(src_, epoch_samples, order, first + part.begin, part.count, batch);
+      batch.eps_id = rows(eps_id, part);
+      if (net_.latent_exp()) batch.eps_exp = rows(eps_exp, part);
+      auto mean = mean_face_batch(src_, int64_t(part.count));
+      L = net_.losses(stage, batch, mean);
+      const std::vector<Terms> terms = loss_terms(L);
+      for (size_t t = 0; t < terms.size(); ++t) {
+        if (!terms[t].second->defined()) continue;
+        local[t] = double(terms[t].second->value()[0]);
+        if (!std::isfinite(local[t]) && bad.empty()) bad = terms[t].first;
+      }
+      if (!bad.empty()) bad += " from " + nonfinite_source(batch, epoch_samples, order, first + part.begin);
+    }
+    bad = agree(comm_, bad);
     if (bad.empty()) {
-      ag::backward(L.L_total);
-      if (!all_finite(store.grads(), store.arena_size())) bad = "gradient of L_total in tensor " + nonfinite_gradient(store);
+      if (sync_) sync_->begin(double(part.count) / double(n));
+      if (part.count > 0) ag::backward(L.L_total, sync_ ? sync_->hook() : nullptr);
+      std::string grad_bad;
+      if (sync_)
+        grad_bad = sync_->reduce();
+      else if (!all_finite(store.grads(), store.arena_size()))
+        grad_bad = nonfinite_gradient(store);
+      bad = agree(comm_, grad_bad.empty() ? "" : "gradient of L_total in tensor " + grad_bad);
     } else {
       ag::clear_tape<float>();
-      bad += " from " + nonfinite_source(batch, epoch_samples, order, first);
     }
     if (!bad.empty()) {
       const std::string last = run_files::in_stage(run_, name, run_files::kLast);
-      if (!cfg_.train.skip_nonfinite)
-        throw Error(msg("stage ", name, ": non-finite ", bad, " at epoch ", epoch, " step ", s, " (global step ", r.step,
-                        "); stopped, the last good checkpoint ", fs::exists(last) ? last : std::string("(none yet)"),
-                        " is kept"));
+      if (!cfg_.train.skip_nonfinite) {
+        const std::string what = msg("stage ", name, ": non-finite ", bad, " at epoch ", epoch, " step ", s, " (global step ",
+                                     r.step, "); stopped, the last good checkpoint ",
+                                     fs::exists(last) ? last : std::string("(none yet)"), " is kept");
+        if (comm_.distributed()) throw nn::dist::AgreedError(what);
+        throw Error(what);
+      }
       ++r.skipped;
       continue;
     }
-    adam.step();
+    if (sync_ && adam.sharded()) {  // ZeRO stage 1: update this rank's shard, then share it
+      adam.step();
+      sync_->allgather_values();
+    } else {
+      if (sync_) sync_->allgather_grads();
+      adam.step();
+    }
     ++r.step;
-    for (auto& [tname, v] : terms)
-      if (v->defined()) sums[tname] += double(v->value()[0]) * double(n);
+    if (sync_ && ranks_.check_replicas) check_replicas(r.step);
+    const std::vector<double> global = global_terms(comm_, local, part.count, n);
+    const std::vector<Terms> names = loss_terms(L);
+    for (size_t t = 0; t < names.size(); ++t)
+      if (!std::isnan(global[t])) sums[names[t].first] += global[t] * double(n);
     e.weight += double(n);
     e.step_seconds += since(t_step);
     progress.update((double(epoch - first_epoch) + double(s + 1) / double(e.steps)) / double(sc.epochs - first_epoch),
-                    msg("epoch ", epoch + 1, "/", sc.epochs, "  step ", s + 1, "/", e.steps, "  loss ", L.L_total.value()[0]));
+                    msg("epoch ", epoch + 1, "/", sc.epochs, "  step ", s + 1, "/", e.steps, "  loss ", float(global[6])));
   }
   for (auto& [k, v] : sums) e.terms[k] = v / std::max(e.weight, 1.0);
   return e;
@@ -222,10 +291,37 @@ Trainer::Epoch Trainer::train_epoch(const std::string& name, size_t index, int e
 // A stage without epochs keeps its start as its best; the last stage's best becomes final, what
 // users load (tmp + fsync + rename, so a kill mid-copy never leaves it truncated).
 void Trainer::finish_stage(const std::string& name, const Resumable& r) {
+  if (!writer()) return;
   const std::string best = run_files::in_stage(run_, name, run_files::kBest);
   if (!fs::exists(best)) nn::save_checkpoint<float>(best, net_.store(), nullptr, meta(name, r));
   if (name == stage_names(cfg_.model).back())
     write_file_atomic(run_files::in_run(run_, run_files::kFinal), read_file(best));
+}
+
+// Every rank's parameters against rank 0's, by a 64-bit FNV-1a hash of the value arena.
+void Trainer::check_replicas(int64_t step) {
+  auto& store = net_.store();
+  uint64_t h = 1469598103934665603ull;
+  const auto* p = reinterpret_cast<const unsigned char*>(store.values());
+  for (int64_t i = 0; i < store.arena_size() * int64_t(sizeof(float)); ++i) h = (h ^ p[i]) * 1099511628211ull;
+  const std::vector<double> all = comm_.allgather({double(h & 0xffffffffu), double(h >> 32)});
+  for (int r = 1; r < comm_.size(); ++r)
+    if (all[size_t(2 * r)] != all[0] || all[size_t(2 * r + 1)] != all[1])
+      throw nn::dist::AgreedError(msg("rank ", r, "'s parameters differ from rank 0's after global step ", step));
+}
+
+// Rank 0 writes; a sharded optimiser's m and v are gathered first, so the file is the same
+// whatever the rank count.
+void Trainer::save_last(const std::string& name, const nn::Adam<float>& adam, const Resumable& r) {
+  const std::string last = run_files::in_stage(run_, name, run_files::kLast);
+  if (!adam.sharded()) {
+    if (writer()) nn::save_checkpoint(last, net_.store(), &adam, meta(name, r));
+    return;
+  }
+  std::unique_ptr<nn::Adam<float>> whole;
+  if (writer()) whole = std::make_unique<nn::Adam<float>>(net_.store(), adam.config());
+  nn::dist::gather_adam(adam, whole.get(), comm_, sync_->shard_offsets());
+  if (writer()) nn::save_checkpoint(last, net_.store(), whole.get(), meta(name, r));
 }
 
 StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
@@ -234,13 +330,15 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
   const std::string best = run_files::in_stage(run_, name, run_files::kBest),
                     last = run_files::in_stage(run_, name, run_files::kLast),
                     log_path = run_files::in_stage(run_, name, run_files::kLog);
-  fs::create_directories(run_ + "/" + name);
-  nn::Adam<float> adam(net_.store(), {sc.lr, cfg_.train.beta1, cfg_.train.beta2, cfg_.train.eps, 0.0});
+  if (writer()) fs::create_directories(run_ + "/" + name);
+  const bool shard = sync_ && ranks_.shard_optimizer;
+  nn::Adam<float> adam(net_.store(), {sc.lr, cfg_.train.beta1, cfg_.train.beta2, cfg_.train.eps, 0.0},
+                       shard ? sync_->shard_begin() : 0, shard ? sync_->shard_end() : -1);
   configure(adam, stage, sc);
   Resumable r = start(name, index, resume, adam);
   // A resumed stage keeps the log records of the epochs its checkpoint holds and re-runs the rest.
   std::vector<std::string> log_lines;
-  if (resume)
+  if (resume && writer())
     for (const LogRecord& rec : read_log(log_path))
       if (rec.epoch < r.epoch) log_lines.push_back(rec.text);
 
@@ -257,7 +355,7 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
     adam.set_lr(decay.lr(epoch));
     const Epoch e = train_epoch(name, index, epoch, samples, adam, r, progress, first_epoch);
     sum.last_train = e.terms;
-    sum.last_val = validation_terms(net_, stage, src_, samples.validation, int(std::max<size_t>(sc.batch, 4)));
+    sum.last_val = validation_terms(net_, stage, src_, samples.validation, int(std::max<size_t>(sc.batch, 4)), comm_);
     const double val = sum.last_val.at("objective"), seconds = since(t_epoch);
     const bool improved = val < r.best_val;
     nlohmann::json line = {{"epoch", epoch},          {"stage", name},           {"lr", adam.lr()},
@@ -269,14 +367,14 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
     for (auto& l : log_lines) text += l + "\n";
     // Log first, then checkpoints: a crash in between re-runs this epoch on --resume, and the
     // re-run replaces this line (the resume keeps only epochs below the checkpoint's).
-    write_file_atomic(log_path, text);
+    if (writer()) write_file_atomic(log_path, text);
     r.epoch = epoch + 1;
     if (improved) {
       r.best_val = val;
       r.best_epoch = epoch;
-      nn::save_checkpoint<float>(best, net_.store(), nullptr, meta(name, r));
+      if (writer()) nn::save_checkpoint<float>(best, net_.store(), nullptr, meta(name, r));
     }
-    nn::save_checkpoint(last, net_.store(), &adam, meta(name, r));
+    save_last(name, adam, r);
     sum.seconds += seconds;
     stage_steps += int64_t(e.steps);
     progress.finish_line(msg("epoch ", epoch + 1, "/", sc.epochs, "  train ", sum.last_train["L_total"], "  val ", val,

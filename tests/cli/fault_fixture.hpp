@@ -53,11 +53,10 @@ inline std::string file_bytes(const std::string& p) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-// Starts `meshgrad ARGS...` in the background with `env` ("NAME=value") added to the environment;
-// its stdout and stderr go to `log`.
-inline pid_t spawn_cli(const std::vector<std::string>& args, const std::string& log, const std::vector<std::string>& env = {}) {
-  std::vector<std::string> all = {MESHGRAD_CLI};
-  all.insert(all.end(), args.begin(), args.end());
+// Starts the program all[0] with arguments all[1..] in the background with `env` ("NAME=value")
+// added to the environment; its stdout and stderr go to `log`.
+inline pid_t spawn_program(const std::vector<std::string>& all, const std::string& log,
+                           const std::vector<std::string>& env = {}) {
   std::vector<char*> argv, envp;
   for (auto& a : all) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
@@ -74,6 +73,13 @@ inline pid_t spawn_cli(const std::vector<std::string>& args, const std::string& 
   posix_spawn_file_actions_destroy(&fa);
   REQUIRE(rc == 0);
   return pid;
+}
+
+// Starts `meshgrad ARGS...` in the background (as spawn_program).
+inline pid_t spawn_cli(const std::vector<std::string>& args, const std::string& log, const std::vector<std::string>& env = {}) {
+  std::vector<std::string> all = {MESHGRAD_CLI};
+  all.insert(all.end(), args.begin(), args.end());
+  return spawn_program(all, log, env);
 }
 
 // The exit code of a finished child, or -signal when a signal ended it.
