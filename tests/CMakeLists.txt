@@ -69,7 +69,14 @@ foreach(i RANGE 0 ${last} 2)
   doctest_discover_tests(${t} TEST_PREFIX "${area}: " PROPERTIES TIMEOUT 600)
 endforeach()
 if(TARGET test_dist)
-  target_compile_definitions(test_dist PRIVATE MESHGRAD_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  # The program that tests/dist runs under mpirun to check GradSync against a plain reference.
+  add_executable(dist_grad_sync_ranks dist/ranks/grad_sync_ranks.cpp)
+  target_link_libraries(dist_grad_sync_ranks PRIVATE meshgrad_layers)
+  # Its reference is w_r * g_r rounded, then added: no fused multiply-add may merge the two.
+  target_compile_options(dist_grad_sync_ranks PRIVATE -ffp-contract=off)
+  add_dependencies(test_dist dist_grad_sync_ranks)
+  target_compile_definitions(test_dist PRIVATE MESHGRAD_MPIEXEC="${MPIEXEC_EXECUTABLE}"
+                             MESHGRAD_GRAD_SYNC_RANKS="$<TARGET_FILE:dist_grad_sync_ranks>")
 endif()
 
 # The layering rule (docs/architecture.md): no file includes a folder above its own; and the check

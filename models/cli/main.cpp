@@ -40,6 +40,15 @@ int main(int argc, char** argv) {
   for (auto* c : mg::cli::commands()) {
     if (name != c->name) continue;
     auto& world = mg::nn::dist::Comm::world();
+    // Only training runs as several ranks; any other command started N times by mpirun would
+    // write the same outputs N times over.
+    const auto launch = mg::nn::dist::launch_from_env();
+    if (launch.size > 1 && name != "train") {
+      if (launch.rank == 0)
+        std::fprintf(stderr, "error: meshgrad %s runs as one process: mpirun started %d; only train runs data-parallel\n",
+                     name.c_str(), launch.size);
+      return 2;
+    }
     int code = 0;
     try {
       code = c->fn(argc - 1, argv + 1);

@@ -35,6 +35,17 @@ double relative(double a, double b) { return std::abs(a - b) / std::max(std::abs
 
 }  // namespace
 
+TEST_CASE("dist: GradSync on 2 and 3 ranks gives the bits of a rank-order sum, and sharded Adam those of the whole") {
+  for (int np : {2, 3}) {
+    CAPTURE(np);
+    std::vector<std::string> all = mpirun(np);
+    all.push_back(MESHGRAD_GRAD_SYNC_RANKS);
+    Run r = run_program(all, "grad-sync-" + std::to_string(np));
+    CHECK_MESSAGE(r.code == 0, r.err);
+    CHECK_MESSAGE(r.err.find("identical to the reference") != std::string::npos, r.err);
+  }
+}
+
 TEST_CASE("dist: 2 ranks train every stage as one process does, 10 steps a stage, replicas identical after every step") {
   const std::string one = root() + "/ranks1";
   Run r = run_program(launch(0, train_args(tiny_prep(), ten_steps(), one, false)), "ranks1");
@@ -62,6 +73,18 @@ TEST_CASE("dist: 2 ranks train every stage as one process does, 10 steps a stage
     const std::string last = "/" + stage + "/last.safetensors";
     const double d = relative_difference(one + last, two + last);
     MESSAGE(stage << ": 1 process vs 2 ranks, relative difference " << d);
+    CHECK(d < 1e-5);
+  }
+  // Three ranks with a sharded optimiser: batches of 3 and 1 split 1 + 1 + 1 and 1 + 0 + 0 (two
+  // ranks without a sample in the second step), the arena in three shards.
+  const std::string three = root() + "/ranks3-sharded";
+  args = train_args(tiny_prep(), ten_steps(), three, false);
+  args.insert(args.end(), {"--shard-optimizer", "--check-replicas"});
+  r = run_program(launch(3, args), "ranks3-sharded");
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  for (const std::string& stage : kStages) {
+    const double d = relative_difference(one + "/" + stage + "/last.safetensors", three + "/" + stage + "/last.safetensors");
+    MESSAGE(stage << ": 1 process vs 3 ranks (sharded), relative difference " << d);
     CHECK(d < 1e-5);
   }
   // The run folder is rank 0's alone, written as one process writes it.
@@ -121,8 +144,11 @@ TEST_CASE("dist: a rank killed with SIGKILL ends the job within seconds naming i
     REQUIRE_MESSAGE(r.code == 0, r.err);
     if (resume_ranks == 2)  // the same rank count: the run an uninterrupted one is
       CHECK(file_bytes(run + "/final.safetensors") == file_bytes(ref + "/final.safetensors"));
-    else
-      CHECK(parameter_difference(ref + "/final.safetensors", run + "/final.safetensors") < 1e-5);
+    else {
+      const double d = parameter_difference(ref + "/final.safetensors", run + "/final.safetensors");
+      MESSAGE("resumed on 1 process: relative difference to the uninterrupted 2-rank run " << d);
+      CHECK(d < 1e-5);
+    }
   }
 }
 
@@ -181,4 +207,12 @@ TEST_CASE("dist: a file missing on one rank, or another config on it, stops the 
   CHECK(r.code == 1);
   CHECK_MESSAGE(r.err.find("rank 1 of 2 has another configuration than rank 0") != std::string::npos, r.err);
   CHECK(!fs::exists(run + "/id"));
+}
+
+TEST_CASE("dist: a command other than train under mpirun is refused with exit 2, before it writes anything") {
+  const std::string out = root() + "/synth-under-mpirun";
+  Run r = run_program(launch(2, {"synth", "--out", out, "--identities", "2", "--expressions", "1", "--quiet"}), "synth-mpirun");
+  CHECK(r.code == 2);
+  CHECK_MESSAGE(r.err.find("meshgrad synth runs as one process: mpirun started 2") != std::string::npos, r.err);
+  CHECK(!fs::exists(out));
 }
