@@ -142,18 +142,13 @@ std::string GradSync::reduce() {
   return bad_entry_ == SIZE_MAX ? std::string() : store_.entries()[bad_entry_].name;
 }
 
-void GradSync::allgather_grads() {
-  const int64_t bytes0 = comm_.bytes_sent();
-  const auto t = Clock::now();
-  comm_.allgather_segments(store_.grads(), offsets_);
-  stats_.gather_seconds += since(t);
-  stats_.bytes_sent += comm_.bytes_sent() - bytes0;
-}
+void GradSync::allgather_grads() { allgather(store_.grads()); }
+void GradSync::allgather_values() { allgather(store_.values()); }
 
-void GradSync::allgather_values() {
+void GradSync::allgather(float* arena) {
   const int64_t bytes0 = comm_.bytes_sent();
   const auto t = Clock::now();
-  comm_.allgather_segments(store_.values(), offsets_);
+  comm_.allgather_segments(arena, offsets_);
   stats_.gather_seconds += since(t);
   stats_.bytes_sent += comm_.bytes_sent() - bytes0;
 }

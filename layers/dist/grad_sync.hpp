@@ -70,6 +70,7 @@ class GradSync {
     bool sent = false;
   };
   void send(Bucket& b, size_t index);
+  void allgather(float* arena);  // every rank's shard of `arena` to every rank
 
   ParamStore<float> store_;
   Comm& comm_;
