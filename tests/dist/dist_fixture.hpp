@@ -21,9 +21,19 @@ using namespace mg::test::fault;
 // mpirun -np N with the options of a single machine: shared memory between the ranks (no single
 // copy through ptrace, which containers often forbid), waiting ranks yielding the core (ctest runs
 // two tests at once on two cores).
+//
+// In the sanitizer build (ASAN_OPTIONS set, scripts/test.sh --sanitize) the ranks run without
+// LeakSanitizer: OpenMPI's plugins are dlopen'ed and closed again in MPI_Finalize, so what they
+// keep until exit is reported with "<unknown module>" frames that no suppression can name
+// (docs/reliability.md, "What runs where"). ASan and UBSan stay on; the single-process suites
+// leak-check the same training code.
 inline std::vector<std::string> mpirun(int np) {
-  return {MESHGRAD_MPIEXEC, "--allow-run-as-root", "--oversubscribe", "--mca", "btl", "self,vader", "--mca",
-          "btl_vader_single_copy_mechanism", "none", "--mca", "mpi_yield_when_idle", "1", "-np", std::to_string(np)};
+  std::vector<std::string> a = {MESHGRAD_MPIEXEC, "--allow-run-as-root", "--oversubscribe", "--mca", "btl", "self,vader",
+                                "--mca", "btl_vader_single_copy_mechanism", "none", "--mca", "mpi_yield_when_idle", "1"};
+  if (const char* asan = std::getenv("ASAN_OPTIONS"))
+    a.insert(a.end(), {"-x", std::string("ASAN_OPTIONS=") + asan + ":detect_leaks=0"});
+  a.insert(a.end(), {"-np", std::to_string(np)});
+  return a;
 }
 
 // `mpirun -np N meshgrad ARGS...`, or plain `meshgrad ARGS...` for N = 0.

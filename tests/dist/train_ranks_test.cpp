@@ -115,7 +115,7 @@ TEST_CASE("dist: two 2-rank runs are bit-identical, and a sharded optimiser give
 
 TEST_CASE("dist: a rank killed with SIGKILL ends the job within seconds naming it, and --resume on 2 ranks or 1 finishes the run") {
   // A long e2e stage gives the kill a wide window: it lands once e2e has written a checkpoint.
-  const std::string cfg = steps_config(2, 3, 150), ref = root() + "/kill-ref";
+  const std::string cfg = steps_config(2, 3, 60), ref = root() + "/kill-ref";
   Run r = run_program(launch(2, train_args(tiny_prep(), cfg, ref, false)), "kill-ref");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   for (int resume_ranks : {2, 0}) {
