@@ -59,6 +59,22 @@ GradSync::GradSync(ParamStore<float> store, Comm& comm, int64_t bucket_bytes)
   };
 }
 
+void GradSync::set_active(const std::vector<bool>& entries) {
+  if (entries.size() != store_.entries().size())
+    throw Error(msg("GradSync: ", entries.size(), " activity flags for ", store_.entries().size(), " parameters"));
+  for (Bucket& b : buckets_) {
+    b.active = false;
+    for (size_t i = b.first_entry; i < b.end_entry; ++i) b.active = b.active || entries[i];
+  }
+}
+
+int64_t GradSync::active_elements() const {
+  int64_t n = 0;
+  for (const Bucket& b : buckets_)
+    if (b.active) n += b.end - b.begin;
+  return n;
+}
+
 void GradSync::begin(double weight) {
   const auto& es = store_.entries();
   weight_ = float(weight);
@@ -90,6 +106,7 @@ void GradSync::begin(double weight) {
   for (int r = 0; r < comm_.size(); ++r) {
     if (r == me) continue;
     for (size_t b = 0; b < buckets_.size(); ++b) {
+      if (!buckets_[b].active) continue;
       const int64_t a = std::max(buckets_[b].begin, lo), z = std::min(buckets_[b].end, hi);
       if (a < z) comm_.post_recv(recv_[size_t(r)].data() + (a - lo), z - a, r, int(b));
     }
@@ -108,6 +125,8 @@ void GradSync::send(Bucket& b, size_t index) {
         break;
       }
   }
+  b.sent = true;
+  if (!b.active) return;  // checked, but a frozen parameter's gradient stays local
   if (weight_ != 1.0f)
     for (int64_t j = b.begin; j < b.end; ++j) g[j] *= weight_;
   const int me = comm_.rank();
@@ -116,7 +135,6 @@ void GradSync::send(Bucket& b, size_t index) {
     const int64_t a = std::max(b.begin, offsets_[size_t(k)]), z = std::min(b.end, offsets_[size_t(k) + 1]);
     if (a < z) comm_.post_send(g + a, z - a, k, int(index));
   }
-  b.sent = true;
 }
 
 std::string GradSync::reduce() {
@@ -128,14 +146,18 @@ std::string GradSync::reduce() {
   // bits in every run, whatever order the pieces arrived in).
   float* g = store_.grads();
   const int me = comm_.rank(), N = comm_.size();
-  const int64_t lo = shard_begin(), n = shard_end() - lo;
+  const int64_t lo = shard_begin(), hi = shard_end();
   std::vector<const float*> src(static_cast<size_t>(N));
   for (int r = 0; r < N; ++r) src[size_t(r)] = r == me ? g + lo : recv_[size_t(r)].data();
-#pragma omp parallel for schedule(static) if (n > 32768)
-  for (int64_t j = 0; j < n; ++j) {
-    float acc = src[0][j];
-    for (int r = 1; r < N; ++r) acc += src[size_t(r)][j];
-    g[lo + j] = acc;
+  for (const Bucket& b : buckets_) {
+    const int64_t a = std::max(b.begin, lo), z = std::min(b.end, hi);
+    if (!b.active || a >= z) continue;
+#pragma omp parallel for schedule(static) if (z - a > 32768)
+    for (int64_t j = a - lo; j < z - lo; ++j) {
+      float acc = src[0][j];
+      for (int r = 1; r < N; ++r) acc += src[size_t(r)][j];
+      g[lo + j] = acc;
+    }
   }
   stats_.reduce_wait_seconds += since(t);
   stats_.bytes_sent += comm_.bytes_sent() - bytes0;
@@ -148,7 +170,19 @@ void GradSync::allgather_values() { allgather(store_.values()); }
 void GradSync::allgather(float* arena) {
   const int64_t bytes0 = comm_.bytes_sent();
   const auto t = Clock::now();
-  comm_.allgather_segments(arena, offsets_);
+  // One collective per run of consecutive active buckets, each rank's part of it its shard.
+  for (size_t b = 0; b < buckets_.size();) {
+    if (!buckets_[b].active) {
+      ++b;
+      continue;
+    }
+    const int64_t a = buckets_[b].begin;
+    while (b < buckets_.size() && buckets_[b].active) ++b;
+    const int64_t z = buckets_[b - 1].end;
+    std::vector<int64_t> off(offsets_.size());
+    for (size_t r = 0; r < off.size(); ++r) off[r] = std::min(std::max(offsets_[r], a), z) - a;
+    comm_.allgather_segments(arena + a, off);
+  }
   stats_.gather_seconds += since(t);
   stats_.bytes_sent += comm_.bytes_sent() - bytes0;
 }

@@ -8,6 +8,9 @@
 // each bucket, the node after which its gradients are final, and the backward hook then sends
 // bucket ∩ shard k to rank k while the walk goes on.
 //
+// Only the buckets that hold a trainable parameter move (set_active): a stage that trains one
+// module leaves the frozen ones' gradients local, and the gathers skip them too.
+//
 // reduce() waits for the pieces and sums them in rank order, g = Σ_r w_r g_r with w_r = (this
 // rank's samples) / (the global batch's), so the result is the gradient of the global batch's mean
 // loss, and the same bits whatever MPI's own algorithms are. allgather_grads() then gives every
@@ -46,6 +49,9 @@ class GradSync {
   int64_t shard_end() const { return offsets_[size_t(comm_.rank()) + 1]; }
   const std::vector<int64_t>& shard_offsets() const { return offsets_; }
   size_t buckets() const { return buckets_.size(); }
+  // Which parameters (by entry index) the step updates; the same on every rank. Default: all.
+  void set_active(const std::vector<bool>& entries);
+  int64_t active_elements() const;
 
   // Before backward (after the forward pass, so the tape is complete): `weight` is w_r. Posts the
   // receives of this rank's shard and finds when each bucket is final.
@@ -68,9 +74,10 @@ class GradSync {
     size_t first_entry = 0, end_entry = 0;
     size_t final_after = 0;  // tape index after which every gradient in it is final
     bool sent = false;
+    bool active = true;      // holds a trainable parameter
   };
   void send(Bucket& b, size_t index);
-  void allgather(float* arena);  // every rank's shard of `arena` to every rank
+  void allgather(float* arena);  // every rank's shard of `arena`'s active runs to every rank
 
   ParamStore<float> store_;
   Comm& comm_;

@@ -81,6 +81,32 @@ int main() {
     ++failures;
   }
 
+  // A stage that freezes p1 and p3: their buckets stay local, the others reduce as before.
+  {
+    nn::ParamStore<float> part = params();
+    nn::dist::GradSync frozen(part, comm, 4096);
+    frozen.set_active({true, false, true, false, true});
+    part.zero_grad();
+    ag::Var<float> l = loss_of(part, me);
+    frozen.begin(double(weight[size_t(me)]));
+    ag::backward(l, frozen.hook());
+    frozen.reduce();
+    frozen.allgather_grads();
+    for (int i : {0, 2, 4}) {
+      const auto& e = part.entries()[size_t(i)];
+      if (std::memcmp(part.grads() + e.offset, sum.data() + e.offset, size_t(e.numel) * sizeof(float)) != 0) {
+        std::fprintf(stderr, "rank %d: trainable p%d's reduced gradient differs with p1, p3 frozen\n", me, i);
+        ++failures;
+      }
+    }
+    if (N > 1 && (frozen.active_elements() >= n || frozen.stats().bytes_sent >= sync.stats().bytes_sent)) {
+      std::fprintf(stderr, "rank %d: frozen buckets were sent (%lld of %lld elements active, %lld vs %lld bytes)\n", me,
+                   (long long)frozen.active_elements(), (long long)n, (long long)frozen.stats().bytes_sent,
+                   (long long)sync.stats().bytes_sent);
+      ++failures;
+    }
+  }
+
   // ZeRO stage 1: each rank steps its shard from the reduced gradient, then the shards are shared.
   nn::AdamConfig cfg;
   cfg.lr = 0.01;
