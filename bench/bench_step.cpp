@@ -9,7 +9,8 @@
 //   bench_step --case ... --profile                             + one step split by op (stderr)
 //   bench_step --case shapes --shape 18:256                     only that ChebConv (any sizes)
 //   bench_step --spin                                          the 1- vs 2-thread FMA check
-// --vertices 0 (default) is the ICT face graph (9409); another N decimates it to about N vertices.
+// --vertices 0 (default) is the ICT face graph (9409); a smaller N decimates it to about N vertices,
+// a larger one is a triangulated grid stand-in of N vertices (bench_net.hpp).
 // A step is what models/train/train.cpp does: zero_grad, the stage's losses, backward, Adam step
 // (trainable prefix of the stage; the fusion stage's branches run frozen under NoGrad).
 #include <omp.h>
@@ -25,16 +26,16 @@
 #include <nlohmann/json.hpp>
 
 #include "autograd/autograd.hpp"
+#include "bench_net.hpp"
 #include "bench_util.hpp"
-#include "layers/adam.hpp"
 #include "layers/safetensors.hpp"
-#include "mesh/decimate.hpp"
-#include "mesh/io.hpp"
-#include "models/net/cheb_graph.hpp"
-#include "models/net/dr_net.hpp"
 
 using namespace mg;
 using json = nlohmann::json;
+using bench::Graph;
+using bench::Setup;
+using bench::load_graph;
+using bench::make_adam;
 
 namespace {
 
@@ -78,25 +79,6 @@ Options parse(int argc, char** argv) {
   return o;
 }
 
-// The face graph: the ICT neutral, or its decimation to about `target` vertices.
-struct Graph {
-  std::shared_ptr<const nn::ChebGraph<float>> cheb;
-  int64_t V = 0;
-};
-
-Graph load_graph(int target) {
-  mesh::Mesh m = mesh::read_mesh(std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face/neutral.obj");
-  Graph g;
-  if (target > 0 && target < m.V.rows()) {
-    mesh::Decimation d = mesh::decimate_to_target(m.V, m.F, target);
-    g.cheb = model::make_cheb_graph<float>(int(d.kept.size()), d.F);
-  } else {
-    g.cheb = model::make_cheb_graph<float>(int(m.V.rows()), m.F);
-  }
-  g.V = g.cheb->vertices();
-  return g;
-}
-
 json network_json(const model::ModelConfig& c, const model::TrainConfig& t, int64_t V) {
   return {{"V", V},
           {"d", c.feature_dim()},
@@ -125,47 +107,6 @@ void add_graph(nn::SafetensorsWriter& w, const Csr<float>& L) {
   w.add("graph.val", {int64_t(L.val.size())}, L.val.data());
 }
 
-// The model, a random normalised batch (values in the [-0.9, 0.9] range of the normalisation, docs/dr.md) and Ḡ.
-struct Setup {
-  model::ModelConfig cfg;
-  model::TrainConfig train;
-  std::unique_ptr<model::DrNet<float>> net;
-  model::Batch<float> batch;
-  ag::Tensor<float> mean;
-
-  Setup(const Graph& g, int64_t B) {
-    net = std::make_unique<model::DrNet<float>>(cfg, g.cheb, train);
-    net->store().allocate();
-    const int64_t V = g.V, d = cfg.feature_dim();
-    ag::Rng rng(7);
-    batch.G = ag::rand_uniform<float>({B, V, d}, -0.9f, 0.9f, rng);
-    batch.G_id = ag::rand_uniform<float>({B, V, d}, -0.9f, 0.9f, rng);
-    batch.G_exp = ag::rand_uniform<float>({B, V, d}, -0.9f, 0.9f, rng);
-    batch.eps_id = ag::randn<float>({B, cfg.latent_id}, rng);
-    batch.eps_exp = ag::randn<float>({B, cfg.latent_exp}, rng);
-    ag::Tensor<float> one = ag::rand_uniform<float>({1, V, d}, -0.9f, 0.9f, rng);
-    mean = ag::Tensor<float>({B, V, d});
-    for (int64_t b = 0; b < B; ++b) std::copy(one.data(), one.data() + V * d, mean.data() + b * V * d);
-  }
-};
-
-// The cases are the stages of the paper's model (models/net/model_config.hpp kStages), and cheb.
-model::Stage stage_of(const std::string& c) {
-  for (model::Stage s : model::stages(model::ModelConfig{}))
-    if (c == model::stage_name(s)) return s;
-  throw UsageError(msg("bench_step: unknown case '", c, "' (expected id, exp, fusion, e2e or cheb)"));
-}
-
-nn::Adam<float> make_adam(Setup& s, model::Stage stage) {
-  nn::Adam<float> adam(s.net->store(), {1e-4, s.train.beta1, s.train.beta2, s.train.eps, 0.0});
-  const std::string prefix = model::DrNet<float>::trainable_prefix(stage);
-  if (!prefix.empty()) {
-    adam.set_trainable("", false);
-    adam.set_trainable(prefix, true);
-  }
-  return adam;
-}
-
 // Bytes the tape keeps for backward right now: every node value once, plus each expand-first
 // cheb_conv node's Tcat [V][B][K][Fin] (captured by its closure, not a node value: K*Fin = theta
 // rows); a theta-first node keeps nothing of its own (layers/cheb_conv_nodes.hpp).
@@ -185,7 +126,7 @@ int64_t tape_activation_bytes() {
 }
 
 json run_stage(const Options& o, const Graph& g) {
-  const model::Stage stage = stage_of(o.kase);
+  const model::Stage stage = bench::stage_of(o.kase, "bench_step");
   Setup s(g, o.batch);
   auto adam = make_adam(s, stage);
   auto& store = s.net->store();
