@@ -88,7 +88,8 @@ echo "dist.sh: JSON lines in $log" >&2
 cpu=$(lscpu | sed -n 's/^Model name: *//p' | head -1)
 cores=$(nproc)
 avx512=$(grep -q avx512f /proc/cpuinfo && echo true || echo false)
-echo "{\"command\": \"$cmd\", \"date\": \"$(date -u +%Y-%m-%dT%H:%MZ)\", \"cpu\": \"$cpu\", \"cores\": $cores, \"avx512\": $avx512, \"mpirun\": \"$(mpirun --version 2>&1 | head -1)\", \"reps\": $reps, \"warmup\": $warmup, \"steps\": $steps, \"load\": \"$(cut -d' ' -f1-3 /proc/loadavg)\"}" >>"$log"
+peer_json=$([ $peer = 1 ] && echo true || echo false)
+echo "{\"command\": \"$cmd\", \"date\": \"$(date -u +%Y-%m-%dT%H:%MZ)\", \"cpu\": \"$cpu\", \"cores\": $cores, \"avx512\": $avx512, \"mpirun\": \"$(mpirun --version 2>&1 | head -1)\", \"reps\": $reps, \"peer\": $peer_json, \"warmup\": $warmup, \"steps\": $steps, \"load\": \"$(cut -d' ' -f1-3 /proc/loadavg)\"}" >>"$log"
 
 graph="$work/graph_$vertices.safetensors"
 [ $peer = 0 ] || "$build/bench/bench_step" --vertices "$vertices" --export-graph "$graph" >&2

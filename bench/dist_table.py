@@ -165,7 +165,9 @@ def table(d):
              "(DistributedDataParallel, gloo, loopback). Ratios > 1: the setup of the row is faster than 1 process "
              "(or ours faster than torch); in brackets the range over repetitions."]
     if not any(k[1] == "torch" for k in d["runs"]):
-        lines.append("**Peer skipped: PyTorch is not installed** (scripts/install-deps.sh --bench).")
+        lines.append("**No peer runs** (PyTorch not installed, scripts/install-deps.sh --bench, or --no-peer).")
+    elif any(not x.get("peer", True) for x in d["heads"]):
+        lines.append("Some runs had no peer (--no-peer or PyTorch missing); a torch cell left empty was not measured.")
     lines += step_tables(d)
     lines += ["", "Gradient allreduce alone (no backward; the slowest rank's median):", ""] + allreduce_lines(d)
     lines += scale_lines(d)
