@@ -111,6 +111,7 @@ json run_stage(const Options& o, const bench::Graph& g, dist::Comm& comm) {
   if (comm.distributed()) sync = std::make_unique<dist::GradSync>(store, comm);
   const bool shard = sync && o.shard;
   nn::Adam<float> adam = bench::make_adam(s, stage, shard ? sync->shard_begin() : 0, shard ? sync->shard_end() : -1);
+  if (sync) sync->set_active(adam);  // as the trainer: only the stage's trainable parameters move
   const double weight = double(part.count) / double(o.batch);
 
   std::vector<double> wait, gather, bytes, before_end;
@@ -174,8 +175,8 @@ json run_stage(const Options& o, const bench::Graph& g, dist::Comm& comm) {
             {"peak_rss_bytes_per_rank", all_ranks(comm, double(bench::proc_status_bytes("VmHWM")))},
             {"peak_reset", reset}});
   if (sync) {  // per step: medians on this rank, and the slowest rank's median
-    // comm_bytes_sent is the Comm's count over the whole step; SyncStats::bytes_sent leaves out
-    // the buckets the hook sent during backward (it counts from reduce() on).
+    // comm_bytes_sent is the Comm's count over the whole step (the agreements' few bytes too);
+    // sync_stats_bytes_sent is GradSync's, from begin() to the gather.
     j["sync"] = {{"sync_stats_bytes_sent", bench::median(bytes)},
                  {"comm_bytes_sent", comm_bytes},
                  {"reduce_wait_s", bench::median(wait)},

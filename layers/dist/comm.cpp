@@ -23,7 +23,7 @@ int env_int(const char* name, int fallback) {
   return (end && *end == 0 && x >= 0 && x <= INT_MAX) ? int(x) : fallback;
 }
 
-int count_of(int64_t n, const char* what) {
+[[maybe_unused]] int count_of(int64_t n, const char* what) {
   if (n < 0 || n > INT_MAX) throw Error(msg("dist: ", what, " of ", n, " elements exceeds MPI's int count"));
   return int(n);
 }

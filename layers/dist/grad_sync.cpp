@@ -68,6 +68,12 @@ void GradSync::set_active(const std::vector<bool>& entries) {
   }
 }
 
+void GradSync::set_active(const Adam<float>& adam) {
+  std::vector<bool> on(store_.entries().size());
+  for (size_t i = 0; i < on.size(); ++i) on[i] = adam.trainable(i);
+  set_active(on);
+}
+
 int64_t GradSync::active_elements() const {
   int64_t n = 0;
   for (const Bucket& b : buckets_)
@@ -81,6 +87,7 @@ void GradSync::begin(double weight) {
   bad_entry_ = SIZE_MAX;
   next_ = 0;
   stats_ = SyncStats{};
+  bytes_at_begin_ = comm_.bytes_sent();  // the hook's sends count too
   // The first tape node that reads each parameter: once backward is past it, the gradient is final.
   std::unordered_map<const void*, size_t> entry_of;
   for (size_t i = 0; i < es.size(); ++i) entry_of[es[i].var.ptr().get()] = i;
@@ -138,7 +145,6 @@ void GradSync::send(Bucket& b, size_t index) {
 }
 
 std::string GradSync::reduce() {
-  const int64_t bytes0 = comm_.bytes_sent();
   for (; next_ < send_order_.size(); ++next_) send(buckets_[send_order_[next_]], send_order_[next_]);
   const auto t = Clock::now();
   comm_.wait_all();
@@ -160,7 +166,7 @@ std::string GradSync::reduce() {
     }
   }
   stats_.reduce_wait_seconds += since(t);
-  stats_.bytes_sent += comm_.bytes_sent() - bytes0;
+  stats_.bytes_sent = comm_.bytes_sent() - bytes_at_begin_;
   return bad_entry_ == SIZE_MAX ? std::string() : store_.entries()[bad_entry_].name;
 }
 
@@ -168,7 +174,6 @@ void GradSync::allgather_grads() { allgather(store_.grads()); }
 void GradSync::allgather_values() { allgather(store_.values()); }
 
 void GradSync::allgather(float* arena) {
-  const int64_t bytes0 = comm_.bytes_sent();
   const auto t = Clock::now();
   // One collective per run of consecutive active buckets, each rank's part of it its shard.
   for (size_t b = 0; b < buckets_.size();) {
@@ -184,7 +189,7 @@ void GradSync::allgather(float* arena) {
     comm_.allgather_segments(arena + a, off);
   }
   stats_.gather_seconds += since(t);
-  stats_.bytes_sent += comm_.bytes_sent() - bytes0;
+  stats_.bytes_sent = comm_.bytes_sent() - bytes_at_begin_;
 }
 
 void gather_adam(const Adam<float>& shard, Adam<float>* whole, Comm& comm, const std::vector<int64_t>& offsets,

@@ -51,6 +51,7 @@ class GradSync {
   size_t buckets() const { return buckets_.size(); }
   // Which parameters (by entry index) the step updates; the same on every rank. Default: all.
   void set_active(const std::vector<bool>& entries);
+  void set_active(const Adam<float>& adam);  // its trainable parameters
   int64_t active_elements() const;
 
   // Before backward (after the forward pass, so the tape is complete): `weight` is w_r. Posts the
@@ -91,6 +92,7 @@ class GradSync {
   bool backward_running_ = false;
   std::function<void(size_t)> hook_;
   SyncStats stats_;
+  int64_t bytes_at_begin_ = 0;  // comm_.bytes_sent() when the step began
 };
 
 // A sharded optimiser's state, whole: every rank's m and v segment into `whole` on root (an

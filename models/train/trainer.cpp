@@ -335,11 +335,7 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
   nn::Adam<float> adam(net_.store(), {sc.lr, cfg_.train.beta1, cfg_.train.beta2, cfg_.train.eps, 0.0},
                        shard ? sync_->shard_begin() : 0, shard ? sync_->shard_end() : -1);
   configure(adam, stage, sc);
-  if (sync_) {  // only the stage's trainable parameters' gradients are averaged
-    std::vector<bool> active(net_.store().entries().size());
-    for (size_t i = 0; i < active.size(); ++i) active[i] = adam.trainable(i);
-    sync_->set_active(active);
-  }
+  if (sync_) sync_->set_active(adam);  // only the stage's trainable parameters' gradients are averaged
   Resumable r = start(name, index, resume, adam);
   // A resumed stage keeps the log records of the epochs its checkpoint holds and re-runs the rest.
   std::vector<std::string> log_lines;
