@@ -84,16 +84,6 @@ std::vector<double> all_ranks(dist::Comm& comm, double mine) { return comm.allga
 
 double max_of(const std::vector<double>& v) { return v.empty() ? 0 : *std::max_element(v.begin(), v.end()); }
 
-// Rows [p.begin, p.begin + p.count) of a batch-sized tensor: this rank's part.
-ag::Tensor<float> rows(const ag::Tensor<float>& t, model::Part p) {
-  ag::Shape shape = t.shape();
-  shape[0] = int64_t(p.count);
-  ag::Tensor<float> out(shape);
-  const int64_t row = t.numel() / t.shape()[0];
-  std::copy(t.data() + int64_t(p.begin) * row, t.data() + int64_t(p.begin + p.count) * row, out.data());
-  return out;
-}
-
 json run_stage(const Options& o, const bench::Graph& g, dist::Comm& comm) {
   const model::Stage stage = bench::stage_of(o.kase, "bench_dist");
   const model::Config cfg = config_of(o);
@@ -103,8 +93,10 @@ json run_stage(const Options& o, const bench::Graph& g, dist::Comm& comm) {
   model::Batch<float> mine;
   ag::Tensor<float> mean;
   if (part.count > 0) {
-    mine.G = rows(s.batch.G, part), mine.G_id = rows(s.batch.G_id, part), mine.G_exp = rows(s.batch.G_exp, part);
-    mean = rows(s.mean, part);
+    mine.G = model::part_rows(s.batch.G, part);
+    mine.G_id = model::part_rows(s.batch.G_id, part);
+    mine.G_exp = model::part_rows(s.batch.G_exp, part);
+    mean = model::part_rows(s.mean, part);
   }
   auto& store = s.net->store();
   std::unique_ptr<dist::GradSync> sync;
@@ -122,8 +114,8 @@ json run_stage(const Options& o, const bench::Graph& g, dist::Comm& comm) {
     std::vector<double> local(1, std::nan(""));
     if (part.count > 0) {
       // ε for the whole batch, this rank's rows of it (the trainer draws it per step the same way).
-      mine.eps_id = rows(s.batch.eps_id, part);
-      mine.eps_exp = rows(s.batch.eps_exp, part);
+      mine.eps_id = model::part_rows(s.batch.eps_id, part);
+      mine.eps_exp = model::part_rows(s.batch.eps_exp, part);
       L = s.net->losses(stage, mine, mean);
       local[0] = double(L.L_total.value()[0]);
     }

@@ -11,6 +11,16 @@ Part rank_part(size_t n, int rank, int ranks) {
   return {r * base + std::min(r, extra), base + (r < extra ? 1 : 0)};
 }
 
+ag::Tensor<float> part_rows(const ag::Tensor<float>& t, Part p) {
+  if (p.begin == 0 && int64_t(p.count) == t.shape()[0]) return t;
+  ag::Shape shape = t.shape();
+  shape[0] = int64_t(p.count);
+  ag::Tensor<float> out(shape);
+  const int64_t row = t.numel() / t.shape()[0];
+  std::copy(t.data() + int64_t(p.begin) * row, t.data() + int64_t(p.begin + p.count) * row, out.data());
+  return out;
+}
+
 std::string agree(nn::dist::Comm& comm, const std::string& local) {
   if (!comm.distributed()) return local;
   const std::vector<double> flags = comm.allgather({local.empty() ? 0.0 : 1.0});

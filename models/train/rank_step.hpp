@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "autograd/tensor.hpp"
 #include "layers/dist/comm.hpp"
 
 namespace mg::model {
@@ -16,6 +17,9 @@ struct Part {
   size_t begin = 0, count = 0;
 };
 Part rank_part(size_t n, int rank, int ranks);
+
+// Rows [p.begin, p.begin + p.count) of a batch-sized tensor t (t itself when p is all of it).
+ag::Tensor<float> part_rows(const ag::Tensor<float>& t, Part p);
 
 // Every rank's verdict on a phase of the step ("" when fine, else what went wrong). Returns "" on
 // every rank when all are fine, else, on every rank, the lowest failing rank's words naming it.

@@ -56,17 +56,6 @@ std::string nonfinite_gradient(const nn::ParamStore<float>& store) {
   return "?";
 }
 
-// Rows [p.begin, p.begin + p.count) of t: this rank's part of a batch-sized draw.
-ag::Tensor<float> rows(const ag::Tensor<float>& t, Part p) {
-  if (p.begin == 0 && int64_t(p.count) == t.shape()[0]) return t;
-  ag::Shape shape = t.shape();
-  shape[0] = int64_t(p.count);
-  ag::Tensor<float> out(shape);
-  const int64_t row = t.numel() / t.shape()[0];
-  std::copy(t.data() + int64_t(p.begin) * row, t.data() + int64_t(p.begin + p.count) * row, out.data());
-  return out;
-}
-
 using Terms = std::pair<const char*, const Var<float>*>;
 std::vector<Terms> loss_terms(const Losses<float>& L) {
   return {{"L_id", &L.L_id},   {"L_id_kld", &L.L_id_kld}, {"L_exp", &L.L_exp}, {"L_exp_kld", &L.L_exp_kld},
@@ -229,8 +218,8 @@ Trainer::Epoch Trainer::train_epoch(const std::string& name, size_t index, int e
     std::string bad;
     if (part.count > 0) {
       pack_batch(src_, epoch_samples, order, first + part.begin, part.count, batch);
-      batch.eps_id = rows(eps_id, part);
-      if (net_.latent_exp()) batch.eps_exp = rows(eps_exp, part);
+      batch.eps_id = part_rows(eps_id, part);
+      if (net_.latent_exp()) batch.eps_exp = part_rows(eps_exp, part);
       auto mean = mean_face_batch(src_, int64_t(part.count));
       L = net_.losses(stage, batch, mean);
       const std::vector<Terms> terms = loss_terms(L);
