@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <unordered_map>
 
 namespace mg::nn::dist {
 
@@ -31,6 +30,7 @@ GradSync::GradSync(ParamStore<float> store, Comm& comm, int64_t bucket_bytes)
   store_.allocate();
   offsets_ = dist::shard_offsets(store_.arena_size(), comm_.size());
   const auto& es = store_.entries();
+  for (size_t i = 0; i < es.size(); ++i) entry_of_[es[i].var.ptr().get()] = i;
   const int64_t cap = std::max<int64_t>(bucket_bytes / int64_t(sizeof(float)), 1);
   for (size_t i = 0; i < es.size();) {
     Bucket b;
@@ -89,19 +89,16 @@ void GradSync::begin(double weight) {
   stats_ = SyncStats{};
   bytes_at_begin_ = comm_.bytes_sent();  // the hook's sends count too
   // The first tape node that reads each parameter: once backward is past it, the gradient is final.
-  std::unordered_map<const void*, size_t> entry_of;
-  for (size_t i = 0; i < es.size(); ++i) entry_of[es[i].var.ptr().get()] = i;
   std::vector<size_t> first_reader(es.size(), SIZE_MAX);
   const auto& tape = ag::tape<float>();
   for (size_t k = 0; k < tape.size(); ++k)
     for (const auto& in : tape[k]->inputs) {
-      auto it = entry_of.find(in.get());
-      if (it != entry_of.end() && first_reader[it->second] == SIZE_MAX) first_reader[it->second] = k;
+      auto it = entry_of_.find(in.get());
+      if (it != entry_of_.end() && first_reader[it->second] == SIZE_MAX) first_reader[it->second] = k;
     }
   send_order_.clear();
   for (size_t b = 0; b < buckets_.size(); ++b) {
     Bucket& bk = buckets_[b];
-    bk.sent = false;
     bk.final_after = SIZE_MAX;  // no reader on the tape: final already
     for (size_t i = bk.first_entry; i < bk.end_entry; ++i) bk.final_after = std::min(bk.final_after, first_reader[i]);
     send_order_.push_back(b);
@@ -132,7 +129,6 @@ void GradSync::send(Bucket& b, size_t index) {
         break;
       }
   }
-  b.sent = true;
   if (!b.active) return;  // checked, but a frozen parameter's gradient stays local
   if (weight_ != 1.0f)
     for (int64_t j = b.begin; j < b.end; ++j) g[j] *= weight_;

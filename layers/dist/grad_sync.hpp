@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "layers/dist/comm.hpp"
@@ -74,7 +75,6 @@ class GradSync {
     int64_t begin = 0, end = 0;
     size_t first_entry = 0, end_entry = 0;
     size_t final_after = 0;  // tape index after which every gradient in it is final
-    bool sent = false;
     bool active = true;      // holds a trainable parameter
   };
   void send(Bucket& b, size_t index);
@@ -84,6 +84,7 @@ class GradSync {
   Comm& comm_;
   std::vector<int64_t> offsets_;
   std::vector<Bucket> buckets_;
+  std::unordered_map<const void*, size_t> entry_of_;  // a parameter's tape node -> its entry
   std::vector<std::vector<float>> recv_;  // per source rank: its pieces of this rank's shard
   std::vector<size_t> send_order_;        // buckets by final_after, latest first
   size_t next_ = 0;                       // into send_order_

@@ -29,9 +29,13 @@ std::string agree(nn::dist::Comm& comm, const std::string& local);
 // rank has none): Σ_r (count_r / n) term_r, in rank order.
 std::vector<double> global_terms(nn::dist::Comm& comm, const std::vector<double>& local, size_t count, size_t n);
 
-// Throws on every rank when one rank's run differs from rank 0's in what must be the same (its
+// Throws AgreedError on every rank when one rank's run differs from rank 0's in what must be the same (its
 // configuration, the parameter count, the prepared data), naming the rank and what differs.
 void check_same_run(nn::dist::Comm& comm, const std::string& resolved_config, int64_t parameters, int64_t meshes,
                     int64_t vertices, int64_t augmented);
+
+// Throws AgreedError on every rank when one rank's n parameter values (a 64-bit hash of their
+// bytes) differ from rank 0's after global step `step` (--check-replicas).
+void check_replicas(nn::dist::Comm& comm, const float* values, int64_t n, int64_t step);
 
 }  // namespace mg::model

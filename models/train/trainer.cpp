@@ -56,6 +56,7 @@ std::string nonfinite_gradient(const nn::ParamStore<float>& store) {
   return "?";
 }
 
+// Every loss term by name, L_total last.
 using Terms = std::pair<const char*, const Var<float>*>;
 std::vector<Terms> loss_terms(const Losses<float>& L) {
   return {{"L_id", &L.L_id},   {"L_id_kld", &L.L_id_kld}, {"L_exp", &L.L_exp}, {"L_exp_kld", &L.L_exp_kld},
@@ -214,7 +215,8 @@ Trainer::Epoch Trainer::train_epoch(const std::string& name, size_t index, int e
         net_.latent_exp() ? ag::randn<float>({int64_t(n), net_.latent_exp()}, rng) : ag::Tensor<float>();
     store.zero_grad();
     Losses<float> L;
-    std::vector<double> local(7, std::nan(""));
+    const std::vector<Terms> terms = loss_terms(L);  // points into L, which the forward fills
+    std::vector<double> local(terms.size(), std::nan(""));  // NaN: undefined in this stage
     std::string bad;
     if (part.count > 0) {
       pack_batch(src_, epoch_samples, order, first + part.begin, part.count, batch);
@@ -222,7 +224,6 @@ Trainer::Epoch Trainer::train_epoch(const std::string& name, size_t index, int e
       if (net_.latent_exp()) batch.eps_exp = part_rows(eps_exp, part);
       auto mean = mean_face_batch(src_, int64_t(part.count));
       L = net_.losses(stage, batch, mean);
-      const std::vector<Terms> terms = loss_terms(L);
       for (size_t t = 0; t < terms.size(); ++t) {
         if (!terms[t].second->defined()) continue;
         local[t] = double(terms[t].second->value()[0]);
@@ -263,15 +264,14 @@ Trainer::Epoch Trainer::train_epoch(const std::string& name, size_t index, int e
       adam.step();
     }
     ++r.step;
-    if (sync_ && ranks_.check_replicas) check_replicas(r.step);
+    if (sync_ && ranks_.check_replicas) check_replicas(comm_, store.values(), store.arena_size(), r.step);
     const std::vector<double> global = global_terms(comm_, local, part.count, n);
-    const std::vector<Terms> names = loss_terms(L);
-    for (size_t t = 0; t < names.size(); ++t)
-      if (!std::isnan(global[t])) sums[names[t].first] += global[t] * double(n);
+    for (size_t t = 0; t < terms.size(); ++t)
+      if (!std::isnan(global[t])) sums[terms[t].first] += global[t] * double(n);
     e.weight += double(n);
     e.step_seconds += since(t_step);
     progress.update((double(epoch - first_epoch) + double(s + 1) / double(e.steps)) / double(sc.epochs - first_epoch),
-                    msg("epoch ", epoch + 1, "/", sc.epochs, "  step ", s + 1, "/", e.steps, "  loss ", float(global[6])));
+                    msg("epoch ", epoch + 1, "/", sc.epochs, "  step ", s + 1, "/", e.steps, "  loss ", float(global.back())));
   }
   for (auto& [k, v] : sums) e.terms[k] = v / std::max(e.weight, 1.0);
   return e;
@@ -285,18 +285,6 @@ void Trainer::finish_stage(const std::string& name, const Resumable& r) {
   if (!fs::exists(best)) nn::save_checkpoint<float>(best, net_.store(), nullptr, meta(name, r));
   if (name == stage_names(cfg_.model).back())
     write_file_atomic(run_files::in_run(run_, run_files::kFinal), read_file(best));
-}
-
-// Every rank's parameters against rank 0's, by a 64-bit FNV-1a hash of the value arena.
-void Trainer::check_replicas(int64_t step) {
-  auto& store = net_.store();
-  uint64_t h = 1469598103934665603ull;
-  const auto* p = reinterpret_cast<const unsigned char*>(store.values());
-  for (int64_t i = 0; i < store.arena_size() * int64_t(sizeof(float)); ++i) h = (h ^ p[i]) * 1099511628211ull;
-  const std::vector<double> all = comm_.allgather({double(h & 0xffffffffu), double(h >> 32)});
-  for (int r = 1; r < comm_.size(); ++r)
-    if (all[size_t(2 * r)] != all[0] || all[size_t(2 * r + 1)] != all[1])
-      throw nn::dist::AgreedError(msg("rank ", r, "'s parameters differ from rank 0's after global step ", step));
 }
 
 // Rank 0 writes; a sharded optimiser's m and v are gathered first, so the file is the same

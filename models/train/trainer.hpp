@@ -54,7 +54,6 @@ class Trainer {
   void finish_stage(const std::string& name, const Resumable& r);
   void save_last(const std::string& name, const nn::Adam<float>& adam, const Resumable& r);
   bool writer() const { return comm_.rank() == 0; }
-  void check_replicas(int64_t step);
   nn::CheckpointMeta meta(const std::string& stage, const Resumable& r) const;
 
   const data::PreparedData& prep_;

@@ -94,11 +94,19 @@ struct Run {
   std::string err;
 };
 
+// Runs the program all[0] with arguments all[1..] to completion, its output in root()/NAME.log.
+inline Run run_program(const std::vector<std::string>& all, const std::string& name,
+                       const std::vector<std::string>& env = {}) {
+  const std::string log = root() + "/" + name + ".log";
+  const int code = wait_code(spawn_program(all, log, env));
+  return {code, file_bytes(log)};
+}
+
 // Runs the CLI to completion with `env` added; returns its exit code and output.
 inline Run cli(const std::vector<std::string>& args, const std::vector<std::string>& env = {}) {
-  const std::string log = root() + "/cli.log";
-  const int code = wait_code(spawn_cli(args, log, env));
-  return {code, file_bytes(log)};
+  std::vector<std::string> all = {MESHGRAD_CLI};
+  all.insert(all.end(), args.begin(), args.end());
+  return run_program(all, "cli", env);
 }
 
 // Runs `meshgrad ARGS` through the shell, ARGS one command line quoted as the shell wants; returns

@@ -44,12 +44,6 @@ inline std::vector<std::string> launch(int np, const std::vector<std::string>& a
   return all;
 }
 
-inline Run run_program(const std::vector<std::string>& all, const std::string& name) {
-  const std::string log = root() + "/" + name + ".log";
-  const int code = wait_code(spawn_program(all, log));
-  return {code, file_bytes(log)};
-}
-
 // The smoke config (all four stages) with `epochs` epochs and batch `batch` in every stage; e2e may
 // take more epochs (a long last stage, for the kill tests).
 inline std::string steps_config(int epochs, int batch, int e2e_epochs = -1) {
@@ -87,34 +81,18 @@ inline std::map<std::string, std::vector<double>> tensors(const std::string& pat
   return out;
 }
 
-// ‖a − b‖ / ‖a‖ over every tensor whose name starts with `prefix` ("" : all), both files holding
-// the same names.
-inline double relative_difference(const std::string& a, const std::string& b, const std::string& prefix = "") {
+// ‖a − b‖ / ‖a‖ over every tensor of two checkpoints holding the same names (Adam's state, when
+// saved, included).
+inline double relative_difference(const std::string& a, const std::string& b) {
   const auto ta = tensors(a), tb = tensors(b);
   REQUIRE(ta.size() == tb.size());
   double num = 0, den = 0;
   for (auto& [name, x] : ta) {
-    if (name.compare(0, prefix.size(), prefix) != 0) continue;
     const auto it = tb.find(name);
     REQUIRE(it != tb.end());
     REQUIRE(it->second.size() == x.size());
     for (size_t i = 0; i < x.size(); ++i) {
       num += (x[i] - it->second[i]) * (x[i] - it->second[i]);
-      den += x[i] * x[i];
-    }
-  }
-  return std::sqrt(num) / std::max(std::sqrt(den), 1e-300);
-}
-
-// The parameters alone (no Adam state) of a checkpoint: the names without a "adam." prefix.
-inline double parameter_difference(const std::string& a, const std::string& b) {
-  const auto ta = tensors(a), tb = tensors(b);
-  double num = 0, den = 0;
-  for (auto& [name, x] : ta) {
-    if (name.rfind("adam.", 0) == 0) continue;
-    const auto& y = tb.at(name);
-    for (size_t i = 0; i < x.size(); ++i) {
-      num += (x[i] - y[i]) * (x[i] - y[i]);
       den += x[i] * x[i];
     }
   }

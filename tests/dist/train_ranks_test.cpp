@@ -145,7 +145,8 @@ TEST_CASE("dist: a rank killed with SIGKILL ends the job within seconds naming i
     if (resume_ranks == 2)  // the same rank count: the run an uninterrupted one is
       CHECK(file_bytes(run + "/final.safetensors") == file_bytes(ref + "/final.safetensors"));
     else {
-      const double d = parameter_difference(ref + "/final.safetensors", run + "/final.safetensors");
+      // final.safetensors holds the parameters alone.
+      const double d = relative_difference(ref + "/final.safetensors", run + "/final.safetensors");
       MESSAGE("resumed on 1 process: relative difference to the uninterrupted 2-rank run " << d);
       CHECK(d < 1e-5);
     }
