@@ -1,12 +1,10 @@
 #include "models/baselines/bilinear_model.hpp"
 
-#include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
-#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 
 #include "autograd/base/error.hpp"
+#include "models/baselines/dense_solvers.hpp"
 
 namespace mg::baselines {
 
@@ -16,12 +14,10 @@ namespace {
 // Each column's sign is fixed (largest-magnitude entry positive) so the factors do not depend on
 // the eigensolver's sign choice.
 Eigen::MatrixXd leading_eigenvectors(const Eigen::MatrixXd& G, int k) {
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(G);
-  if (es.info() != Eigen::Success) throw Error("fit_bilinear: eigendecomposition of a mode Gram matrix failed");
-  const Eigen::Index n = G.rows();
-  Eigen::MatrixXd U(n, k);
+  const SymmetricEigen es = descending_eigen(G, "fit_bilinear");
+  Eigen::MatrixXd U(G.rows(), k);
   for (int c = 0; c < k; ++c) {
-    Eigen::VectorXd u = es.eigenvectors().col(n - 1 - c);  // ascending order
+    Eigen::VectorXd u = es.vectors.col(c);
     Eigen::Index imax;
     u.cwiseAbs().maxCoeff(&imax);
     U.col(c) = u(imax) < 0 ? (-u).eval() : u;
@@ -110,9 +106,7 @@ BilinearFit fit_bilinear_mesh(const BilinearModel& m, const Eigen::VectorXd& mes
   };
   // Normal equations of one factor with the other fixed; the small systems (r x r) are solved with
   // a rank-revealing decomposition so a core slice that is zero (rank above the data's) is harmless.
-  auto solve = [](const Eigen::MatrixXd& A, const Eigen::VectorXd& rhs) {
-    return Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(A).solve(rhs).eval();
-  };
+  auto solve = [](const Eigen::MatrixXd& A, const Eigen::VectorXd& rhs) { return LeastSquares(A).solve(rhs); };
   Eigen::VectorXd x = kron(fit.alpha_id, fit.alpha_exp);
   for (fit.iterations = 1; fit.iterations <= m.max_iterations; ++fit.iterations) {
     // alpha_id given alpha_exp: A[a, a'] = sum_{b, b'} e_b e_b' H[(a b), (a' b')], rhs[a] = sum_b e_b g[(a b)].

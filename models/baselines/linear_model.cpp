@@ -1,6 +1,5 @@
 #include "models/baselines/linear_model.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 
@@ -14,19 +13,16 @@ namespace {
 // Y^T Y = W S^2 W^T gives U = Y W S^-1. Directions with a zero singular value are completed to an
 // orthonormal set (Gram-Schmidt against unit vectors) so that U always has k orthonormal columns.
 Eigen::MatrixXd principal_directions(const Eigen::MatrixXd& Y, int k, Eigen::VectorXd& sigma) {
-  Eigen::MatrixXd G = Y.transpose() * Y;
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(G);
-  if (es.info() != Eigen::Success) throw Error("fit_linear: eigendecomposition of a Gram matrix failed");
-  const Eigen::Index n = G.rows();
-  const double top = std::max(es.eigenvalues()(n - 1), 0.0);
+  const SymmetricEigen es = descending_eigen(Y.transpose() * Y, "fit_linear");
+  const double top = std::max(es.values(0), 0.0);
   Eigen::MatrixXd U = Eigen::MatrixXd::Zero(Y.rows(), k);
   sigma.resize(k);
   int filled = 0;
   for (int c = 0; c < k; ++c) {
-    double lambda = es.eigenvalues()(n - 1 - c);
+    double lambda = es.values(c);
     sigma(c) = std::sqrt(std::max(lambda, 0.0));
     if (!(lambda > 1e-24 * top) || top == 0) continue;
-    Eigen::VectorXd u = Y * es.eigenvectors().col(n - 1 - c) / sigma(c);
+    Eigen::VectorXd u = Y * es.vectors.col(c) / sigma(c);
     // One re-orthogonalisation pass: the Gram route loses orthogonality for small singular values.
     for (int p = 0; p < filled; ++p) u -= U.col(p).dot(u) * U.col(p);
     u.normalize();
@@ -73,7 +69,7 @@ LinearModel fit_linear(const Eigen::MatrixXd& meshes, int n_id, int n_exp, const
 
   Eigen::MatrixXd basis(D, m.rank_id + m.rank_exp);
   basis << m.U_id, m.U_exp;
-  m.basis.compute(basis);
+  m.basis = LeastSquares(basis);
   return m;
 }
 

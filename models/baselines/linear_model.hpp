@@ -13,7 +13,8 @@
 // Shapes (double): meshes is 3V by (N_id * N_exp), column i * N_exp + j = mesh (identity i,
 // expression j), flattened x0 y0 z0 x1 ...; U_id 3V by r_id, U_exp 3V by r_exp, orthonormal columns.
 #include <Eigen/Core>
-#include <Eigen/QR>
+
+#include "models/baselines/dense_solvers.hpp"
 
 namespace mg::baselines {
 
@@ -27,7 +28,7 @@ struct LinearModel {
   Eigen::VectorXd mean;                                // 3V: n-bar
   Eigen::MatrixXd U_id, U_exp;                         // 3V by r_id, 3V by r_exp
   Eigen::VectorXd sigma_id, sigma_exp;                 // singular values of the two data matrices (descending)
-  Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> basis;  // of [U_id U_exp], for the joint fit
+  LeastSquares basis;                                  // of [U_id U_exp], for the joint fit
 };
 
 struct LinearFit {
