@@ -88,7 +88,7 @@ void write_prep(const std::string& dir, const PrepArrays& a, const PrepareOption
       {"identities", d.identities},
       {"expressions", d.expressions},
       {"split", {{"train", a.train_ids}, {"test", a.test_ids},
-                 {"rule", o.test_identities < 0 ? "SPEC 2: the last max(2, floor(N/10)) identities are test"
+                 {"rule", o.test_identities < 0 ? "the paper's split (docs/data.md, Split): the last max(2, floor(N/10)) identities are test"
                                                 : "--test-identities K: the last K identities are test"}}},
       {"source_files", files},
       {"reference", {{"vertices", "reference.npy"}, {"faces", "faces.npy"}, {"obj", "reference.obj"},
@@ -98,7 +98,7 @@ void write_prep(const std::string& dir, const PrepArrays& a, const PrepareOption
       {"statistics", {{"min", "norm_min.npy"}, {"max", "norm_max.npy"}, {"range", {-0.9, 0.9}},
                       {"computed_from", a.stats_from}}},
       {"augmentation", {{"count", A}, {"m", m}, {"seed", o.seed}, {"r", {0.5, 1.2}}, {"theta", {0.0, 1.5707963267948966}},
-                        {"definition", "SPEC 5: sum_k a_k G(M_id of aug_sources[k]), decoded and re-encoded"}}},
+                        {"definition", "paper §3.4 (docs/data.md, Augmentation): sum_k a_k G(M_id of aug_sources[k]), decoded and re-encoded"}}},
       {"decimation", {{"requested_vertices", o.vertices}, {"original_vertices", d.original_vertices},
                       {"kept_vertices", d.kept_vertices}}},
       {"arguments", {{"data", o.data}, {"layout", o.layout}, {"test_identities", o.test_identities},
