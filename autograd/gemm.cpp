@@ -54,8 +54,7 @@ bool blas_layout_ok(const GemmOperand<T>& x) {
 // dst (+)= a * b by ?gemm (returns false when an operand's layout does not qualify). The call is in
 // dst's storage order; an operand stored the other way is passed transposed.
 template <typename T>
-bool blas_gemm(const GemmOperand<T>& d, const GemmOperand<const T>& a, const GemmOperand<const T>& b,
-               bool accumulate) {
+bool blas_gemm(const GemmOperand<T>& d, const GemmOperand<const T>& a, const GemmOperand<const T>& b, bool accumulate) {
   if (!blas_layout_ok(d) || !blas_layout_ok(a) || !blas_layout_ok(b)) return false;
   const auto order = d.row_major ? CblasRowMajor : CblasColMajor;
   const auto ta = a.row_major == d.row_major ? CblasNoTrans : CblasTrans;
@@ -70,8 +69,7 @@ bool blas_gemm(const GemmOperand<T>& d, const GemmOperand<const T>& a, const Gem
   }
   if constexpr (std::is_same_v<T, float>)
     cblas_sgemm(order, ta, tb, m, n, k, 1.0f, a.data, int(a.outer), b.data, int(b.outer), 1.0f, d.data, int(d.outer));
-  else
-    cblas_dgemm(order, ta, tb, m, n, k, 1.0, a.data, int(a.outer), b.data, int(b.outer), 1.0, d.data, int(d.outer));
+  else cblas_dgemm(order, ta, tb, m, n, k, 1.0, a.data, int(a.outer), b.data, int(b.outer), 1.0, d.data, int(d.outer));
   return true;
 }
 #endif
@@ -139,7 +137,8 @@ void gemm_split_inner(const GemmOperand<T>& d, const GemmOperand<const T>& a, co
     } else {
       Partial& p = partial[size_t(t - 1)];
       p.resize(R, C);  // sized first: BLAS writes into dst, it cannot resize it
-      if (e > s) gemm_serial(GemmOperand<T>{p.data(), R, C, C, true}, cols_of(a, s, e - s), rows_of(b, s, e - s), false);
+      if (e > s)
+        gemm_serial(GemmOperand<T>{p.data(), R, C, C, true}, cols_of(a, s, e - s), rows_of(b, s, e - s), false);
       else p.setZero();
     }
 #pragma omp barrier

@@ -34,8 +34,7 @@ inline GradCheckResult gradcheck(std::function<Var<double>(const std::vector<Var
   std::vector<Var<double>> params;
   for (auto& x : inputs) params.push_back(parameter(x.clone()));
   Var<double> loss = f(params);
-  if (!loss.defined() || loss.value().numel() != 1)
-    throw Error("gradcheck: f must return a scalar Var");
+  if (!loss.defined() || loss.value().numel() != 1) throw Error("gradcheck: f must return a scalar Var");
   backward(loss);
   GradCheckResult r;
   NoGrad no_grad;  // the perturbed evaluations record nothing
@@ -50,8 +49,7 @@ inline GradCheckResult gradcheck(std::function<Var<double>(const std::vector<Var
       const double fm = f(params).value()[0];
       x[j] = saved;
       const double numeric = (fp - fm) / (2 * eps), analytic = g[j];
-      const double rel =
-          std::abs(analytic - numeric) / std::max({1.0, std::abs(analytic), std::abs(numeric)});
+      const double rel = std::abs(analytic - numeric) / std::max({1.0, std::abs(analytic), std::abs(numeric)});
       if (!(rel <= r.max_rel_error) || r.input < 0) r = {rel, int(k), j, analytic, numeric};
     }
   }

@@ -71,22 +71,21 @@ T sign(T v) {
 }
 }  // namespace detail
 
+// The table of ops, one (f, df) pair a line; clang-format would break each call after its name.
+// clang-format off
 template <typename T>
 Var<T> add(const Var<T>& a, const Var<T>& b) {
-  return detail::binary(
-      "add", a, b, [](T x, T y) { return x + y; }, [](T, T) { return T(1); }, [](T, T) { return T(1); });
+  return detail::binary("add", a, b, [](T x, T y) { return x + y; }, [](T, T) { return T(1); }, [](T, T) { return T(1); });
 }
 
 template <typename T>
 Var<T> sub(const Var<T>& a, const Var<T>& b) {
-  return detail::binary(
-      "sub", a, b, [](T x, T y) { return x - y; }, [](T, T) { return T(1); }, [](T, T) { return T(-1); });
+  return detail::binary("sub", a, b, [](T x, T y) { return x - y; }, [](T, T) { return T(1); }, [](T, T) { return T(-1); });
 }
 
 template <typename T>
 Var<T> mul(const Var<T>& a, const Var<T>& b) {
-  return detail::binary(
-      "mul", a, b, [](T x, T y) { return x * y; }, [](T, T y) { return y; }, [](T x, T) { return x; });
+  return detail::binary("mul", a, b, [](T x, T y) { return x * y; }, [](T, T y) { return y; }, [](T x, T) { return x; });
 }
 
 template <typename T>
@@ -144,5 +143,6 @@ Var<T> leaky_relu(const Var<T>& x, typename Var<T>::scalar_type slope) {
       "leaky_relu", x, [slope](T v) { return v > 0 ? v : slope * v; },
       [slope](T v, T) { return v > 0 ? T(1) : slope; });
 }
+// clang-format on
 
 }  // namespace mg::ag

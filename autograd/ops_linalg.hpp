@@ -64,11 +64,9 @@ Var<T> bmm(const Var<T>& a, const Var<T>& b) {
     for (int64_t i = 0; i < B; ++i) {
       detail::CMap<T> G(g + i * M * N, M, N);
       if (ga)
-        gemm(detail::MMap<T>(ga->data() + i * M * K, M, K), G, detail::CMap<T>(bp + i * K * N, K, N).transpose(),
-             true);
+        gemm(detail::MMap<T>(ga->data() + i * M * K, M, K), G, detail::CMap<T>(bp + i * K * N, K, N).transpose(), true);
       if (gb)
-        gemm(detail::MMap<T>(gb->data() + i * K * N, K, N), detail::CMap<T>(ap + i * M * K, M, K).transpose(), G,
-             true);
+        gemm(detail::MMap<T>(gb->data() + i * K * N, K, N), detail::CMap<T>(ap + i * M * K, M, K).transpose(), G, true);
     }
   });
 }

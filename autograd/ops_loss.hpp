@@ -64,18 +64,17 @@ Var<T> l1_loss(const Var<T>& pred, const Var<T>& target, const Tensor<T>& scale)
     double d = std::abs(double(p[i]) - double(t[i]));
     return w ? d * double(w[i % C]) : d;
   });
-  return make_result("l1_loss", detail::scalar<T>(s / double(count)), {pred, target},
-                     [count, C, scale](Node<T>& n) {
-                       const T g = T(double(n.grad[0]) / double(count));
-                       const T *p = n.in(0).data(), *t = n.in(1).data();
-                       const T* w = scale.numel() ? scale.data() : nullptr;
-                       Tensor<T>*gp = n.grad_in(0), *gt = n.grad_in(1);
-                       for_each_index(count, [=](int64_t i) {
-                         T d = g * detail::sign(p[i] - t[i]) * (w ? w[i % C] : T(1));
-                         if (gp) (*gp)[i] += d;
-                         if (gt) (*gt)[i] -= d;
-                       });
-                     });
+  return make_result("l1_loss", detail::scalar<T>(s / double(count)), {pred, target}, [count, C, scale](Node<T>& n) {
+    const T g = T(double(n.grad[0]) / double(count));
+    const T *p = n.in(0).data(), *t = n.in(1).data();
+    const T* w = scale.numel() ? scale.data() : nullptr;
+    Tensor<T>*gp = n.grad_in(0), *gt = n.grad_in(1);
+    for_each_index(count, [=](int64_t i) {
+      T d = g * detail::sign(p[i] - t[i]) * (w ? w[i % C] : T(1));
+      if (gp) (*gp)[i] += d;
+      if (gt) (*gt)[i] -= d;
+    });
+  });
 }
 template <typename T>
 Var<T> l1_loss(const Var<T>& pred, const Var<T>& target) {

@@ -31,7 +31,8 @@ Var<T> reshape(const Var<T>& x, Shape shape) {
   int64_t known = 1;
   for (size_t i = 0; i < shape.size(); ++i) {
     if (shape[i] == -1 && infer < 0) infer = int(i);
-    else if (shape[i] < 0) throw Error(msg("reshape: bad target shape ", shape_str(shape), " for ", shape_str(x.shape())));
+    else if (shape[i] < 0)
+      throw Error(msg("reshape: bad target shape ", shape_str(shape), " for ", shape_str(x.shape())));
     else known *= shape[i];
   }
   const int64_t n = x.value().numel();
@@ -65,8 +66,7 @@ Var<T> concat(const std::vector<Var<T>>& xs, int axis) {
     const Shape& s = x.shape();
     bool ok = s.size() == s0.size();
     for (size_t i = 0; ok && i < s.size(); ++i) ok = int(i) == a || s[i] == s0[i];
-    if (!ok)
-      throw Error(msg("concat: shapes ", shape_str(s0), " and ", shape_str(s), " differ off axis ", a));
+    if (!ok) throw Error(msg("concat: shapes ", shape_str(s0), " and ", shape_str(s), " differ off axis ", a));
     lens.push_back(s[size_t(a)]);
     out[size_t(a)] += s[size_t(a)];
   }
@@ -102,8 +102,8 @@ Var<T> slice(const Var<T>& x, int axis, int64_t start, int64_t length) {
   const Shape& s = x.shape();
   const int a = detail::normalise_axis("slice", axis, s);
   if (start < 0 || length < 0 || start + length > s[size_t(a)])
-    throw Error(msg("slice: window [", start, ", ", start + length, ") out of range for axis ", a, " of shape ",
-                    shape_str(s)));
+    throw Error(
+        msg("slice: window [", start, ", ", start + length, ") out of range for axis ", a, " of shape ", shape_str(s)));
   Shape out = s;
   out[size_t(a)] = length;
   const int64_t outer = detail::prod(s, 0, size_t(a)), inner = detail::prod(s, size_t(a) + 1, s.size());

@@ -90,9 +90,8 @@ class OpProfile {
     });
     double total = 0;
     for (auto& r : rows) total += r.second.forward_s + r.second.backward_s;
-    std::string out =
-        "| op | calls | forward s | backward s | share | output MB | GEMM GFLOP | GFLOP/s |\n"
-        "|---|---|---|---|---|---|---|---|\n";
+    std::string out = "| op | calls | forward s | backward s | share | output MB | GEMM GFLOP | GFLOP/s |\n"
+                      "|---|---|---|---|---|---|---|---|\n";
     char line[256];
     for (auto& [name, s] : rows) {
       const double t = s.forward_s + s.backward_s;
@@ -113,7 +112,9 @@ class OpProfile {
     thread_local OpProfile p;
     return p;
   }
-  static double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+  static double seconds(Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double>(b - a).count();
+  }
   static std::atomic<int>& counting_threads() {
     static std::atomic<int> n{0};
     return n;

@@ -48,7 +48,7 @@ struct Node {
   Tensor<T> value;
   Tensor<T> grad;  // empty until ensure_grad()
   bool requires_grad = false;
-  bool leaf = true;      // false for an op result that was recorded (it stays false after backward)
+  bool leaf = true;  // false for an op result that was recorded (it stays false after backward)
   bool on_tape = false;
   const char* op = "constant";
   std::vector<Ptr> inputs;
@@ -138,8 +138,8 @@ Var<T> parameter(Tensor<T> value) {
 template <typename T>
 Var<T> parameter(Tensor<T> value, Tensor<T> grad) {
   if (grad.shape() != value.shape())
-    throw Error(msg("parameter: value shape ", shape_str(value.shape()), " and grad shape ",
-                    shape_str(grad.shape()), " differ"));
+    throw Error(msg("parameter: value shape ", shape_str(value.shape()), " and grad shape ", shape_str(grad.shape()),
+                    " differ"));
   auto v = parameter(std::move(value));
   v.node().grad = std::move(grad);
   return v;
@@ -214,9 +214,11 @@ void backward(const Var<T>& loss, const std::function<void(size_t)>& after_node 
   Node<T>& root = loss.node();
   if (root.value.numel() != 1)
     throw Error(msg("backward: the loss must have one element, got shape ", shape_str(root.value.shape())));
-  if (!root.requires_grad) throw Error("backward: the loss does not depend on any parameter (or was computed under NoGrad)");
+  if (!root.requires_grad)
+    throw Error("backward: the loss does not depend on any parameter (or was computed under NoGrad)");
   if (!root.leaf && !root.on_tape)
-    throw Error(msg("backward: the loss (op '", root.op, "') is no longer on the tape (already backpropagated or cleared)"));
+    throw Error(
+        msg("backward: the loss (op '", root.op, "') is no longer on the tape (already backpropagated or cleared)"));
   root.ensure_grad()[0] += T(1);
   auto& nodes = tape<T>();
   try {

@@ -123,7 +123,8 @@ class Tensor {
   int dim() const { return int(shape_.size()); }
   int64_t size(int axis) const {
     int a = axis < 0 ? axis + dim() : axis;
-    if (a < 0 || a >= dim()) throw Error(msg("Tensor::size: axis ", axis, " out of range for shape ", shape_str(shape_)));
+    if (a < 0 || a >= dim())
+      throw Error(msg("Tensor::size: axis ", axis, " out of range for shape ", shape_str(shape_)));
     return shape_[size_t(a)];
   }
   int64_t numel() const { return numel_; }
@@ -193,20 +194,15 @@ class Tensor {
   void allocate() {
     owning_ = true;
     const size_t bytes = sizeof(T) * size_t(numel_);
-    if (!numel_)
-      data_ = nullptr;
-    else if (BlockCache::cached_size(bytes))
-      data_ = static_cast<T*>(BlockCache::instance().acquire(bytes));
-    else
-      data_ = static_cast<T*>(::operator new(bytes, std::align_val_t(kAlign)));
+    if (!numel_) data_ = nullptr;
+    else if (BlockCache::cached_size(bytes)) data_ = static_cast<T*>(BlockCache::instance().acquire(bytes));
+    else data_ = static_cast<T*>(::operator new(bytes, std::align_val_t(kAlign)));
   }
   void release() {
     if (owning_ && data_) {
       const size_t bytes = sizeof(T) * size_t(numel_);
-      if (BlockCache::cached_size(bytes))
-        BlockCache::instance().release(data_);
-      else
-        ::operator delete(data_, std::align_val_t(kAlign));
+      if (BlockCache::cached_size(bytes)) BlockCache::instance().release(data_);
+      else ::operator delete(data_, std::align_val_t(kAlign));
     }
     data_ = nullptr;
   }

@@ -75,8 +75,9 @@ model::Config config_of(const Options& o) { return o.config.empty() ? model::Con
 
 // What every JSON line says about where it ran.
 json head(const Options& o, const char* kind, const bench::Graph& g, dist::Comm& comm) {
-  return {{"impl", "meshgrad"}, {"kind", kind},       {"V", g.V},           {"stand_in_graph", g.stand_in},
-          {"ranks", comm.size()}, {"threads", o.threads}, {"mpi", dist::built_with_mpi()}};
+  return {{"impl", "meshgrad"},           {"kind", kind},         {"V", g.V},
+          {"stand_in_graph", g.stand_in}, {"ranks", comm.size()}, {"threads", o.threads},
+          {"mpi", dist::built_with_mpi()}};
 }
 
 // Every rank's value, in rank order.
@@ -236,10 +237,15 @@ json run_param_count(const Options& o, const bench::Graph& g) {
   model::DrNet<float> net(cfg.model, g.cheb, cfg.train);
   int64_t batch = 0;
   for (auto& [name, sc] : cfg.train.stages) batch = std::max<int64_t>(batch, sc.batch);
-  return {{"kind", "param_count"},        {"config", o.config},           {"mpi", dist::built_with_mpi()},
-          {"V", g.V},                     {"stand_in_graph", g.stand_in},
-          {"parameters", net.store().num_parameters()}, {"arena_size", net.store().arena_size()},
-          {"grad_bytes", net.store().arena_size() * int64_t(sizeof(float))}, {"config_max_batch", batch}};
+  return {{"kind", "param_count"},
+          {"config", o.config},
+          {"mpi", dist::built_with_mpi()},
+          {"V", g.V},
+          {"stand_in_graph", g.stand_in},
+          {"parameters", net.store().num_parameters()},
+          {"arena_size", net.store().arena_size()},
+          {"grad_bytes", net.store().arena_size() * int64_t(sizeof(float))},
+          {"config_max_batch", batch}};
 }
 
 }  // namespace

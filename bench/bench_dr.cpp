@@ -75,17 +75,20 @@ int main() {
   std::snprintf(setup, sizeof setup,
                 "\nOne-time per reference: DrReference %.1f ms, cotangent-Laplacian LDLT factorisation %.1f ms.\n",
                 1e3 * t_ref, 1e3 * t_fact);
-  std::string body = "## DR encode / decode (ICT face, 9409 vertices, " + std::to_string(n) +
-                     " expressions per repetition, median of 7)\n\n" + table + setup +
-                     "\nAim: decode >= 300 meshes/s, encode >= 150 meshes/s (2 threads). The default decode is the\n"
-                     "plain solve plus refinement steps (docs/dr.md), each one E_T + right-hand side + back-solve.\n\n"
-                     "Machine: " + mg::bench::machine_description() +
-                     "\n\nCommand: `cmake -B build -DMESHGRAD_BUILD_BENCH=ON && cmake --build build --target bench_dr && "
-                     "build/bench/bench_dr`\n";
+  std::string body =
+      "## DR encode / decode (ICT face, 9409 vertices, " + std::to_string(n) +
+      " expressions per repetition, median of 7)\n\n" + table + setup +
+      "\nAim: decode >= 300 meshes/s, encode >= 150 meshes/s (2 threads). The default decode is the\n"
+      "plain solve plus refinement steps (docs/dr.md), each one E_T + right-hand side + back-solve.\n\n"
+      "Machine: " +
+      mg::bench::machine_description() +
+      "\n\nCommand: `cmake -B build -DMESHGRAD_BUILD_BENCH=ON && cmake --build build --target bench_dr && "
+      "build/bench/bench_dr`\n";
   std::string load;
   std::getline(std::ifstream("/proc/loadavg"), load);
   body += "\nLoad average at the end of the run (shared machine; a 2T/1T spin ratio well below 2 or a load above\n"
-          "2 means the 2-thread row measured the scheduler, not the code): `" + load + "`\n";
+          "2 means the 2-thread row measured the scheduler, not the code): `" +
+          load + "`\n";
   std::printf("%s", setup);
   mg::bench::update_results_section(std::string(MESHGRAD_SOURCE_DIR) + "/bench/RESULTS.md", "dr", body);
   return 0;

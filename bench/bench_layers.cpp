@@ -45,15 +45,16 @@ int main(int argc, char** argv) {
   std::printf("graph: V = %lld, nnz = %lld (%.2f per row), symmetric %d\n", (long long)V, (long long)nnz,
               double(nnz) / double(V), int(g->symmetric));
 
-  std::string md = "ChebConv K = 3 (F -> F), ICT face graph V = " + std::to_string(V) + " (nnz " + std::to_string(nnz) +
-                   "), float32, 2 threads, median of " + std::to_string(reps) + " runs.\n" +
-                   "Sparse part = the kernels of one layer forward + backward on preallocated buffers, in each "
-                   "evaluation order (bench/bench_sparse.hpp); effective bandwidth = the bytes they must move (13 or 14 "
-                   "passes over a V*B*F slot + the CSR arrays per product, neighbour gathers counted once) / time. "
-                   "Layer = the whole tape node forward + backward (GEMMs, bias, allocation); F -> F layers run theta "
-                   "first by default.\n\n"
-                   "| F | B | sparse theta first ms (GB/s) | sparse expand first ms (GB/s) | layer theta first ms | layer "
-                   "expand first ms | 2-thread speedup check |\n|---|---|---|---|---|---|---|\n";
+  std::string md =
+      "ChebConv K = 3 (F -> F), ICT face graph V = " + std::to_string(V) + " (nnz " + std::to_string(nnz) +
+      "), float32, 2 threads, median of " + std::to_string(reps) + " runs.\n" +
+      "Sparse part = the kernels of one layer forward + backward on preallocated buffers, in each "
+      "evaluation order (bench/bench_sparse.hpp); effective bandwidth = the bytes they must move (13 or 14 "
+      "passes over a V*B*F slot + the CSR arrays per product, neighbour gathers counted once) / time. "
+      "Layer = the whole tape node forward + backward (GEMMs, bias, allocation); F -> F layers run theta "
+      "first by default.\n\n"
+      "| F | B | sparse theta first ms (GB/s) | sparse expand first ms (GB/s) | layer theta first ms | layer "
+      "expand first ms | 2-thread speedup check |\n|---|---|---|---|---|---|---|\n";
   for (int64_t F : {64, 128})
     for (int64_t B : {1, 16}) {
       const double speedup = bench::spin_check_ratio();
@@ -70,10 +71,11 @@ int main(int argc, char** argv) {
           auto y = nn::cheb_conv(g, x, conv.theta().var(), conv.bias().var(), nn::BiasKind::PerChannel, order);
           ag::backward(ag::sum(ag::mul(y, ag::constant(w))));
         });
-      std::printf("F %3lld B %2lld: sparse theta first %.3f ms (%.1f GB/s), expand first %.3f ms (%.1f GB/s); layer %.3f / "
-                  "%.3f ms, speedup check %.2f\n",
-                  (long long)F, (long long)B, 1e3 * st.seconds, st.gbs(), 1e3 * se.seconds, se.gbs(), 1e3 * t_layer[0],
-                  1e3 * t_layer[1], speedup);
+      std::printf(
+          "F %3lld B %2lld: sparse theta first %.3f ms (%.1f GB/s), expand first %.3f ms (%.1f GB/s); layer %.3f / "
+          "%.3f ms, speedup check %.2f\n",
+          (long long)F, (long long)B, 1e3 * st.seconds, st.gbs(), 1e3 * se.seconds, se.gbs(), 1e3 * t_layer[0],
+          1e3 * t_layer[1], speedup);
       char row[240];
       std::snprintf(row, sizeof row, "| %lld | %lld | %.3f (%.1f) | %.3f (%.1f) | %.2f | %.2f | %.2f |\n", (long long)F,
                     (long long)B, 1e3 * st.seconds, st.gbs(), 1e3 * se.seconds, se.gbs(), 1e3 * t_layer[0],
@@ -83,7 +85,9 @@ int main(int argc, char** argv) {
 
   md += "\nLinear forward + backward (3 GEMMs of 2*B*in*out FLOP each), float32, 2 threads:\n\n"
         "| B | in | out | ms | GFLOP/s |\n|---|---|---|---|---|\n";
-  struct Shape3 { int64_t B, in, out; };
+  struct Shape3 {
+    int64_t B, in, out;
+  };
   for (Shape3 s : {Shape3{16, 3 * 9409, 300}, Shape3{16, 300, 9 * 9409}, Shape3{256, 1024, 1024}}) {
     nn::ParamStore<float> store;
     ag::Rng rng(2);
@@ -100,8 +104,7 @@ int main(int argc, char** argv) {
     md += row;
   }
   md += "\nMeasured " + bench::utc_stamp() + " on " + bench::machine_description() +
-        ". Command: `build-bench/bench/bench_layers --reps " +
-        std::to_string(reps) + "`.\n";
+        ". Command: `build-bench/bench/bench_layers --reps " + std::to_string(reps) + "`.\n";
   bench::update_results_section(std::string(MESHGRAD_SOURCE_DIR) + "/bench/RESULTS.md", "layers", md);
   return 0;
 }

@@ -44,14 +44,15 @@ int main(int argc, char** argv) {
   std::filesystem::remove_all(scratch);
 
   char body[1600];
-  std::snprintf(body, sizeof body,
-                "`bench_prepare %d` on %s\n\n"
-                "| step | items | seconds | throughput |\n|---|---|---|---|\n"
-                "| synth (%d identities x %d expressions, %d vertices, deformation transfer) | %d meshes | %.2f | %.1f meshes/s |\n"
-                "| prepare (read OBJ, DR encode, targets, %d augmented = decode + encode, stats, write) | %d meshes + %d augmented | %.2f | %.1f meshes/s |\n\n"
-                "prepare used %.1f CPU seconds (%.1f meshes per CPU second); load average at the end: %s\n",
-                threads, mg::bench::machine_description().c_str(), N, E, sr.vertices, N * E, sr.seconds,
-                N * E / sr.seconds, A, pr.meshes, pr.augmented, secs, pr.meshes / secs, cpu, pr.meshes / cpu, load.c_str());
+  std::snprintf(
+      body, sizeof body,
+      "`bench_prepare %d` on %s\n\n"
+      "| step | items | seconds | throughput |\n|---|---|---|---|\n"
+      "| synth (%d identities x %d expressions, %d vertices, deformation transfer) | %d meshes | %.2f | %.1f meshes/s |\n"
+      "| prepare (read OBJ, DR encode, targets, %d augmented = decode + encode, stats, write) | %d meshes + %d augmented | %.2f | %.1f meshes/s |\n\n"
+      "prepare used %.1f CPU seconds (%.1f meshes per CPU second); load average at the end: %s\n",
+      threads, mg::bench::machine_description().c_str(), N, E, sr.vertices, N * E, sr.seconds, N * E / sr.seconds, A,
+      pr.meshes, pr.augmented, secs, pr.meshes / secs, cpu, pr.meshes / cpu, load.c_str());
   std::fputs(body, stdout);
   mg::bench::update_results_section("bench/RESULTS.md", "prepare", body);
   return 0;

@@ -125,7 +125,11 @@ int main(int argc, char** argv) {
     }
   }
 
-  struct G { const char* what; int64_t m, k, n; bool eigen; };
+  struct G {
+    const char* what;
+    int64_t m, k, n;
+    bool eigen;
+  };
 #ifdef MESHGRAD_OPENBLAS
   const char* ours = "FP32 GEMM, ag::gemm (OpenBLAS) ";
 #else
@@ -155,21 +159,23 @@ int main(int argc, char** argv) {
   nn::ChebGraph<float> g(mesh::scaled_laplacian(L, mesh::lambda_max(L)).cast<float>());
   const int64_t V = g.vertices(), nnz = g.op->nnz();
 
-  std::string md = "Measured " + bench::utc_stamp() + " by `bench_roofline --reps " + std::to_string(reps) +
-                   "` on " + bench::machine_description() + "; 1- vs 2-thread FMA spin check before the run: " +
-                   fmt("%.2f", spin) + " (about 2 = both cores free).\n\n" +
-                   "| machine limit | 1 thread | 2 threads |\n|---|---|---|\n" +
+  std::string md = "Measured " + bench::utc_stamp() + " by `bench_roofline --reps " + std::to_string(reps) + "` on " +
+                   bench::machine_description() +
+                   "; 1- vs 2-thread FMA spin check before the run: " + fmt("%.2f", spin) +
+                   " (about 2 = both cores free).\n\n" + "| machine limit | 1 thread | 2 threads |\n|---|---|---|\n" +
                    fmt("| STREAM-style triad, 512 MiB double arrays (best of %g) | %.1f GB/s | %.1f GB/s |\n", reps,
                        triad[1], triad[2]);
   for (int k = 0; k < 3; ++k)
     md += std::string("| ") + (gemms[k].eigen ? "FP32 GEMM, Eigen 3.4's own product and threads " : ours) +
           gemms[k].what + fmt(" | %.1f GFLOP/s | %.1f GFLOP/s |\n", gemm[k][1], gemm[k][2]);
   for (int l = 0; l < 2; ++l)
-    md += fmt("| ChebConv %g -> %g (theta first), its three GEMMs as the layer issues them, V = 9409, B = 16 (U and dx a "
-              "mesh at a time, dTheta over the batch) | | %.1f GFLOP/s (%.0f %% of GEMM 2048^3) |\n",
-              double(layer_shapes[l][0]), double(layer_shapes[l][1]), layer_gemm[l], 100.0 * layer_gemm[l] / gemm[0][2]);
+    md +=
+        fmt("| ChebConv %g -> %g (theta first), its three GEMMs as the layer issues them, V = 9409, B = 16 (U and dx a "
+            "mesh at a time, dTheta over the batch) | | %.1f GFLOP/s (%.0f %% of GEMM 2048^3) |\n",
+            double(layer_shapes[l][0]), double(layer_shapes[l][1]), layer_gemm[l], 100.0 * layer_gemm[l] / gemm[0][2]);
   md += "\nOur sparse Chebyshev kernels (one K = 3 layer forward + backward, each evaluation order), ICT face graph "
-        "V = " + std::to_string(V) + " (nnz " + std::to_string(nnz) + "), 2 threads, median of " + std::to_string(reps) +
+        "V = " +
+        std::to_string(V) + " (nnz " + std::to_string(nnz) + "), 2 threads, median of " + std::to_string(reps) +
         "; effective bandwidth = the slot passes + CSR reads they must make / time (bench/bench_sparse.hpp):\n\n"
         "| F | B | order | fwd+bwd ms | effective GB/s | fraction of the 2-thread triad |\n|---|---|---|---|---|---|\n";
   for (int64_t F : {64, 128})
@@ -212,8 +218,9 @@ int main(int argc, char** argv) {
     const std::string what = c.half == 0 ? "diagonal" : "band h = " + std::to_string(c.half);
     std::printf("cheb F %lld B 16 theta first, %s: %.3f ms, %.1f GB/s (%.0f %% of triad)\n", (long long)c.F,
                 what.c_str(), 1e3 * t.seconds, t.gbs(), 100.0 * t.gbs() / triad[2]);
-    md += "| " + what + fmt(" | %g | %g | %.3f | %.1f | %.0f %% |\n", double(2 * c.half + 1), double(c.F),
-                            1e3 * t.seconds, t.gbs(), 100.0 * t.gbs() / triad[2]);
+    md += "| " + what +
+          fmt(" | %g | %g | %.3f | %.1f | %.0f %% |\n", double(2 * c.half + 1), double(c.F), 1e3 * t.seconds, t.gbs(),
+              100.0 * t.gbs() / triad[2]);
   }
   if (write) bench::update_results_section(std::string(MESHGRAD_SOURCE_DIR) + "/bench/RESULTS.md", "roofline", md);
   return 0;

@@ -33,9 +33,9 @@
 using namespace mg;
 using json = nlohmann::json;
 using bench::Graph;
-using bench::Setup;
 using bench::load_graph;
 using bench::make_adam;
+using bench::Setup;
 
 namespace {
 
@@ -71,8 +71,7 @@ Options parse(int argc, char** argv) {
       if (c == std::string::npos) throw UsageError(msg("bench_step: --shape expects FIN:FOUT, got '", v, "'"));
       o.fin = std::stoi(v.substr(0, c)), o.fout = std::stoi(v.substr(c + 1));
       if (o.fin < 1 || o.fout < 1) throw UsageError(msg("bench_step: --shape sizes must be >= 1, got '", v, "'"));
-    }
-    else throw UsageError(msg("bench_step: unknown option '", a, "'"));
+    } else throw UsageError(msg("bench_step: unknown option '", a, "'"));
   }
   if (o.batch < 1 || o.steps < 1 || o.warmup < 0 || o.threads < 1)
     throw UsageError("bench_step: --batch, --steps, --threads must be >= 1 and --warmup >= 0");
@@ -116,7 +115,7 @@ int64_t tape_activation_bytes() {
   for (auto& n : ag::tape<float>()) {
     if (seen.insert(n->value.data()).second) bytes += n->value.numel() * int64_t(sizeof(float));
     if (std::string(n->op).rfind("cheb_conv", 0) == 0) {
-      const auto& x = n->inputs.at(0)->value;  // [B, V, Fin]
+      const auto& x = n->inputs.at(0)->value;   // [B, V, Fin]
       const auto& th = n->inputs.at(1)->value;  // [K*Fin, Fout]
       if (!nn::cheb_theta_first(x.size(2), th.size(1)))
         bytes += x.size(0) * x.size(1) * th.size(0) * int64_t(sizeof(float));
@@ -162,8 +161,15 @@ json run_stage(const Options& o, const Graph& g) {
                  o.kase.c_str(), (long long)g.V, (long long)o.batch, t_zero, t_adam, cache1.hits - cache0.hits,
                  cache1.misses - cache0.misses, double(cache1.mapped_bytes) / 1e6, ag::OpProfile::table().c_str());
   }
-  json j{{"impl", "meshgrad"}, {"case", o.kase}, {"V", g.V}, {"B", o.batch}, {"threads", o.threads},
-         {"warmup", o.warmup}, {"steps", o.steps}, {"median_s", bench::median(t)}, {"times", t}};
+  json j{{"impl", "meshgrad"},
+         {"case", o.kase},
+         {"V", g.V},
+         {"B", o.batch},
+         {"threads", o.threads},
+         {"warmup", o.warmup},
+         {"steps", o.steps},
+         {"median_s", bench::median(t)},
+         {"times", t}};
   if (o.memory) {
     const int64_t P = store.num_parameters(), f = int64_t(sizeof(float));
     const int64_t inputs = 4 * s.batch.G.numel() * f;
@@ -198,15 +204,22 @@ std::vector<double> time_cheb(const Options& o, const Graph& g, int64_t fin, int
 // ChebConv 128 -> 128 alone.
 json run_cheb(const Options& o, const Graph& g) {
   auto t = time_cheb(o, g, 128, 128);
-  return {{"impl", "meshgrad"}, {"case", "cheb"}, {"V", g.V}, {"B", o.batch}, {"threads", o.threads},
-          {"warmup", o.warmup}, {"steps", o.steps}, {"median_s", bench::median(t)}, {"times", t}};
+  return {{"impl", "meshgrad"},
+          {"case", "cheb"},
+          {"V", g.V},
+          {"B", o.batch},
+          {"threads", o.threads},
+          {"warmup", o.warmup},
+          {"steps", o.steps},
+          {"median_s", bench::median(t)},
+          {"times", t}};
 }
 
 // Every ChebConv shape of the network (docs/model.md) alone, with its GEMM FLOPs: which layers sit far
 // from the GEMM rate is where a step's time beyond the GEMM floor goes.
 json run_shapes(const Options& o, const Graph& g) {
   const int64_t B = o.batch, K = 3;
-  const std::pair<int64_t, int64_t> shapes[] = {{9, 128}, {128, 64}, {64, 64}, {64, 3}, {64, 1},
+  const std::pair<int64_t, int64_t> shapes[] = {{9, 128},  {128, 64},  {64, 64},   {64, 3}, {64, 1},
                                                 {18, 256}, {256, 128}, {128, 128}, {64, 9}};
   json rows = json::array();
   std::vector<std::pair<int64_t, int64_t>> run(std::begin(shapes), std::end(shapes));
@@ -277,8 +290,10 @@ void write_check(const Options& o, const Graph& g) {
   w.set_metadata("network", network_json(s.cfg, s.train, g.V).dump());
   w.set_metadata("expected", expected.dump());
   w.write(o.check);
-  std::printf("%s\n", json{{"impl", "meshgrad"}, {"check_file", o.check}, {"V", g.V}, {"B", o.batch},
-                           {"expected", expected}}.dump().c_str());
+  std::printf("%s\n",
+              json{{"impl", "meshgrad"}, {"check_file", o.check}, {"V", g.V}, {"B", o.batch}, {"expected", expected}}
+                  .dump()
+                  .c_str());
 }
 
 }  // namespace

@@ -44,7 +44,8 @@ inline void update_results_section(const std::string& path, const std::string& n
     ss << in.rdbuf();
     old = ss.str();
   }
-  if (old.empty()) old = "# Benchmark results\n\nEach section is written by the benchmark named in it; see bench/README.md.\n";
+  if (old.empty())
+    old = "# Benchmark results\n\nEach section is written by the benchmark named in it; see bench/README.md.\n";
   std::string block = begin + "\n" + body + (body.empty() || body.back() == '\n' ? "" : "\n") + end;
   auto b = old.find(begin), e = old.find(end);
   std::string out = (b != std::string::npos && e != std::string::npos && e > b)

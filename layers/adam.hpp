@@ -32,7 +32,8 @@ struct StepDecay {
   double base_lr = 1e-4, gamma = 0.6;
   int64_t every = 10;
   double lr(int64_t epoch) const {
-    if (epoch < 0 || every <= 0) throw Error(msg("StepDecay: epoch ", epoch, " / every ", every, " must be >= 0 / > 0"));
+    if (epoch < 0 || every <= 0)
+      throw Error(msg("StepDecay: epoch ", epoch, " / every ", every, " must be >= 0 / > 0"));
     return base_lr * std::pow(gamma, double(epoch / every));
   }
 };
@@ -48,7 +49,8 @@ class Adam {
     shard_begin_ = shard_begin;
     shard_end_ = shard_end < 0 ? store_.arena_size() : shard_end;
     if (shard_begin_ < 0 || shard_begin_ > shard_end_ || shard_end_ > store_.arena_size())
-      throw Error(msg("Adam: shard [", shard_begin, ", ", shard_end, ") is not inside the arena of ", store_.arena_size()));
+      throw Error(
+          msg("Adam: shard [", shard_begin, ", ", shard_end, ") is not inside the arena of ", store_.arena_size()));
     const int64_t n = shard_end_ - shard_begin_;
     m_ = Tensor<T>(Shape{n});
     v_ = Tensor<T>(Shape{n});
@@ -86,7 +88,8 @@ class Adam {
       const double bc1 = 1.0 - std::pow(cfg_.beta1, double(t)), bc2 = 1.0 - std::pow(cfg_.beta2, double(t));
       const T b1 = T(cfg_.beta1), b2 = T(cfg_.beta2), wd = T(weight_decay_[i]), eps = T(cfg_.eps);
       const T step_size = T(cfg_.lr / bc1), inv_sqrt_bc2 = T(1.0 / std::sqrt(bc2));
-      const int64_t off = std::max(es[i].offset, shard_begin_), n = std::min(es[i].offset + es[i].numel, shard_end_) - off;
+      const int64_t off = std::max(es[i].offset, shard_begin_),
+                    n = std::min(es[i].offset + es[i].numel, shard_end_) - off;
       if (n <= 0) continue;
       T *pp = p + off, *mm = m_.data() + (off - shard_begin_), *vv = v_.data() + (off - shard_begin_);
       const T* gg = g + off;

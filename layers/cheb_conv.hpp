@@ -38,7 +38,8 @@ Var<T> cheb_conv(const std::shared_ptr<const ChebGraph<T>>& graph, const Var<T>&
   const Shape& sx = x.shape();
   const Shape& st = theta.shape();
   if (sx.size() != 3 || sx[1] != V)
-    throw Error(msg("cheb_conv: input shape ", ag::shape_str(sx), " is not [B, ", V, ", Fin] (the graph has ", V, " vertices)"));
+    throw Error(msg("cheb_conv: input shape ", ag::shape_str(sx), " is not [B, ", V, ", Fin] (the graph has ", V,
+                    " vertices)"));
   const int64_t Fin = sx[2];
   if (st.size() != 2 || Fin == 0 || st[0] % Fin != 0 || st[0] == 0)
     throw Error(msg("cheb_conv: theta shape ", ag::shape_str(st), " is not [K*", Fin, ", Fout]"));

@@ -5,7 +5,6 @@
 namespace mg::nn {
 
 template Var<double> cheb_conv<double>(const std::shared_ptr<const ChebGraph<double>>&, const Var<double>&,
-                                       const Var<double>&, const Var<double>&, BiasKind, ChebOrder,
-                                       const double*);
+                                       const Var<double>&, const Var<double>&, BiasKind, ChebOrder, const double*);
 
 }  // namespace mg::nn

@@ -96,7 +96,8 @@ void finish_cheb(T* dst, const T* src, int64_t stride, const Var<T>& bias, BiasK
                  int64_t meshes, int64_t V, int64_t Fout) {
   const T* bv = kind == BiasKind::None ? nullptr : bias.value().data();
   if (act.leaky) finish_rows<true>(src, stride, dst, bv, kind, meshes, V, Fout, act.slope);
-  else if (kind != BiasKind::None || src != dst) finish_rows<false>(src, stride, dst, bv, kind, meshes, V, Fout, act.slope);
+  else if (kind != BiasKind::None || src != dst)
+    finish_rows<false>(src, stride, dst, bv, kind, meshes, V, Fout, act.slope);
 }
 
 // What the node's backward needs of its output y: a view of it with the activation (its sign),
@@ -136,8 +137,8 @@ ag::Tensor<T> cheb_output_grad(const ag::Tensor<T>& gy, const ag::Tensor<T>& y, 
                                ag::Tensor<T>* gbias, int64_t B, int64_t V, int64_t Fout) {
   const bool bias = gbias && kind != BiasKind::None;
   // Without the activation the result is a view of gy (a Tensor copy would copy the data).
-  ag::Tensor<T> gpre = act.leaky ? ag::Tensor<T>::uninit(gy.shape())
-                                 : ag::Tensor<T>::view(const_cast<T*>(gy.data()), gy.shape());
+  ag::Tensor<T> gpre =
+      act.leaky ? ag::Tensor<T>::uninit(gy.shape()) : ag::Tensor<T>::view(const_cast<T*>(gy.data()), gy.shape());
   if (!act.leaky && !bias) return gpre;
   const T* g = gy.data();
   const T* yv = y.data();
@@ -305,7 +306,8 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
         T* dg = du.data() + (gth ? b0 * V * KF : 0);
         cheb_transposed_interleaved(*graph, gy.data() + b0 * V * Fout, dg, nb, K, Fout);
         if (gx)
-          ag::gemm(gx->mat(R, Fin).middleRows(b0 * V, nb * V), Eigen::Map<const ag::RowMatrix<T>>(dg, nb * V, KF), W, true);
+          ag::gemm(gx->mat(R, Fin).middleRows(b0 * V, nb * V), Eigen::Map<const ag::RowMatrix<T>>(dg, nb * V, KF), W,
+                   true);
       }
       dup = du.data();
     } else if (gx) {

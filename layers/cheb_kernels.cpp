@@ -100,8 +100,7 @@ inline Vec<T> madd(Vec<T> acc, T w, Vec<T> x) {
 // The plain path, for any F: acc[b*F + f] = sum over the non-zeros (j, w) of row v, in CSR order
 // starting from zero, of w * src[j][b][f]. The blocked path forms the same sums in the same order.
 template <typename T>
-inline void row_product(const Csr<T>& L, int64_t v, const T* __restrict src, T* __restrict acc,
-                        const ChebLayout& lay) {
+inline void row_product(const Csr<T>& L, int64_t v, const T* __restrict src, T* __restrict acc, const ChebLayout& lay) {
   const int64_t B = lay.batch, F = lay.width;
   const int64_t begin = L.row_ptr[size_t(v)], end = L.row_ptr[size_t(v + 1)];
   std::fill(acc, acc + B * F, T(0));
@@ -234,8 +233,7 @@ void cheb_clenshaw_step(const Csr<T>& L, const T* in, const T* add, const T* sub
       using X = decltype(ac);
       store(out + off, a * ac - load<X>(sub + off));
     });
-  else
-    sweep_rows(L, in, lay, [=](int64_t off, auto ac) { store(out + off, a * ac); });
+  else sweep_rows(L, in, lay, [=](int64_t off, auto ac) { store(out + off, a * ac); });
 }
 
 template <typename T>
@@ -331,8 +329,7 @@ template <typename T>
 void cheb_pack(const T* x, T* tcat, int64_t B, int64_t V, int64_t K, int64_t F) {
 #pragma omp parallel for schedule(static) if (V * B * F >= kChebParallelMin)
   for (int64_t v = 0; v < V; ++v)
-    for (int64_t b = 0; b < B; ++b)
-      std::copy(x + (b * V + v) * F, x + (b * V + v + 1) * F, tcat + (v * B + b) * K * F);
+    for (int64_t b = 0; b < B; ++b) std::copy(x + (b * V + v) * F, x + (b * V + v + 1) * F, tcat + (v * B + b) * K * F);
 }
 
 template <typename T>
@@ -346,18 +343,18 @@ void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int
     }
 }
 
-#define MG_CHEB_INSTANTIATE(T)                                                                                  \
-  template struct ChebGraph<T>;                                                                                 \
-  template Csr<T> csr_transpose(const Csr<T>&);                                                                 \
-  template bool csr_is_symmetric(const Csr<T>&);                                                                \
-  template void cheb_forward_step(const Csr<T>&, const T*, const T*, T*, T, const ChebLayout&);                 \
-  template void cheb_backward_step(const Csr<T>&, const T*, T*, T*, T, const ChebLayout&);                      \
-  template void cheb_clenshaw_step(const Csr<T>&, const T*, const T*, const T*, T*, T, const ChebLayout&);      \
-  template void cheb_clenshaw(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                               \
-  template void cheb_transposed_interleaved(const ChebGraph<T>&, const T*, T*, int64_t, int64_t, int64_t);      \
-  template void cheb_forward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                               \
-  template void cheb_backward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                              \
-  template void cheb_pack(const T*, T*, int64_t, int64_t, int64_t, int64_t);                                    \
+#define MG_CHEB_INSTANTIATE(T)                                                                             \
+  template struct ChebGraph<T>;                                                                            \
+  template Csr<T> csr_transpose(const Csr<T>&);                                                            \
+  template bool csr_is_symmetric(const Csr<T>&);                                                           \
+  template void cheb_forward_step(const Csr<T>&, const T*, const T*, T*, T, const ChebLayout&);            \
+  template void cheb_backward_step(const Csr<T>&, const T*, T*, T*, T, const ChebLayout&);                 \
+  template void cheb_clenshaw_step(const Csr<T>&, const T*, const T*, const T*, T*, T, const ChebLayout&); \
+  template void cheb_clenshaw(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                         \
+  template void cheb_transposed_interleaved(const ChebGraph<T>&, const T*, T*, int64_t, int64_t, int64_t); \
+  template void cheb_forward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                          \
+  template void cheb_backward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                         \
+  template void cheb_pack(const T*, T*, int64_t, int64_t, int64_t, int64_t);                               \
   template void cheb_unpack_add(const T*, T*, int64_t, int64_t, int64_t, int64_t);
 MG_CHEB_INSTANTIATE(float)
 MG_CHEB_INSTANTIATE(double)

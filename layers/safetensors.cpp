@@ -86,13 +86,15 @@ SafetensorsReader::SafetensorsReader(std::string path) : path_(std::move(path)) 
   if (size_l < 0) throw Error(msg(path_, ": cannot determine the file size"));
   const uint64_t size = uint64_t(size_l);
   std::rewind(raw);
-  if (size < 8) throw Error(msg(path_, ": truncated safetensors file (", size, " bytes, need at least 8 for the header length)"));
+  if (size < 8)
+    throw Error(msg(path_, ": truncated safetensors file (", size, " bytes, need at least 8 for the header length)"));
   unsigned char len[8];
   if (std::fread(len, 1, 8, raw) != 8) throw Error(msg(path_, ": cannot read the header length"));
   uint64_t n = 0;
   for (int i = 0; i < 8; ++i) n |= uint64_t(len[i]) << (8 * i);
   if (n > size - 8)
-    throw Error(msg(path_, ": header length ", n, " exceeds the file (", size - 8, " bytes after the length field); truncated or not a safetensors file"));
+    throw Error(msg(path_, ": header length ", n, " exceeds the file (", size - 8,
+                    " bytes after the length field); truncated or not a safetensors file"));
   if (n > kMaxHeaderBytes) throw Error(msg(path_, ": header length ", n, " is absurd (limit ", kMaxHeaderBytes, ")"));
   std::string text(size_t(n), '\0');
   if (n && std::fread(text.data(), 1, size_t(n), raw) != n) throw Error(msg(path_, ": cannot read the header"));
@@ -125,7 +127,8 @@ SafetensorsReader::SafetensorsReader(std::string path) : path_(std::move(path)) 
     ent.dtype = e["dtype"].get<std::string>();
     if (!e["shape"].is_array()) throw Error(where + ": shape must be an array");
     for (auto& d : e["shape"]) {
-      if (!d.is_number_integer() || d.get<int64_t>() < 0) throw Error(msg(where, ": invalid shape ", printable(e["shape"].dump())));
+      if (!d.is_number_integer() || d.get<int64_t>() < 0)
+        throw Error(msg(where, ": invalid shape ", printable(e["shape"].dump())));
       ent.shape.push_back(d.get<int64_t>());
     }
     auto& off = e["data_offsets"];
@@ -134,13 +137,13 @@ SafetensorsReader::SafetensorsReader(std::string path) : path_(std::move(path)) 
     ent.begin = off[0].get<uint64_t>();
     ent.end = off[1].get<uint64_t>();
     if (ent.begin > ent.end || ent.end > data_size)
-      throw Error(msg(where, ": data_offsets [", ent.begin, ", ", ent.end, "] out of range (data buffer holds ", data_size,
-                      " bytes; truncated file?)"));
+      throw Error(msg(where, ": data_offsets [", ent.begin, ", ", ent.end, "] out of range (data buffer holds ",
+                      data_size, " bytes; truncated file?)"));
     const int64_t numel = checked_numel(ent.shape);
     if (numel < 0 || uint64_t(numel) > std::numeric_limits<uint64_t>::max() / dtype_size(ent.dtype) ||
         uint64_t(numel) * dtype_size(ent.dtype) != ent.end - ent.begin)
-      throw Error(msg(where, ": shape ", shape_string(ent.shape), " of ", ent.dtype, " does not match its ", ent.end - ent.begin,
-                      " data bytes"));
+      throw Error(msg(where, ": shape ", shape_string(ent.shape), " of ", ent.dtype, " does not match its ",
+                      ent.end - ent.begin, " data bytes"));
     ranges.push_back({ent.begin, ent.end});
     entries_.emplace(name, std::move(ent));
   }
@@ -150,8 +153,8 @@ SafetensorsReader::SafetensorsReader(std::string path) : path_(std::move(path)) 
   for (auto& r : ranges) total += r.second - r.first;
   const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
   if (pages > 0 && page > 0 && double(total) > double(pages) * double(page))
-    throw Error(msg(path_, ": its tensors need ", double(total) / 1e9, " GB (", total, " bytes), more than this machine's ",
-                    double(pages) * double(page) / 1e9, " GB of memory"));
+    throw Error(msg(path_, ": its tensors need ", double(total) / 1e9, " GB (", total,
+                    " bytes), more than this machine's ", double(pages) * double(page) / 1e9, " GB of memory"));
   std::sort(ranges.begin(), ranges.end());
   for (size_t i = 1; i < ranges.size(); ++i)
     if (ranges[i].first < ranges[i - 1].second) throw Error(msg(path_, ": tensors overlap in the data buffer"));
@@ -174,7 +177,8 @@ void SafetensorsReader::read(const std::string& name, const std::string& dtype, 
   const SafetensorsEntry& e = entry(name);
   if (e.dtype != dtype) throw Error(msg(path_, ": tensor '", name, "' has dtype ", e.dtype, ", expected ", dtype));
   if (e.shape != shape)
-    throw Error(msg(path_, ": tensor '", name, "' has shape ", shape_string(e.shape), ", expected ", shape_string(shape)));
+    throw Error(
+        msg(path_, ": tensor '", name, "' has shape ", shape_string(e.shape), ", expected ", shape_string(shape)));
   const uint64_t bytes = e.end - e.begin;
   if (std::fseek(file_.get(), long(data_start_ + e.begin), SEEK_SET) != 0 ||
       (bytes && std::fread(dst, 1, size_t(bytes), file_.get()) != bytes))

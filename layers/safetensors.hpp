@@ -20,11 +20,24 @@ static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "safetensors I/O assume
 // Bytes per element of a safetensors dtype ("F32", "F64", "I64", "I32", "U8"); 0 when unknown.
 size_t dtype_size(const std::string& dtype);
 
-template <typename T> const char* dtype_of();
-template <> inline const char* dtype_of<float>() { return "F32"; }
-template <> inline const char* dtype_of<double>() { return "F64"; }
-template <> inline const char* dtype_of<int64_t>() { return "I64"; }
-template <> inline const char* dtype_of<int32_t>() { return "I32"; }
+template <typename T>
+const char* dtype_of();
+template <>
+inline const char* dtype_of<float>() {
+  return "F32";
+}
+template <>
+inline const char* dtype_of<double>() {
+  return "F64";
+}
+template <>
+inline const char* dtype_of<int64_t>() {
+  return "I64";
+}
+template <>
+inline const char* dtype_of<int32_t>() {
+  return "I32";
+}
 
 std::string shape_string(const std::vector<int64_t>& shape);  // "[2, 3]"
 

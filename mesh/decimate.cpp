@@ -64,7 +64,8 @@ void lock_boundary(OMesh& m, int stride) {
 
 Decimation decimate(const Vertices& V, const Faces& F, int target_vertices, const DecimateOptions& options) {
   if (target_vertices < 3) throw Error(msg("decimate: target_vertices = ", target_vertices, ", expected at least 3"));
-  if (options.boundary_stride < 0) throw Error(msg("decimate: boundary_stride = ", options.boundary_stride, ", expected >= 0"));
+  if (options.boundary_stride < 0)
+    throw Error(msg("decimate: boundary_stride = ", options.boundary_stride, ", expected >= 0"));
   if (!V.allFinite()) throw Error("decimate: non-finite vertex position");
   OMesh m = to_openmesh(V, F);
   m.request_vertex_status();

@@ -92,7 +92,8 @@ SourceGradients source_gradients(const Vertices& source_neutral, const Vertices&
   if (bad >= 0) throw Error(msg("deformation transfer: source neutral triangle ", bad, " has zero area"));
   std::vector<int> comp;
   const int ncomp = face_components(F, static_cast<int>(nv), comp);
-  out.centroid_shift = component_centroids(source_deformed, comp, ncomp) - component_centroids(source_neutral, comp, ncomp);
+  out.centroid_shift =
+      component_centroids(source_deformed, comp, ncomp) - component_centroids(source_neutral, comp, ncomp);
   return out;
 }
 
@@ -142,10 +143,8 @@ DeformationTransfer::DeformationTransfer(const Vertices& target_neutral, const F
       const double coef[3] = {-(M(k, 0) + M(k, 1)), M(k, 0), M(k, 1)};
       for (int m = 0; m < 3; ++m) {
         const int u = idx[m];
-        if (unknown_of_[u] >= 0)
-          tr.emplace_back(3 * f + k, unknown_of_[u], coef[m]);
-        else
-          tp.emplace_back(3 * f + k, pin_col[u], coef[m]);
+        if (unknown_of_[u] >= 0) tr.emplace_back(3 * f + k, unknown_of_[u], coef[m]);
+        else tp.emplace_back(3 * f + k, pin_col[u], coef[m]);
       }
     }
   }

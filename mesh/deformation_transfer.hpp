@@ -30,8 +30,8 @@ namespace mg::mesh {
 // The source side of a transfer: one 3x3 gradient per triangle, independent of the target, so a
 // data builder can compute it once per expression and apply it to many identities.
 struct SourceGradients {
-  std::vector<Eigen::Matrix3d> Q;       // #F deformation gradients Q_t (column-vector convention)
-  Vertices centroid_shift;              // #components by 3: mean(deformed) − mean(neutral) per component
+  std::vector<Eigen::Matrix3d> Q;  // #F deformation gradients Q_t (column-vector convention)
+  Vertices centroid_shift;         // #components by 3: mean(deformed) − mean(neutral) per component
 };
 
 // Q_t for every triangle.
@@ -60,13 +60,13 @@ class DeformationTransfer {
  private:
   int nv_ = 0, nf_ = 0;
   Faces F_;
-  std::vector<int> component_;      // #V: connected component of each vertex
-  Vertices target_centroid_;        // #components by 3
-  std::vector<int> pinned_;         // #components: the lowest vertex of each component
-  Vertices pinned_pos_;             // #components by 3: their target-neutral positions
-  std::vector<int> unknown_of_;     // #V: column in the reduced system, −1 if pinned
-  Eigen::SparseMatrix<double, Eigen::RowMajor> At_;  // reduced Aᵀ: #unknowns by 3·#F
-  Eigen::MatrixXd pinned_rhs_;                       // #unknowns by 3: Aᵀ A_p x_p (pinned columns of A)
+  std::vector<int> component_;                               // #V: connected component of each vertex
+  Vertices target_centroid_;                                 // #components by 3
+  std::vector<int> pinned_;                                  // #components: the lowest vertex of each component
+  Vertices pinned_pos_;                                      // #components by 3: their target-neutral positions
+  std::vector<int> unknown_of_;                              // #V: column in the reduced system, −1 if pinned
+  Eigen::SparseMatrix<double, Eigen::RowMajor> At_;          // reduced Aᵀ: #unknowns by 3·#F
+  Eigen::MatrixXd pinned_rhs_;                               // #unknowns by 3: Aᵀ A_p x_p (pinned columns of A)
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;  // factor of the reduced AᵀA
 };
 

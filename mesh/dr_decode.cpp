@@ -40,7 +40,8 @@ DrDecoder::DrDecoder(const DrReference& ref) : ref_(ref) {
   }
   for (int i = 0; i < n; ++i)
     if (!seen[size_t(i)])
-      throw Error(msg("DrDecoder: vertex ", i, " is not connected to vertex 0 by positive cotangent weights "
+      throw Error(msg("DrDecoder: vertex ", i,
+                      " is not connected to vertex 0 by positive cotangent weights "
                       "(several components?): the reconstruction is not unique"));
   // L p' = b is singular only by translation. Fixing p'_0 = 0 (dropping row and column 0) gives the
   // same minimiser up to that translation, because the dropped equation is implied (sum_i b_i = 0);
@@ -58,7 +59,8 @@ DrDecoder::DrDecoder(const DrReference& ref) : ref_(ref) {
   const Eigen::SparseMatrix<double>& Lf = ldlt_.matrixL().nestedExpression();
   bool strict = Lf.isCompressed();
   for (int j = 0; strict && j < n - 1; ++j)
-    for (int k = Lf.outerIndexPtr()[j]; k < Lf.outerIndexPtr()[j + 1]; ++k) strict = strict && Lf.innerIndexPtr()[k] > j;
+    for (int k = Lf.outerIndexPtr()[j]; k < Lf.outerIndexPtr()[j + 1]; ++k)
+      strict = strict && Lf.innerIndexPtr()[k] > j;
   if (!strict) throw Error("DrDecoder: unexpected layout of Eigen's LDLT factor (not compressed strictly lower)");
 }
 
@@ -129,12 +131,9 @@ Vertices DrDecoder::solve(const Rhs& b) const {
     std::vector<double> x(size_t(m) * size_t(W));
     for (int i = 0; i < m; ++i)
       for (int w = 0; w < W; ++w) x[size_t(W) * size_t(perm[i]) + size_t(w)] = b(i, c0 + w);
-    if (W == 3)
-      ldlt_sweeps<3>(L, d_, x.data());
-    else if (W == 2)
-      ldlt_sweeps<2>(L, d_, x.data());
-    else
-      ldlt_sweeps<1>(L, d_, x.data());
+    if (W == 3) ldlt_sweeps<3>(L, d_, x.data());
+    else if (W == 2) ldlt_sweeps<2>(L, d_, x.data());
+    else ldlt_sweeps<1>(L, d_, x.data());
     for (int i = 0; i < m; ++i)
       for (int w = 0; w < W; ++w) P(i + 1, c0 + w) = x[size_t(W) * size_t(perm[i]) + size_t(w)];
   }
@@ -178,9 +177,7 @@ std::vector<Vertices> DrDecoder::decode_batch(const std::vector<Features>& featu
   for (int64_t i = 0; i < n; ++i) {
     try {
       out[size_t(i)] = decode(features[size_t(i)], opt);  // nested pragmas inside run on this thread
-    } catch (const std::exception& e) {
-      errors[size_t(i)] = e.what();
-    }
+    } catch (const std::exception& e) { errors[size_t(i)] = e.what(); }
   }
   for (int64_t i = 0; i < n; ++i)
     if (!errors[size_t(i)].empty()) throw Error(msg("DrDecoder::decode_batch: mesh ", i, ": ", errors[size_t(i)]));

@@ -70,7 +70,7 @@ class DrDecoder {
   Eigen::RowVector3d centroid_;
   double diameter_ = 0;  // bbox diagonal of the reference, the scale of DecodeOptions::tolerance
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;  // L without row/column 0
-  Eigen::VectorXd d_;                                         // its D
+  Eigen::VectorXd d_;                                        // its D
 };
 
 }  // namespace mg::mesh

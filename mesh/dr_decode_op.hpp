@@ -15,8 +15,8 @@ ag::Var<T> dr_decode_positions(std::shared_ptr<const DrDecoder> dec, const ag::V
   const ag::Shape& s = features.shape();
   const int64_t V = dec->n_vertices();
   if (s.size() != 3 || s[1] != V || s[2] != kDrDims)
-    throw Error(msg("dr_decode_positions: features of shape ", ag::shape_str(s), ", expected [B, ", V, ", ",
-                    kDrDims, "]"));
+    throw Error(
+        msg("dr_decode_positions: features of shape ", ag::shape_str(s), ", expected [B, ", V, ", ", kDrDims, "]"));
   const int64_t B = s[0];
   using Rows9 = Eigen::Matrix<T, Eigen::Dynamic, kDrDims, Eigen::RowMajor>;
   using Rows3 = Eigen::Matrix<T, Eigen::Dynamic, 3, Eigen::RowMajor>;

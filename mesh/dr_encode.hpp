@@ -23,16 +23,16 @@ constexpr int kDrDims = 9;
 
 // Everything encode and decode need from the reference mesh, computed once.
 struct DrReference {
-  Vertices V;                       // #V by 3 reference positions p_i
-  Faces F;                          // #F by 3
+  Vertices V;  // #V by 3 reference positions p_i
+  Faces F;     // #F by 3
   DrOptions opt;
-  std::vector<int64_t> ring_ptr;    // #V + 1 offsets: the 1-ring of i is ring[ring_ptr[i] .. ring_ptr[i+1])
-  std::vector<int> ring;            // neighbour j, ascending
-  std::vector<double> weight;       // c_ij, cotangent weight of edge ij (clamped >= 0), per ring entry
-  std::vector<double> cbar;         // #V: c̄_i, mean of the ring weights (0 without the normal term)
-  Vertices normal;                  // #V by 3: n_i (scaled normal of the reference; zero without the normal term)
+  std::vector<int64_t> ring_ptr;       // #V + 1 offsets: the 1-ring of i is ring[ring_ptr[i] .. ring_ptr[i+1])
+  std::vector<int> ring;               // neighbour j, ascending
+  std::vector<double> weight;          // c_ij, cotangent weight of edge ij (clamped >= 0), per ring entry
+  std::vector<double> cbar;            // #V: c̄_i, mean of the ring weights (0 without the normal term)
+  Vertices normal;                     // #V by 3: n_i (scaled normal of the reference; zero without the normal term)
   std::vector<Eigen::Matrix3d> A_inv;  // #V: (sum_j c_ij e_ij e_ij^T + c̄_i n_i n_i^T)^-1 (pseudo-inverse if singular)
-  std::vector<int64_t> vf_ptr;      // #V + 1 offsets into vf: the faces around each vertex
+  std::vector<int64_t> vf_ptr;         // #V + 1 offsets into vf: the faces around each vertex
   std::vector<int> vf;
 
   int n_vertices() const { return int(V.rows()); }

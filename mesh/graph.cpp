@@ -14,7 +14,8 @@ Csr<double> adjacency(int n, const Faces& F) {
   for (Eigen::Index f = 0; f < F.rows(); ++f)
     for (int k = 0; k < 3; ++k) {
       int a = F(f, k), b = F(f, (k + 1) % 3);
-      if (a < 0 || b < 0 || a >= n || b >= n) throw Error(msg("adjacency: face ", f, " refers to vertex out of [0, ", n, ")"));
+      if (a < 0 || b < 0 || a >= n || b >= n)
+        throw Error(msg("adjacency: face ", f, " refers to vertex out of [0, ", n, ")"));
       if (a == b) continue;
       e.push_back({a, b});
       e.push_back({b, a});
@@ -143,7 +144,8 @@ std::vector<int> reverse_cuthill_mckee(const Csr<double>& A) {
     int s = seed, depth = 0;
     auto last = last_level(A, s, done, &depth);
     for (int it = 0; it < 8; ++it) {
-      int c = *std::min_element(last.begin(), last.end(), [&](int a, int b) { return std::make_pair(deg(a), a) < std::make_pair(deg(b), b); });
+      int c = *std::min_element(last.begin(), last.end(),
+                                [&](int a, int b) { return std::make_pair(deg(a), a) < std::make_pair(deg(b), b); });
       int d2 = 0;
       auto l2 = last_level(A, c, done, &d2);
       if (d2 <= depth) break;
@@ -157,7 +159,8 @@ std::vector<int> reverse_cuthill_mckee(const Csr<double>& A) {
       std::vector<int> nb;
       for (int64_t k = A.row_ptr[v]; k < A.row_ptr[v + 1]; ++k)
         if (!done[size_t(A.col[k])]) nb.push_back(A.col[k]);
-      std::sort(nb.begin(), nb.end(), [&](int a, int b) { return std::make_pair(deg(a), a) < std::make_pair(deg(b), b); });
+      std::sort(nb.begin(), nb.end(),
+                [&](int a, int b) { return std::make_pair(deg(a), a) < std::make_pair(deg(b), b); });
       for (int u : nb) {
         done[size_t(u)] = 1;
         order.push_back(u);

@@ -90,7 +90,8 @@ Scan scan_obj(const std::string& path, const std::string& text) {
         long i = std::strtol(p, &q, 10);
         if (q == p || i == 0)
           throw Error(msg(path, ": line ", line, ": face ", s.polys.size(), ": cannot parse vertex index '",
-                          printable(std::string(p, std::find_if(p, end, [](char c) { return c == ' ' || c == '\t'; }))), "'"));
+                          printable(std::string(p, std::find_if(p, end, [](char c) { return c == ' ' || c == '\t'; }))),
+                          "'"));
         poly.push_back(int(i > 0 ? i - 1 : nv + i));  // negative: relative to the vertices so far
         p = q;
         while (p < end && *p != ' ' && *p != '\t') ++p;  // skip /vt/vn
@@ -127,7 +128,8 @@ Scan scan_off(const std::string& path, const std::string& text) {
       // Integers in int range: long(6.7e101) or long(nan) is undefined (fuzz_mesh crash-5fc901c7).
       auto count = [](double v) { return v >= 0 && v <= 2147483647.0 && v == std::floor(v); };
       if (!parse_doubles(p, end, c, 2) || !count(c[0]) || !count(c[1]))
-        throw Error(msg(path, ": line ", line, ": expected 'vertex_count face_count edge_count' (integers in [0, 2147483647])"));
+        throw Error(msg(path, ": line ", line,
+                        ": expected 'vertex_count face_count edge_count' (integers in [0, 2147483647])"));
       nv = long(c[0]);
       nf = long(c[1]);
       return;
@@ -150,8 +152,8 @@ Scan scan_off(const std::string& path, const std::string& text) {
       p = q;
     }
     if (n < 3 || long(poly.size()) != n)
-      throw Error(msg(path, ": line ", line, ": face ", s.polys.size(), " declares ", n, " vertices, has ",
-                      poly.size(), " (at least 3 needed; truncated file?)"));
+      throw Error(msg(path, ": line ", line, ": face ", s.polys.size(), " declares ", n, " vertices, has ", poly.size(),
+                      " (at least 3 needed; truncated file?)"));
     s.polys.push_back(std::move(poly));
     s.poly_line.push_back(line);
   });
@@ -222,8 +224,8 @@ Mesh read_text_mesh(const std::string& path, const std::string& ext, const ReadO
   // The validated mesh must read the same through OpenMesh (same vertices, same polygons).
   OmMesh om = om_read(path, false, nullptr);
   if (long(om.n_vertices()) != long(m.V.rows()) || om_polys(om) != s.polys)
-    throw Error(msg(path, ": OpenMesh reads ", om.n_vertices(), " vertices and ", om.n_faces(),
-                    " faces, our scan ", m.V.rows(), " and ", s.polys.size(), " (unsupported OBJ/OFF feature?)"));
+    throw Error(msg(path, ": OpenMesh reads ", om.n_vertices(), " vertices and ", om.n_faces(), " faces, our scan ",
+                    m.V.rows(), " and ", s.polys.size(), " (unsupported OBJ/OFF feature?)"));
   return m;
 }
 
@@ -237,7 +239,8 @@ Mesh read_ply(const std::string& path, const ReadOptions& opt) {
     for (size_t k = 0; k < polys.size(); ++k)
       for (int v : polys[k])
         if (v >= nv)
-          throw Error(msg(path, ": face ", k, " is non-manifold or inconsistently oriented (OpenMesh could not add it)"));
+          throw Error(
+              msg(path, ": face ", k, " is non-manifold or inconsistently oriented (OpenMesh could not add it)"));
   if (long(om.n_vertices()) != nv || long(polys.size()) != nf)
     throw Error(msg(path, ": header declares ", nv, " vertices and ", nf, " faces, OpenMesh read ", om.n_vertices(),
                     " and ", polys.size(), " (faces with a bad index or a repeated vertex are dropped)"));

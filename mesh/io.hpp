@@ -16,7 +16,8 @@
 namespace mg::mesh {
 
 struct ReadOptions {
-  bool validate = true;  // run validate_mesh (mesh/validate.hpp): finite coordinates, ranges, no zero-area or non-manifold faces
+  bool validate =
+      true;  // run validate_mesh (mesh/validate.hpp): finite coordinates, ranges, no zero-area or non-manifold faces
 };
 
 // Returns V (#V by 3), F (#F by 3, 0-based) and, for a PLY with vertex colours, C (#V by 3); C is empty otherwise.

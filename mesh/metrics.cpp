@@ -53,9 +53,7 @@ GroupSpread decomposition_error(const std::vector<std::vector<Vertices>>& groups
   for (size_t g = 0; g < groups.size(); ++g) {
     try {
       out.per_group.push_back(group_vertex_spread(groups[g]));
-    } catch (const Error& e) {
-      throw Error(msg("decomposition_error: group ", g, ": ", e.what()));
-    }
+    } catch (const Error& e) { throw Error(msg("decomposition_error: group ", g, ": ", e.what())); }
   }
   out.mean = mean_of(out.per_group);  // E_id / E_exp
   return out;

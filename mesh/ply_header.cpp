@@ -17,8 +17,8 @@ namespace {
 
 struct PlyProperty {
   std::string name;
-  int size = 0;                // scalar: bytes; list: bytes of one item
-  int count_size = 0;          // list: bytes of the length field; 0 for a scalar
+  int size = 0;        // scalar: bytes; list: bytes of one item
+  int count_size = 0;  // list: bytes of the length field; 0 for a scalar
 };
 struct PlyElement {
   std::string name;
@@ -28,10 +28,10 @@ struct PlyElement {
 };
 
 int ply_type_size(const std::string& t) {
-  static const std::pair<const char*, int> types[] = {
-      {"char", 1},  {"uchar", 1},  {"int8", 1},   {"uint8", 1},  {"short", 2},   {"ushort", 2},
-      {"int16", 2}, {"uint16", 2}, {"int", 4},    {"uint", 4},   {"int32", 4},   {"uint32", 4},
-      {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
+  static const std::pair<const char*, int> types[] = {{"char", 1},  {"uchar", 1},   {"int8", 1},   {"uint8", 1},
+                                                      {"short", 2}, {"ushort", 2},  {"int16", 2},  {"uint16", 2},
+                                                      {"int", 4},   {"uint", 4},    {"int32", 4},  {"uint32", 4},
+                                                      {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
   for (auto& [name, size] : types)
     if (t == name) return size;
   return 0;
@@ -73,9 +73,7 @@ PlyCounts check_ply_header(const std::string& path) {
     pos = e + 1;
     std::vector<std::string> t;
     for (std::string w; ls >> w;) t.push_back(w);
-    auto bad = [&](const std::string& what) {
-      return Error(msg(path, ": PLY header line ", line + 1, ": ", what));
-    };
+    auto bad = [&](const std::string& what) { return Error(msg(path, ": PLY header line ", line + 1, ": ", what)); };
     if (t.empty()) throw bad("empty line");
     const std::string& k = t[0];
     if (k == "end_header") {
@@ -103,7 +101,8 @@ PlyCounts check_ply_header(const std::string& path) {
       el.name = t[1];
       el.count = std::stoll(c);
       el.line = line + 1;
-      if (el.count > 2147483647LL) throw bad(msg("element ", t[1], ": count ", c, " is not an integer in [0, 2147483647]"));
+      if (el.count > 2147483647LL)
+        throw bad(msg("element ", t[1], ": count ", c, " is not an integer in [0, 2147483647]"));
       elements.push_back(el);
     } else if (k == "property") {
       if (elements.empty()) throw bad("'property' before any 'element'");
@@ -114,8 +113,9 @@ PlyCounts check_ply_header(const std::string& path) {
         p.name = t[4];
         if (p.count_size == 0 || p.size == 0 || t[2] == "float" || t[2] == "double" || t[2] == "float32" ||
             t[2] == "float64")
-          throw bad(msg("property list ", printable(t[4]), ": expected an integer length type and a known item type, got '",
-                        printable(t[2]), "' and '", printable(t[3]), "'"));
+          throw bad(msg("property list ", printable(t[4]),
+                        ": expected an integer length type and a known item type, got '", printable(t[2]), "' and '",
+                        printable(t[3]), "'"));
       } else if (t.size() == 3) {
         p.size = ply_type_size(t[1]);
         p.name = t[2];
@@ -128,11 +128,13 @@ PlyCounts check_ply_header(const std::string& path) {
         if (q.name == p.name) throw bad(msg("property ", p.name, " declared twice in element ", elements.back().name));
       elements.back().props.push_back(p);
     } else {
-      throw bad(msg("unknown keyword '", printable(k), "' (expected format, comment, obj_info, element, property or end_header)"));
+      throw bad(msg("unknown keyword '", printable(k),
+                    "' (expected format, comment, obj_info, element, property or end_header)"));
     }
   }
   if (header_bytes < 0)
-    throw Error(msg(path, ": PLY header has no end_header line", file_bytes > (long long)kMaxHeader ? msg(" in its first ", kMaxHeader, " bytes") : std::string(),
+    throw Error(msg(path, ": PLY header has no end_header line",
+                    file_bytes > (long long)kMaxHeader ? msg(" in its first ", kMaxHeader, " bytes") : std::string(),
                     " (truncated or corrupt header)"));
   if (format.empty()) throw Error(msg(path, ": PLY header has no 'format' line"));
   long long nv = -1, nf = -1;
@@ -145,14 +147,16 @@ PlyCounts check_ply_header(const std::string& path) {
     if (el.name == "vertex") {
       nv = el.count;
       for (const char* c : {"x", "y", "z"})
-        if (!has(c, false)) throw Error(msg(path, ": PLY element vertex (line ", el.line, ") has no scalar property ", c));
+        if (!has(c, false))
+          throw Error(msg(path, ": PLY element vertex (line ", el.line, ") has no scalar property ", c));
     } else if (el.name == "face") {
       nf = el.count;
       if (!has("vertex_indices", true) && !has("vertex_index", true))
         throw Error(msg(path, ": PLY element face (line ", el.line, ") has no list property vertex_indices"));
     }
     if (el.props.empty() && el.count > 0)
-      throw Error(msg(path, ": PLY element ", el.name, " (line ", el.line, ") declares ", el.count, " items without properties"));
+      throw Error(msg(path, ": PLY element ", el.name, " (line ", el.line, ") declares ", el.count,
+                      " items without properties"));
   }
   if (nv < 0 || nf < 0) throw Error(msg(path, ": PLY header lacks 'element vertex' or 'element face'"));
   // The least data each element can take: binary, the exact scalar sizes plus each list's length
@@ -164,9 +168,9 @@ PlyCounts check_ply_header(const std::string& path) {
   for (auto& el : elements) {
     long long per = 0;
     for (auto& p : el.props) {
-      const long long items = p.count_size == 0 ? 0
+      const long long items = p.count_size == 0                                                                 ? 0
                               : (el.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index")) ? 3
-                                                                                                               : 0;
+                                                                                                                : 0;
       per += ascii ? 2 * (1 + items) : (p.count_size == 0 ? p.size : p.count_size + items * p.size);
     }
     const long long before = need;
@@ -174,8 +178,8 @@ PlyCounts check_ply_header(const std::string& path) {
     if ((ascii ? need - 1 : need) > data_bytes)
       throw Error(msg(path, ": PLY 'element ", el.name, " ", el.count, "' (line ", el.line, ") needs at least ",
                       el.count * per, " bytes (", per, " per ", el.name, ", ", format, ")",
-                      before ? msg(" after the ", before, " of the elements before it") : std::string(), "; the file has ",
-                      data_bytes, " bytes after the header (truncated file or wrong count?)"));
+                      before ? msg(" after the ", before, " of the elements before it") : std::string(),
+                      "; the file has ", data_bytes, " bytes after the header (truncated file or wrong count?)"));
   }
   return {nv, nf};
 }

@@ -10,8 +10,7 @@
 namespace mg::mesh {
 
 RigidTransform rigid_align(const Vertices& X, const Vertices& Y, const std::vector<int>& subset, bool with_scale) {
-  if (X.rows() != Y.rows())
-    throw Error(msg("rigid_align: X has ", X.rows(), " vertices but Y has ", Y.rows()));
+  if (X.rows() != Y.rows()) throw Error(msg("rigid_align: X has ", X.rows(), " vertices but Y has ", Y.rows()));
   if (!X.allFinite() || !Y.allFinite()) throw Error("rigid_align: non-finite vertex position");
   const long n = subset.empty() ? X.rows() : static_cast<long>(subset.size());
   auto row = [&](long k) -> long {

@@ -10,9 +10,9 @@ namespace mg::mesh {
 
 // y ≈ s · R · x + t for every row x of a #V by 3 array (row vectors: y = s · x · Rᵀ + t).
 struct RigidTransform {
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // proper rotation, det(R) = +1
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();    // proper rotation, det(R) = +1
   Eigen::RowVector3d t = Eigen::RowVector3d::Zero();  // translation, same units as the positions
-  double s = 1.0;                                      // uniform scale, 1 unless with_scale
+  double s = 1.0;                                     // uniform scale, 1 unless with_scale
 };
 
 // The transform minimising Σ_{i ∈ subset} ‖s R X_i + t − Y_i‖².
@@ -31,7 +31,6 @@ RigidTransform rigid_align(const Vertices& X, const Vertices& Y, const std::vect
 Vertices apply_rigid(const RigidTransform& T, const Vertices& X);
 
 // X moved onto Y: apply_rigid(rigid_align(X, Y, subset, with_scale), X).
-Vertices align_to(const Vertices& X, const Vertices& Y, const std::vector<int>& subset = {},
-                  bool with_scale = false);
+Vertices align_to(const Vertices& X, const Vertices& Y, const std::vector<int>& subset = {}, bool with_scale = false);
 
 }  // namespace mg::mesh

@@ -29,7 +29,9 @@ void require_same_topology(const Mesh& a, const std::string& name_a, const Mesh&
 
 namespace {
 
-struct Half { int from, to, face; };
+struct Half {
+  int from, to, face;
+};
 
 // Directed edges sorted by (from, to).
 std::vector<Half> sorted_halfedges(const Faces& F) {
@@ -37,13 +39,16 @@ std::vector<Half> sorted_halfedges(const Faces& F) {
   h.reserve(size_t(F.rows()) * 3);
   for (int f = 0; f < int(F.rows()); ++f)
     for (int k = 0; k < 3; ++k) h.push_back({F(f, k), F(f, (k + 1) % 3), f});
-  std::sort(h.begin(), h.end(), [](const Half& a, const Half& b) { return std::tie(a.from, a.to, a.face) < std::tie(b.from, b.to, b.face); });
+  std::sort(h.begin(), h.end(), [](const Half& a, const Half& b) {
+    return std::tie(a.from, a.to, a.face) < std::tie(b.from, b.to, b.face);
+  });
   return h;
 }
 
 bool has_half(const std::vector<Half>& h, int from, int to) {
-  auto it = std::lower_bound(h.begin(), h.end(), Half{from, to, -1},
-                             [](const Half& a, const Half& b) { return std::tie(a.from, a.to) < std::tie(b.from, b.to); });
+  auto it = std::lower_bound(h.begin(), h.end(), Half{from, to, -1}, [](const Half& a, const Half& b) {
+    return std::tie(a.from, a.to) < std::tie(b.from, b.to);
+  });
   return it != h.end() && it->from == from && it->to == to;
 }
 

@@ -22,11 +22,11 @@ std::vector<std::vector<int>> boundary_loops(const Faces& F);
 
 struct TopologyReport {
   int vertices = 0, faces = 0, edges = 0;
-  int isolated_vertices = 0;            // referenced by no face
-  int nonmanifold_edges = 0;            // shared by more than two faces
-  int nonmanifold_vertices = 0;         // whose faces form more than one fan
-  int misoriented_edges = 0;            // a directed edge used by two faces
-  int components = 0;                   // connected components of the faces
+  int isolated_vertices = 0;     // referenced by no face
+  int nonmanifold_edges = 0;     // shared by more than two faces
+  int nonmanifold_vertices = 0;  // whose faces form more than one fan
+  int misoriented_edges = 0;     // a directed edge used by two faces
+  int components = 0;            // connected components of the faces
   std::vector<std::vector<int>> boundary_loops;
   bool manifold() const { return nonmanifold_edges == 0 && nonmanifold_vertices == 0; }
   int euler_characteristic() const { return vertices - isolated_vertices - edges + faces; }

@@ -5,10 +5,11 @@
 
 namespace mg::mesh {
 
-using Vertices = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;        // #V by 3 positions
-using Faces = Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>;              // #F by 3 vertex indices, 0-based, CCW
-using Colors = Eigen::Matrix<unsigned char, Eigen::Dynamic, 3, Eigen::RowMajor>;   // #V by 3 RGB, or empty
-using Features = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;  // #V by d per-vertex features (DR: d = 9)
+using Vertices = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;  // #V by 3 positions
+using Faces = Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>;        // #F by 3 vertex indices, 0-based, CCW
+using Colors = Eigen::Matrix<unsigned char, Eigen::Dynamic, 3, Eigen::RowMajor>;  // #V by 3 RGB, or empty
+using Features =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;  // #V by d per-vertex features (DR: d = 9)
 
 struct Mesh {
   Vertices V;

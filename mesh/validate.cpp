@@ -23,8 +23,9 @@ std::optional<MeshDefect> find_mesh_defect(const Vertices& V, const Faces& F) {
   if (nf == 0) return MeshDefect{MeshDefect::NoFaces, -1, msg("no faces (", nv, " vertices)")};
   for (int v = 0; v < nv; ++v)
     if (!V.row(v).allFinite())
-      return MeshDefect{MeshDefect::NonFinite, v,
-                        msg("vertex ", v, " has a non-finite coordinate (", V(v, 0), ", ", V(v, 1), ", ", V(v, 2), ")")};
+      return MeshDefect{
+          MeshDefect::NonFinite, v,
+          msg("vertex ", v, " has a non-finite coordinate (", V(v, 0), ", ", V(v, 1), ", ", V(v, 2), ")")};
   for (int f = 0; f < nf; ++f)
     for (int k = 0; k < 3; ++k)
       if (F(f, k) < 0 || F(f, k) >= nv)
@@ -39,7 +40,9 @@ std::optional<MeshDefect> find_mesh_defect(const Vertices& V, const Faces& F) {
       return MeshDefect{MeshDefect::ZeroArea, f, msg(face_text(F, f), " has zero area")};
   }
   // Directed edges sorted by (min, max, face): an undirected edge is a run of equal (min, max).
-  struct E { int lo, hi, from, face; };
+  struct E {
+    int lo, hi, from, face;
+  };
   std::vector<E> edges;
   edges.reserve(size_t(nf) * 3);
   for (int f = 0; f < nf; ++f)
@@ -47,9 +50,8 @@ std::optional<MeshDefect> find_mesh_defect(const Vertices& V, const Faces& F) {
       int a = F(f, k), b = F(f, (k + 1) % 3);
       edges.push_back({std::min(a, b), std::max(a, b), a, f});
     }
-  std::sort(edges.begin(), edges.end(), [](const E& x, const E& y) {
-    return std::tie(x.lo, x.hi, x.face) < std::tie(y.lo, y.hi, y.face);
-  });
+  std::sort(edges.begin(), edges.end(),
+            [](const E& x, const E& y) { return std::tie(x.lo, x.hi, x.face) < std::tie(y.lo, y.hi, y.face); });
   // Report the offending edge whose last face comes first, i.e. in the order a reader meets them.
   std::optional<MeshDefect> best;
   for (size_t i = 0; i < edges.size();) {
@@ -63,8 +65,8 @@ std::optional<MeshDefect> find_mesh_defect(const Vertices& V, const Faces& F) {
                          edges[i + 1].face, ", ", edges[i + 2].face, j - i > 3 ? ", ..." : "", "): non-manifold")};
     } else if (j - i == 2 && edges[i].from == edges[i + 1].from) {
       d = MeshDefect{MeshDefect::Orientation, edges[i + 1].face,
-                     msg("faces ", edges[i].face, " and ", edges[i + 1].face, " both use the directed edge ",
-                         e.from, " -> ", e.from == e.lo ? e.hi : e.lo, ": inconsistent orientation")};
+                     msg("faces ", edges[i].face, " and ", edges[i + 1].face, " both use the directed edge ", e.from,
+                         " -> ", e.from == e.lo ? e.hi : e.lo, ": inconsistent orientation")};
     }
     if (d && (!best || d->element < best->element)) best = d;
     i = j;

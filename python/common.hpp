@@ -35,7 +35,7 @@ inline std::string shape_of(const py::array& a) {
 // A numeric array as C-contiguous T. Refuses objects numpy cannot convert, and booleans or strings.
 template <typename T>
 py::array_t<T, py::array::c_style | py::array::forcecast> as_array(const py::handle& obj, const std::string& what,
-                                                                     const std::string& expected) {
+                                                                   const std::string& expected) {
   py::array raw = py::array::ensure(obj);
   if (!raw) {
     PyErr_Clear();

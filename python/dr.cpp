@@ -53,7 +53,8 @@ class PyDrReference {
   py::array decode(const py::handle& obj, int iterations, double tolerance) const {
     auto [a, batch] = geometry(obj, "DrReference.decode: dr", n(), kDrDims, true);
     if (iterations < 0 || iterations > 100)
-      throw mg::UsageError(mg::msg("DrReference.decode: iterations ", iterations, " is out of range (expected 0..100)"));
+      throw mg::UsageError(
+          mg::msg("DrReference.decode: iterations ", iterations, " is out of range (expected 0..100)"));
     mg::mesh::DecodeOptions opt;
     opt.iterations = iterations;
     opt.tolerance = tolerance;
@@ -73,7 +74,8 @@ class PyDrReference {
       py::gil_scoped_release nogil;
       std::vector<mg::mesh::Features> in;
       in.reserve(size_t(batch));
-      for (py::ssize_t b = 0; b < batch; ++b) in.push_back(copy_rows<mg::mesh::Features>(src + b * V * kDrDims, V, kDrDims));
+      for (py::ssize_t b = 0; b < batch; ++b)
+        in.push_back(copy_rows<mg::mesh::Features>(src + b * V * kDrDims, V, kDrDims));
       std::vector<mg::mesh::Vertices> res = decoder().decode_batch(in, opt);
       for (py::ssize_t b = 0; b < batch; ++b)
         std::memcpy(dst + b * V * 3, res[size_t(b)].data(), sizeof(double) * size_t(V * 3));
@@ -109,12 +111,13 @@ class PyDrReference {
 }  // namespace
 
 void bind_dr(py::module_& m) {
-  py::class_<PyDrReference>(m, "DrReference",
-                            "The deformation representation (DR, paper §3.1; docs/dr.md) relative to a reference mesh.\n\n"
-                            "DrReference(V, F, normal_term=True): V float64 (#V, 3), F integer (#F, 3). The 1-rings,\n"
-                            "cotangent weights and per-vertex 3x3 inverses are computed once here; the Laplacian used\n"
-                            "by decode is factored once, at the first decode. Raises meshgrad.Error on a defective\n"
-                            "mesh or a vertex whose cotangent weights are all zero.")
+  py::class_<PyDrReference>(
+      m, "DrReference",
+      "The deformation representation (DR, paper §3.1; docs/dr.md) relative to a reference mesh.\n\n"
+      "DrReference(V, F, normal_term=True): V float64 (#V, 3), F integer (#F, 3). The 1-rings,\n"
+      "cotangent weights and per-vertex 3x3 inverses are computed once here; the Laplacian used\n"
+      "by decode is factored once, at the first decode. Raises meshgrad.Error on a defective\n"
+      "mesh or a vertex whose cotangent weights are all zero.")
       .def(py::init<const py::handle&, const py::handle&, bool>(), py::arg("V"), py::arg("F"),
            py::arg("normal_term") = true)
       .def("encode", &PyDrReference::encode, py::arg("V"),

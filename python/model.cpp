@@ -51,8 +51,9 @@ class PyModel {
   // decode, decode_identity, decode_expression.
   template <Part part>
   py::array decode(const py::handle& z_id, const py::handle& z_exp) const {
-    const std::string w = std::string("TrainedModel.") +
-                          (part == Part::full ? "decode" : part == Part::identity ? "decode_identity" : "decode_expression");
+    const std::string w = std::string("TrainedModel.") + (part == Part::full       ? "decode"
+                                                          : part == Part::identity ? "decode_identity"
+                                                                                   : "decode_expression");
     auto zi = as_array<float>(z_id, w + ": z_id", code_shape(li()));
     auto ze = as_array<float>(z_exp, w + ": z_exp", code_shape(le()));
     const bool batch = zi.ndim() == 2;
@@ -70,7 +71,9 @@ class PyModel {
       codes[size_t(b)].z_exp.assign(ze.data() + b * le(), ze.data() + (b + 1) * le());
     }
     auto run = [&](const Codes& c) {
-      return part == Part::full ? m_->decode(c) : part == Part::identity ? m_->decode_identity(c) : m_->decode_expression(c);
+      return part == Part::full       ? m_->decode(c)
+             : part == Part::identity ? m_->decode_identity(c)
+                                      : m_->decode_expression(c);
     };
     if (!batch) {
       mg::mesh::Vertices out;
@@ -110,7 +113,8 @@ class PyModel {
     mg::mesh::Vertices a = vertices(A, "TrainedModel.interpolate: A", n());
     mg::mesh::Vertices b = vertices(B, "TrainedModel.interpolate: B", n());
     if (!(step > 0 && step <= 1))
-      throw mg::UsageError(mg::msg("TrainedModel.interpolate: step ", step, " is out of range (expected 0 < step <= 1)"));
+      throw mg::UsageError(
+          mg::msg("TrainedModel.interpolate: step ", step, " is out of range (expected 0 < step <= 1)"));
     std::vector<mg::model::InterpolationCell> cells;
     {
       py::gil_scoped_release nogil;
@@ -168,10 +172,12 @@ void bind_model(py::module_& m) {
            "decode(z_id, z_exp) -> V\n\n"
            "The mesh of two codes, through the fusion network (or G_bar + D_id + D_exp without it) and DR\n"
            "decode (as `meshgrad decode`): (latent_id,), (latent_exp,) -> (#V, 3); batched (B, k) -> (B, #V, 3).")
-      .def("decode_identity", &PyModel::decode<PyModel::Part::identity>, py::arg("z_id"), py::arg("z_exp"),
-           "decode_identity(z_id, z_exp) -> V\n\nThe identity mesh M_id: the identity decoder's output alone (z_exp is not used).")
-      .def("decode_expression", &PyModel::decode<PyModel::Part::expression>, py::arg("z_id"), py::arg("z_exp"),
-           "decode_expression(z_id, z_exp) -> V\n\nThe expression mesh M_exp: the expression decoder's output alone (z_id is not used).")
+      .def(
+          "decode_identity", &PyModel::decode<PyModel::Part::identity>, py::arg("z_id"), py::arg("z_exp"),
+          "decode_identity(z_id, z_exp) -> V\n\nThe identity mesh M_id: the identity decoder's output alone (z_exp is not used).")
+      .def(
+          "decode_expression", &PyModel::decode<PyModel::Part::expression>, py::arg("z_id"), py::arg("z_exp"),
+          "decode_expression(z_id, z_exp) -> V\n\nThe expression mesh M_exp: the expression decoder's output alone (z_id is not used).")
       .def("transfer", &PyModel::transfer, py::arg("source_V"), py::arg("target_V"),
            "transfer(source_V, target_V) -> V\n\n"
            "Expression transfer (paper §5.1, `meshgrad transfer`): the expression code of source_V with the\n"
@@ -181,12 +187,14 @@ void bind_model(py::module_& m) {
            "Latent interpolation (paper §5.2, `meshgrad interpolate`): z_id and z_exp interpolated separately\n"
            "from mesh A (t = 0) to mesh B (t = 1) in steps of step (0 < step <= 1; 1 always included).\n"
            "One dict per cell: i, j (grid indices), t_id, t_exp, V (#V, 3).")
-      .def_property_readonly("reference", &PyModel::reference, "The run's reference mesh positions, (#V, 3) float64 (a copy).")
+      .def_property_readonly("reference", &PyModel::reference,
+                             "The run's reference mesh positions, (#V, 3) float64 (a copy).")
       .def_property_readonly("faces", &PyModel::faces, "The run's faces, (#F, 3) int32 (a copy).")
       .def_property_readonly("n_vertices", &PyModel::n, "Number of vertices #V of the run's topology.")
       .def_property_readonly("latent_id", &PyModel::li, "Size of z_id.")
       .def_property_readonly("latent_exp", &PyModel::le, "Size of z_exp (0 for a MeshAE run).")
-      .def_property_readonly("config", &PyModel::config, "The run's resolved configuration (RUN/config.json) as a dict.")
+      .def_property_readonly("config", &PyModel::config,
+                             "The run's resolved configuration (RUN/config.json) as a dict.")
       .def("__repr__", [](const PyModel& p) {
         return mg::msg("TrainedModel(n_vertices=", p.n(), ", latent_id=", p.li(), ", latent_exp=", p.le(), ")");
       });

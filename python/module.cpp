@@ -37,10 +37,9 @@ void write_mesh(const std::string& path, const py::handle& V, const py::handle& 
 
 PYBIND11_MODULE(_meshgrad, m) {
   namespace py = pybind11;
-  m.doc() =
-      "meshgrad: the deformation representation (DR) of 3D face meshes, trained disentangling models "
-      "(Jiang et al., CVPR 2019) and their metrics, on numpy arrays. Geometry is float64 (#V, 3), faces "
-      "int32 (#F, 3), 0-based. See docs/python.md.";
+  m.doc() = "meshgrad: the deformation representation (DR) of 3D face meshes, trained disentangling models "
+            "(Jiang et al., CVPR 2019) and their metrics, on numpy arrays. Geometry is float64 (#V, 3), faces "
+            "int32 (#F, 3), 0-based. See docs/python.md.";
   m.attr("__version__") = MESHGRAD_VERSION;
 
   // Translators run newest first: UsageError (a subclass of mg::Error) must be registered last.
@@ -54,9 +53,7 @@ PYBIND11_MODULE(_meshgrad, m) {
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
-    } catch (const mg::UsageError& e) {
-      PyErr_SetString(mgpy::usage_type, e.what());
-    } catch (const mg::Error& e) {
+    } catch (const mg::UsageError& e) { PyErr_SetString(mgpy::usage_type, e.what()); } catch (const mg::Error& e) {
       PyErr_SetString(mgpy::error_type, e.what());
     }
   });

@@ -61,7 +61,8 @@ struct Csr {
     std::vector<Entry> out;
     out.reserve(col.size());
     for (int64_t r = 0; r < rows; ++r)
-      for (int64_t k = row_ptr[size_t(r)]; k < row_ptr[size_t(r) + 1]; ++k) out.push_back({r, col[size_t(k)], val[size_t(k)]});
+      for (int64_t k = row_ptr[size_t(r)]; k < row_ptr[size_t(r) + 1]; ++k)
+        out.push_back({r, col[size_t(k)], val[size_t(k)]});
     return out;
   }
 
@@ -80,8 +81,8 @@ struct Csr {
   void validate(const char* what = "csr") const {
     if (int64_t(row_ptr.size()) != rows + 1 || row_ptr.front() != 0 || row_ptr.back() != nnz() ||
         val.size() != col.size())
-      throw Error(msg(what, ": inconsistent CSR arrays (rows ", rows, ", row_ptr ", row_ptr.size(), ", nnz ",
-                      nnz(), ", values ", val.size(), ")"));
+      throw Error(msg(what, ": inconsistent CSR arrays (rows ", rows, ", row_ptr ", row_ptr.size(), ", nnz ", nnz(),
+                      ", values ", val.size(), ")"));
     for (int64_t r = 0; r < rows; ++r) {
       if (row_ptr[r] > row_ptr[r + 1]) throw Error(msg(what, ": row_ptr decreases at row ", r));
       for (int64_t k = row_ptr[r]; k < row_ptr[r + 1]; ++k) {

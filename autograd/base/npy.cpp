@@ -51,11 +51,14 @@ Header parse_header(const std::string& path, const std::string& h) {
   Header out;
   size_t p = find_value(path, h, "descr");
   if (p >= h.size() || (h[p] != '\'' && h[p] != '"'))
-    throw Error(msg(path, ": .npy 'descr' is not a simple dtype string (structured dtypes are not supported): ", printable(h)));
+    throw Error(
+        msg(path, ": .npy 'descr' is not a simple dtype string (structured dtypes are not supported): ", printable(h)));
   size_t q = h.find(h[p], p + 1);
   if (q == std::string::npos) throw Error(msg(path, ": .npy 'descr' string is not terminated: ", printable(h)));
   std::string d = h.substr(p + 1, q - p - 1);
-  if (d.size() == 3 && d[0] == '>') throw Error(msg(path, ": big-endian dtype '", printable(d), "' is not supported (expected '<f4', '<f8', '<i4' or '<i8')"));
+  if (d.size() == 3 && d[0] == '>')
+    throw Error(
+        msg(path, ": big-endian dtype '", printable(d), "' is not supported (expected '<f4', '<f8', '<i4' or '<i8')"));
   std::string base = d.size() == 3 && (d[0] == '<' || d[0] == '=' || d[0] == '|') ? d.substr(1) : d;
   if (base == "f4") out.dtype = Dtype::f4;
   else if (base == "f8") out.dtype = Dtype::f8;
@@ -67,7 +70,8 @@ Header parse_header(const std::string& path, const std::string& h) {
   if (h.compare(p, 4, "True") == 0) out.fortran = true;
   else if (h.compare(p, 5, "False") == 0) out.fortran = false;
   else throw Error(msg(path, ": .npy 'fortran_order' is neither True nor False: ", printable(h)));
-  if (out.fortran) throw Error(msg(path, ": fortran_order True is not supported (save with C order, np.ascontiguousarray)"));
+  if (out.fortran)
+    throw Error(msg(path, ": fortran_order True is not supported (save with C order, np.ascontiguousarray)"));
 
   p = find_value(path, h, "shape");
   if (p >= h.size() || h[p] != '(') throw Error(msg(path, ": .npy 'shape' is not a tuple: ", printable(h)));
@@ -214,8 +218,8 @@ NpyArray<T> read_npy(const std::string& path) {
     }
     if (bad >= 0) {
       static const char* stored[] = {"<f4", "<f8", "<i4", "<i8"};
-      throw Error(msg(path, ": element ", i + bad, " (stored as '", stored[int(hd.dtype)], "') is NaN, infinite or out of ",
-                      "range for the requested '", descr_of<T>(), "'"));
+      throw Error(msg(path, ": element ", i + bad, " (stored as '", stored[int(hd.dtype)],
+                      "') is NaN, infinite or out of ", "range for the requested '", descr_of<T>(), "'"));
     }
   }
   return out;
@@ -251,10 +255,10 @@ void write_npy(const std::string& path, const std::vector<int64_t>& shape, const
   f.commit();
 }
 
-#define MG_NPY_INSTANTIATE(T)                                                                    \
-  template struct NpyArray<T>;                                                                   \
-  template NpyArray<T> read_npy<T>(const std::string&);                                          \
-  template NpyArray<T> read_npy<T>(const std::string&, const std::vector<int64_t>&);             \
+#define MG_NPY_INSTANTIATE(T)                                                        \
+  template struct NpyArray<T>;                                                       \
+  template NpyArray<T> read_npy<T>(const std::string&);                              \
+  template NpyArray<T> read_npy<T>(const std::string&, const std::vector<int64_t>&); \
   template void write_npy<T>(const std::string&, const std::vector<int64_t>&, const T*);
 MG_NPY_INSTANTIATE(float)
 MG_NPY_INSTANTIATE(double)

@@ -12,8 +12,11 @@ namespace mg {
 class Progress {
  public:
   explicit Progress(std::string label, bool quiet = false)
-      : label_(std::move(label)), quiet_(quiet), tty_(isatty(fileno(stderr)) != 0),
-        start_(Clock::now()), last_(start_ - std::chrono::seconds(1)) {}
+      : label_(std::move(label)),
+        quiet_(quiet),
+        tty_(isatty(fileno(stderr)) != 0),
+        start_(Clock::now()),
+        last_(start_ - std::chrono::seconds(1)) {}
 
   // fraction_done in [0, 1] of the whole job (for the ETA); text is the middle of the line.
   void update(double fraction_done, const std::string& text) {
@@ -31,8 +34,8 @@ class Progress {
   void finish_line(const std::string& text) {
     if (quiet_) return;
     auto now = Clock::now();
-    std::fprintf(stderr, "%s%s  %s  elapsed %s  ETA %s\n", tty_ ? "\r\033[K" : "", label_.c_str(),
-                 text.c_str(), format_seconds(seconds(now)).c_str(), eta(now).c_str());
+    std::fprintf(stderr, "%s%s  %s  elapsed %s  ETA %s\n", tty_ ? "\r\033[K" : "", label_.c_str(), text.c_str(),
+                 format_seconds(seconds(now)).c_str(), eta(now).c_str());
     std::fflush(stderr);
   }
 

@@ -39,7 +39,8 @@ void check(int rc, const char* call) {
 
 // Counts and displacements of the segments [offsets[r], offsets[r+1]) for the v-collectives.
 void segments(const std::vector<int64_t>& offsets, int size, std::vector<int>& counts, std::vector<int>& displs) {
-  if (int(offsets.size()) != size + 1) throw Error(msg("dist: ", offsets.size(), " segment offsets for ", size, " ranks"));
+  if (int(offsets.size()) != size + 1)
+    throw Error(msg("dist: ", offsets.size(), " segment offsets for ", size, " ranks"));
   counts.resize(size_t(size));
   displs.resize(size_t(size));
   for (int r = 0; r < size; ++r) {
@@ -61,7 +62,8 @@ Launch launch_from_env() {
 std::string launch_without_mpi_error(const Launch& l, bool have_mpi) {
   if (have_mpi || l.size <= 1) return "";
   return msg("this meshgrad was built without MPI (MESHGRAD_MPI off or libopenmpi-dev missing at configure time), "
-             "so it cannot train as rank ", l.rank, " of the ", l.size,
+             "so it cannot train as rank ",
+             l.rank, " of the ", l.size,
              " that mpirun started; rebuild with libopenmpi-dev installed, or run one process without mpirun");
 }
 
@@ -170,9 +172,9 @@ void Comm::allgather_segments(float* data, const std::vector<int64_t>& offsets) 
   if (!distributed()) return;
   std::vector<int> counts, displs;
   segments(offsets, size_, counts, displs);
-  check(MPI_Allgatherv(MPI_IN_PLACE, 0, MPI_DATATYPE_NULL, data, counts.data(), displs.data(), MPI_FLOAT,
-                       MPI_COMM_WORLD),
-        "MPI_Allgatherv");
+  check(
+      MPI_Allgatherv(MPI_IN_PLACE, 0, MPI_DATATYPE_NULL, data, counts.data(), displs.data(), MPI_FLOAT, MPI_COMM_WORLD),
+      "MPI_Allgatherv");
   bytes_sent_ += int64_t(counts[size_t(rank_)]) * int64_t(sizeof(float)) * (size_ - 1);
 #else
   (void)data, (void)offsets;
@@ -190,7 +192,8 @@ void Comm::gather_segments(float* data, const std::vector<int64_t>& offsets, int
                       MPI_COMM_WORLD),
           "MPI_Gatherv");
   else
-    check(MPI_Gatherv(data, mine, MPI_FLOAT, nullptr, nullptr, nullptr, MPI_FLOAT, root, MPI_COMM_WORLD), "MPI_Gatherv");
+    check(MPI_Gatherv(data, mine, MPI_FLOAT, nullptr, nullptr, nullptr, MPI_FLOAT, root, MPI_COMM_WORLD),
+          "MPI_Gatherv");
   if (rank_ != root) bytes_sent_ += int64_t(mine) * int64_t(sizeof(float));
 #else
   (void)data, (void)offsets, (void)root;

@@ -25,8 +25,7 @@ std::vector<int64_t> shard_offsets(int64_t size, int ranks, int64_t align) {
   return off;
 }
 
-GradSync::GradSync(ParamStore<float> store, Comm& comm, int64_t bucket_bytes)
-    : store_(std::move(store)), comm_(comm) {
+GradSync::GradSync(ParamStore<float> store, Comm& comm, int64_t bucket_bytes) : store_(std::move(store)), comm_(comm) {
   store_.allocate();
   offsets_ = dist::shard_offsets(store_.arena_size(), comm_.size());
   const auto& es = store_.entries();

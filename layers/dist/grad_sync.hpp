@@ -85,9 +85,9 @@ class GradSync {
   std::vector<int64_t> offsets_;
   std::vector<Bucket> buckets_;
   std::unordered_map<const void*, size_t> entry_of_;  // a parameter's tape node -> its entry
-  std::vector<std::vector<float>> recv_;  // per source rank: its pieces of this rank's shard
-  std::vector<size_t> send_order_;        // buckets by final_after, latest first
-  size_t next_ = 0;                       // into send_order_
+  std::vector<std::vector<float>> recv_;              // per source rank: its pieces of this rank's shard
+  std::vector<size_t> send_order_;                    // buckets by final_after, latest first
+  size_t next_ = 0;                                   // into send_order_
   float weight_ = 1;
   size_t bad_entry_ = SIZE_MAX;
   bool backward_running_ = false;

@@ -12,8 +12,7 @@ namespace {
 constexpr unsigned kViridis[] = {0x440154, 0x472d7b, 0x3b528b, 0x2c728e, 0x21918c,
                                  0x28ae80, 0x5ec962, 0xaddc30, 0xfde725};
 // ColorBrewer RdBu (9 classes), reversed so that low = blue, middle = near-white, high = red.
-constexpr unsigned kBwr[] = {0x2166ac, 0x4393c3, 0x92c5de, 0xd1e5f0, 0xf7f7f7,
-                             0xfddbc7, 0xf4a582, 0xd6604d, 0xb2182b};
+constexpr unsigned kBwr[] = {0x2166ac, 0x4393c3, 0x92c5de, 0xd1e5f0, 0xf7f7f7, 0xfddbc7, 0xf4a582, 0xd6604d, 0xb2182b};
 
 Rgb lerp_stops(const unsigned* stops, int n, double t) {
   if (!(t > 0)) t = 0;  // also NaN

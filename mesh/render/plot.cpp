@@ -28,7 +28,8 @@ void line(mesh::Image& img, int x0, int y0, int x1, int y1, mesh::Rgb c) {
 }  // namespace
 
 mesh::Image line_plot(const std::vector<Series>& series, const PlotOptions& opt) {
-  if (opt.width < 64 || opt.height < 64) throw Error(msg("line_plot: size ", opt.width, "x", opt.height, " below 64x64"));
+  if (opt.width < 64 || opt.height < 64)
+    throw Error(msg("line_plot: size ", opt.width, "x", opt.height, " below 64x64"));
   size_t n = 0;
   bool all_positive = true;
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
@@ -53,7 +54,9 @@ mesh::Image line_plot(const std::vector<Series>& series, const PlotOptions& opt)
   const mesh::Rect box{8 + mesh::text_width("0.000e+00", ts), 8 + 2 * th, opt.width - 10, opt.height - 10 - 2 * th};
   const mesh::Rgb axis{0, 0, 0}, grid{225, 225, 225};
   if (!opt.title.empty()) mesh::draw_text(img, box.x0, 4, opt.title, axis, ts);
-  auto px = [&](size_t i) { return box.x0 + int(std::lround(n > 1 ? double(i) / double(n - 1) * (box.width() - 2) : 0)); };
+  auto px = [&](size_t i) {
+    return box.x0 + int(std::lround(n > 1 ? double(i) / double(n - 1) * (box.width() - 2) : 0));
+  };
   auto py = [&](double v) { return box.y1 - 2 - int(std::lround((tr(v) - lo) / (hi - lo) * (box.height() - 2))); };
   for (int k = 0; k <= 4; ++k) {  // horizontal grid lines with their values
     const double t = lo + (hi - lo) * k / 4.0;

@@ -10,8 +10,8 @@ std::string format_label(double v) {
   return buf;
 }
 
-void draw_colorbar(Image& img, Rect bar, Colormap map, double lo, double hi, const std::string& units,
-                   int text_scale, Rgb text_color) {
+void draw_colorbar(Image& img, Rect bar, Colormap map, double lo, double hi, const std::string& units, int text_scale,
+                   Rgb text_color) {
   const int h = bar.height();
   if (h <= 0 || bar.width() <= 0) return;
   for (int y = bar.y0; y < bar.y1; ++y) {

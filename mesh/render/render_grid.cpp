@@ -16,7 +16,8 @@ Rect GridLayout::cell(int i) const {
 GridLayout grid_layout(const std::vector<Image>& tiles, bool with_captions, const GridOptions& opt) {
   if (tiles.empty()) throw Error("compose_grid: no tiles");
   if (opt.pad < 0 || opt.text_scale < 1)
-    throw Error(msg("compose_grid: pad ", opt.pad, ", text_scale ", opt.text_scale, ": expected pad >= 0, text_scale >= 1"));
+    throw Error(
+        msg("compose_grid: pad ", opt.pad, ", text_scale ", opt.text_scale, ": expected pad >= 0, text_scale >= 1"));
   GridLayout g;
   const int n = int(tiles.size());
   g.cols = opt.cols > 0 ? std::min(opt.cols, n) : n;
@@ -32,7 +33,8 @@ GridLayout grid_layout(const std::vector<Image>& tiles, bool with_captions, cons
 
 Image compose_grid(const std::vector<Image>& tiles, const std::vector<std::string>& captions, const GridOptions& opt) {
   if (!captions.empty() && captions.size() != tiles.size())
-    throw Error(msg("compose_grid: ", captions.size(), " captions for ", tiles.size(), " tiles, expected one per tile"));
+    throw Error(
+        msg("compose_grid: ", captions.size(), " captions for ", tiles.size(), " tiles, expected one per tile"));
   const GridLayout g = grid_layout(tiles, !captions.empty(), opt);
   Image out(g.width, g.height, opt.background);
   if (!opt.title.empty())
@@ -43,7 +45,8 @@ Image compose_grid(const std::vector<Image>& tiles, const std::vector<std::strin
     blit(out, t, c.x0 + (g.cell_w - t.width) / 2, c.y0 + (g.cell_h - t.height) / 2);
     if (!captions.empty() && !captions[size_t(i)].empty()) {
       const std::string& s = captions[size_t(i)];
-      draw_text(out, c.x0 + (g.cell_w - text_width(s, opt.text_scale)) / 2, c.y1 + opt.pad / 2, s, opt.text, opt.text_scale);
+      draw_text(out, c.x0 + (g.cell_w - text_width(s, opt.text_scale)) / 2, c.y1 + opt.pad / 2, s, opt.text,
+                opt.text_scale);
     }
   }
   return out;

@@ -9,10 +9,10 @@
 namespace mg::mesh {
 
 struct GridOptions {
-  int cols = 0;            // tiles per row; 0 = all in one row
-  int pad = 8;             // pixels between cells and around the grid
-  int text_scale = 2;      // caption / title font scale (stb_easy_font, ~6 px per character at 1)
-  std::string title;       // empty = none
+  int cols = 0;        // tiles per row; 0 = all in one row
+  int pad = 8;         // pixels between cells and around the grid
+  int text_scale = 2;  // caption / title font scale (stb_easy_font, ~6 px per character at 1)
+  std::string title;   // empty = none
   Rgb background{255, 255, 255};
   Rgb text{0, 0, 0};
 };
@@ -20,8 +20,8 @@ struct GridOptions {
 // Layout of compose_grid's output, for callers that place more on it (and for tests).
 struct GridLayout {
   int width = 0, height = 0, cell_w = 0, cell_h = 0, rows = 0, cols = 0;
-  int top = 0;           // y of the first row of cells (below the title)
-  int caption_h = 0;     // height of the caption band under each tile (0 without captions)
+  int top = 0;             // y of the first row of cells (below the title)
+  int caption_h = 0;       // height of the caption band under each tile (0 without captions)
   Rect cell(int i) const;  // the tile area of tile i (row-major order)
 };
 GridLayout grid_layout(const std::vector<Image>& tiles, bool with_captions, const GridOptions& opt);

@@ -54,7 +54,8 @@ void check_inputs(const Vertices& V, const Faces& F, const RenderOptions& opt) {
     throw Error(msg("render_mesh: size ", opt.width, "x", opt.height, ", expected 1..16384 per side"));
   if (opt.supersample < 1 || opt.supersample > 8)
     throw Error(msg("render_mesh: supersample ", opt.supersample, ", expected 1..8"));
-  if (!(opt.margin >= 0 && opt.margin < 0.5)) throw Error(msg("render_mesh: margin ", opt.margin, ", expected [0, 0.5)"));
+  if (!(opt.margin >= 0 && opt.margin < 0.5))
+    throw Error(msg("render_mesh: margin ", opt.margin, ", expected [0, 0.5)"));
   if (opt.perspective && !(opt.fov_deg > 0 && opt.fov_deg < 170))
     throw Error(msg("render_mesh: fov_deg ", opt.fov_deg, ", expected (0, 170)"));
   if (!(opt.ambient >= 0 && opt.ambient <= 1) || !(opt.field_ambient >= 0 && opt.field_ambient <= 1))
@@ -64,10 +65,10 @@ void check_inputs(const Vertices& V, const Faces& F, const RenderOptions& opt) {
 
 // Everything the rasteriser needs per vertex, in supersampled viewport pixels.
 struct Projection {
-  std::vector<double> x, y;   // pixel coordinates, y down
-  std::vector<double> key;    // depth key, linear in screen space, larger = nearer (z or 1/w)
-  std::vector<double> invw;   // 1/w for perspective-correct attributes (1 for orthographic)
-  Vertices N;                 // unit vertex normals in the view frame
+  std::vector<double> x, y;  // pixel coordinates, y down
+  std::vector<double> key;   // depth key, linear in screen space, larger = nearer (z or 1/w)
+  std::vector<double> invw;  // 1/w for perspective-correct attributes (1 for orthographic)
+  Vertices N;                // unit vertex normals in the view frame
 };
 
 Projection project(const Vertices& V, const Faces& F, const RenderOptions& opt, int w2, int h2, double ss) {
@@ -230,7 +231,9 @@ Image render_impl(const Vertices& V, const Faces& F, const Eigen::VectorXd* fiel
 
 }  // namespace
 
-Image render_mesh(const Vertices& V, const Faces& F, const RenderOptions& opt) { return render_impl(V, F, nullptr, opt); }
+Image render_mesh(const Vertices& V, const Faces& F, const RenderOptions& opt) {
+  return render_impl(V, F, nullptr, opt);
+}
 
 Image render_mesh(const Vertices& V, const Faces& F, const Eigen::VectorXd& field, const RenderOptions& opt) {
   return render_impl(V, F, &field, opt);

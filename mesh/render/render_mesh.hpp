@@ -34,19 +34,19 @@ View parse_view(const std::string& name);
 Eigen::Matrix3d view_rotation(View view);
 
 struct RenderOptions {
-  int width = 512, height = 512;     // output size in pixels (colour bar included)
+  int width = 512, height = 512;  // output size in pixels (colour bar included)
   View view = View::Front;
-  bool use_rotation = false;         // true: `rotation` replaces the named view
+  bool use_rotation = false;  // true: `rotation` replaces the named view
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
   bool perspective = false;
-  double fov_deg = 25;               // perspective only: full vertical field of view of the bounding sphere
-  double margin = 0.05;              // fraction of the viewport left free on each side
-  int supersample = 2;               // s x s samples per pixel, box-filtered (1 = none)
+  double fov_deg = 25;                      // perspective only: full vertical field of view of the bounding sphere
+  double margin = 0.05;                     // fraction of the viewport left free on each side
+  int supersample = 2;                      // s x s samples per pixel, box-filtered (1 = none)
   Eigen::Vector3d light{-0.35, 0.45, 1.0};  // direction towards the light, view frame (normalised inside)
-  double ambient = 0.15;             // intensity = ambient + (1 - ambient) * max(0, n . l)
-  double field_ambient = 0.45;       // the same for heat maps: more ambient keeps dark sides readable
+  double ambient = 0.15;                    // intensity = ambient + (1 - ambient) * max(0, n . l)
+  double field_ambient = 0.45;              // the same for heat maps: more ambient keeps dark sides readable
   Rgb background{255, 255, 255};
-  Rgb surface{205, 205, 205};        // mesh colour without a field
+  Rgb surface{205, 205, 205};  // mesh colour without a field
   // Field drawing (render_mesh with a field only):
   Colormap colormap = Colormap::Viridis;
   double range_lo = 0, range_hi = 0;  // colour range; lo == hi (the default) means the field's min..max

@@ -27,22 +27,25 @@ Eigen::MatrixXd leading_eigenvectors(const Eigen::MatrixXd& G, int k) {
 
 void check_model_sizes(const BilinearModel& m, Eigen::Index id, Eigen::Index exp, const char* what) {
   if (id != m.rank_id || exp != m.rank_exp)
-    throw Error(msg(what, ": weights of size ", id, " and ", exp, ", expected r_id = ", m.rank_id, " and r_exp = ", m.rank_exp));
+    throw Error(msg(what, ": weights of size ", id, " and ", exp, ", expected r_id = ", m.rank_id,
+                    " and r_exp = ", m.rank_exp));
 }
 
 }  // namespace
 
 BilinearModel fit_bilinear(const Eigen::MatrixXd& meshes, int n_id, int n_exp, const BilinearOptions& opt) {
-  if (n_id < 1 || n_exp < 1) throw Error(msg("fit_bilinear: ", n_id, " identities x ", n_exp, " expressions, expected >= 1 each"));
+  if (n_id < 1 || n_exp < 1)
+    throw Error(msg("fit_bilinear: ", n_id, " identities x ", n_exp, " expressions, expected >= 1 each"));
   if (meshes.cols() != Eigen::Index(n_id) * n_exp)
-    throw Error(msg("fit_bilinear: meshes has ", meshes.cols(), " columns, expected N_id * N_exp = ", n_id, " * ", n_exp, " = ",
-                    Eigen::Index(n_id) * n_exp));
+    throw Error(msg("fit_bilinear: meshes has ", meshes.cols(), " columns, expected N_id * N_exp = ", n_id, " * ",
+                    n_exp, " = ", Eigen::Index(n_id) * n_exp));
   if (meshes.rows() == 0 || meshes.rows() % 3 != 0)
     throw Error(msg("fit_bilinear: meshes has ", meshes.rows(), " rows, expected 3V (x y z per vertex)"));
   if (opt.rank_id < 1 || opt.rank_exp < 1)
     throw Error(msg("fit_bilinear: ranks ", opt.rank_id, " x ", opt.rank_exp, ", expected >= 1 each"));
   if (opt.max_iterations < 1 || !(opt.tolerance >= 0))
-    throw Error(msg("fit_bilinear: max_iterations ", opt.max_iterations, ", tolerance ", opt.tolerance, ": expected >= 1 and >= 0"));
+    throw Error(msg("fit_bilinear: max_iterations ", opt.max_iterations, ", tolerance ", opt.tolerance,
+                    ": expected >= 1 and >= 0"));
   if (!meshes.allFinite()) throw Error("fit_bilinear: meshes contain a non-finite coordinate");
 
   BilinearModel m;
@@ -115,7 +118,8 @@ BilinearFit fit_bilinear_mesh(const BilinearModel& m, const Eigen::VectorXd& mes
     Eigen::VectorXd rhs(ri);
     for (int a = 0; a < ri; ++a) {
       rhs(a) = g.segment(Eigen::Index(a) * re, re).dot(e);
-      for (int a2 = 0; a2 < ri; ++a2) A(a, a2) = e.dot(H.block(Eigen::Index(a) * re, Eigen::Index(a2) * re, re, re) * e);
+      for (int a2 = 0; a2 < ri; ++a2)
+        A(a, a2) = e.dot(H.block(Eigen::Index(a) * re, Eigen::Index(a2) * re, re, re) * e);
     }
     fit.alpha_id = solve(A, rhs);
     // alpha_exp given alpha_id: B[b, b'] = sum_{a, a'} d_a d_a' H[(a b), (a' b')].
@@ -124,7 +128,8 @@ BilinearFit fit_bilinear_mesh(const BilinearModel& m, const Eigen::VectorXd& mes
     Eigen::VectorXd rhs_e = Eigen::VectorXd::Zero(re);
     for (int a = 0; a < ri; ++a) {
       rhs_e += d(a) * g.segment(Eigen::Index(a) * re, re);
-      for (int a2 = 0; a2 < ri; ++a2) B += (d(a) * d(a2)) * H.block(Eigen::Index(a) * re, Eigen::Index(a2) * re, re, re);
+      for (int a2 = 0; a2 < ri; ++a2)
+        B += (d(a) * d(a2)) * H.block(Eigen::Index(a) * re, Eigen::Index(a2) * re, re, re);
     }
     fit.alpha_exp = solve(B, rhs_e);
     // Gauge (see header): move the scale into alpha_id; the product is unchanged.
@@ -156,7 +161,8 @@ double bilinear_projection_residual(const BilinearModel& m, const Eigen::MatrixX
   return std::sqrt(sq);
 }
 
-Eigen::VectorXd bilinear_reconstruct(const BilinearModel& m, const Eigen::VectorXd& alpha_id, const Eigen::VectorXd& alpha_exp) {
+Eigen::VectorXd bilinear_reconstruct(const BilinearModel& m, const Eigen::VectorXd& alpha_id,
+                                     const Eigen::VectorXd& alpha_exp) {
   check_model_sizes(m, alpha_id.size(), alpha_exp.size(), "bilinear_reconstruct");
   Eigen::VectorXd x(Eigen::Index(m.rank_id) * m.rank_exp);
   for (int a = 0; a < m.rank_id; ++a) x.segment(Eigen::Index(a) * m.rank_exp, m.rank_exp) = alpha_id(a) * alpha_exp;

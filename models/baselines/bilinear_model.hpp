@@ -28,18 +28,18 @@ struct BilinearOptions {
   int rank_id = 50, rank_exp = 25;  // clamped to N_id and N_exp
   int max_iterations = 100;         // ALS sweeps (alpha_id then alpha_exp) per fitted mesh
   double tolerance = 1e-12;         // stop when the weights' product alpha_id (x) alpha_exp moves less (relative)
-  bool with_core = true;            // false: factors U_id, U_exp only (no core, no ALS), for bilinear_projection_residual
+  bool with_core = true;  // false: factors U_id, U_exp only (no core, no ALS), for bilinear_projection_residual
 };
 
 struct BilinearModel {
-  int n_vertices = 0;               // V (rows of core = 3V)
-  int rank_id = 0, rank_exp = 0;    // after clamping
-  Eigen::MatrixXd core;             // 3V by r_id * r_exp
-  Eigen::MatrixXd U_id, U_exp;      // N_id by r_id, N_exp by r_exp
-  Eigen::VectorXd mean_id;          // r_id: alpha_id-bar, the mean of U_id's rows (the mean face's identity)
-  Eigen::VectorXd neutral_exp;      // r_exp: alpha_exp(neutral) = row 0 of U_exp (expression 0), in the fits' gauge
-  Eigen::VectorXd gauge;            // r_exp: phi = U_exp^T 1, fits scale alpha_exp to phi . alpha_exp = 1
-  Eigen::MatrixXd core_gram;        // (r_id r_exp)^2: core^T core, so that ALS costs no 3V-sized work per sweep
+  int n_vertices = 0;             // V (rows of core = 3V)
+  int rank_id = 0, rank_exp = 0;  // after clamping
+  Eigen::MatrixXd core;           // 3V by r_id * r_exp
+  Eigen::MatrixXd U_id, U_exp;    // N_id by r_id, N_exp by r_exp
+  Eigen::VectorXd mean_id;        // r_id: alpha_id-bar, the mean of U_id's rows (the mean face's identity)
+  Eigen::VectorXd neutral_exp;    // r_exp: alpha_exp(neutral) = row 0 of U_exp (expression 0), in the fits' gauge
+  Eigen::VectorXd gauge;          // r_exp: phi = U_exp^T 1, fits scale alpha_exp to phi . alpha_exp = 1
+  Eigen::MatrixXd core_gram;      // (r_id r_exp)^2: core^T core, so that ALS costs no 3V-sized work per sweep
   int max_iterations = 100;
   double tolerance = 1e-12;
 };
@@ -66,7 +66,8 @@ BilinearFit fit_bilinear_mesh(const BilinearModel& m, const Eigen::VectorXd& mes
 double bilinear_projection_residual(const BilinearModel& m, const Eigen::MatrixXd& meshes);
 
 // C_r x_2 alpha_id x_3 alpha_exp (3V).
-Eigen::VectorXd bilinear_reconstruct(const BilinearModel& m, const Eigen::VectorXd& alpha_id, const Eigen::VectorXd& alpha_exp);
+Eigen::VectorXd bilinear_reconstruct(const BilinearModel& m, const Eigen::VectorXd& alpha_id,
+                                     const Eigen::VectorXd& alpha_exp);
 // C_r x_2 alpha_id x_3 alpha_exp(neutral): the identity mesh (docs/baselines.md).
 Eigen::VectorXd bilinear_identity_mesh(const BilinearModel& m, const Eigen::VectorXd& alpha_id);
 // C_r x_2 alpha_id-bar x_3 alpha_exp: the expression on the mean face (docs/baselines.md).

@@ -24,7 +24,7 @@ class LeastSquares {
   LeastSquares();
   explicit LeastSquares(const Eigen::MatrixXd& A);
   Eigen::VectorXd solve(const Eigen::VectorXd& b) const;  // x, n rows
-  Eigen::Index rows() const;                               // m (0 before an A is given)
+  Eigen::Index rows() const;                              // m (0 before an A is given)
 
  private:
   struct Impl;

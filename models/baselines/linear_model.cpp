@@ -42,10 +42,11 @@ Eigen::MatrixXd principal_directions(const Eigen::MatrixXd& Y, int k, Eigen::Vec
 
 LinearModel fit_linear(const Eigen::MatrixXd& meshes, int n_id, int n_exp, const LinearOptions& opt) {
   if (n_id < 2 || n_exp < 2)
-    throw Error(msg("fit_linear: ", n_id, " identities x ", n_exp, " expressions, expected >= 2 each (PCA of identities and of residuals)"));
+    throw Error(msg("fit_linear: ", n_id, " identities x ", n_exp,
+                    " expressions, expected >= 2 each (PCA of identities and of residuals)"));
   if (meshes.cols() != Eigen::Index(n_id) * n_exp)
-    throw Error(msg("fit_linear: meshes has ", meshes.cols(), " columns, expected N_id * N_exp = ", n_id, " * ", n_exp, " = ",
-                    Eigen::Index(n_id) * n_exp));
+    throw Error(msg("fit_linear: meshes has ", meshes.cols(), " columns, expected N_id * N_exp = ", n_id, " * ", n_exp,
+                    " = ", Eigen::Index(n_id) * n_exp));
   if (meshes.rows() == 0 || meshes.rows() % 3 != 0)
     throw Error(msg("fit_linear: meshes has ", meshes.rows(), " rows, expected 3V (x y z per vertex)"));
   if (opt.rank_id < 1 || opt.rank_exp < 1)
@@ -83,7 +84,8 @@ LinearFit fit_linear_mesh(const LinearModel& m, const Eigen::VectorXd& mesh) {
 
 Eigen::VectorXd linear_reconstruct(const LinearModel& m, const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
   if (a.size() != m.rank_id || b.size() != m.rank_exp)
-    throw Error(msg("linear_reconstruct: weights of size ", a.size(), " and ", b.size(), ", expected ", m.rank_id, " and ", m.rank_exp));
+    throw Error(msg("linear_reconstruct: weights of size ", a.size(), " and ", b.size(), ", expected ", m.rank_id,
+                    " and ", m.rank_exp));
   return m.mean + m.U_id * a + m.U_exp * b;
 }
 
@@ -98,7 +100,8 @@ Eigen::VectorXd linear_expression_mesh(const LinearModel& m, const Eigen::Vector
 namespace {
 
 void check_grid(const Eigen::MatrixXd& meshes, int n_id, int n_exp, const char* what) {
-  if (n_id < 1 || n_exp < 1 || meshes.cols() != Eigen::Index(n_id) * n_exp || meshes.rows() == 0 || meshes.rows() % 3 != 0)
+  if (n_id < 1 || n_exp < 1 || meshes.cols() != Eigen::Index(n_id) * n_exp || meshes.rows() == 0 ||
+      meshes.rows() % 3 != 0)
     throw Error(msg(what, ": meshes is ", meshes.rows(), " x ", meshes.cols(), ", expected 3V x ", n_id, " * ", n_exp));
 }
 
@@ -109,8 +112,8 @@ AdditiveModel fit_additive(const Eigen::MatrixXd& meshes, int n_id, int n_exp) {
   AdditiveModel m;
   m.b = Eigen::MatrixXd::Zero(meshes.rows(), n_exp);
   for (int i = 0; i < n_id; ++i) m.b += meshes.middleCols(Eigen::Index(i) * n_exp, n_exp);
-  m.b /= double(n_id);                             // column means
-  m.b.colwise() -= m.b.rowwise().mean();           // minus the grand mean: sum_j b_j = 0
+  m.b /= double(n_id);                    // column means
+  m.b.colwise() -= m.b.rowwise().mean();  // minus the grand mean: sum_j b_j = 0
   return m;
 }
 

@@ -24,11 +24,11 @@ struct LinearOptions {
 
 struct LinearModel {
   int n_vertices = 0;
-  int rank_id = 0, rank_exp = 0;                       // after clamping
-  Eigen::VectorXd mean;                                // 3V: n-bar
-  Eigen::MatrixXd U_id, U_exp;                         // 3V by r_id, 3V by r_exp
-  Eigen::VectorXd sigma_id, sigma_exp;                 // singular values of the two data matrices (descending)
-  LeastSquares basis;                                  // of [U_id U_exp], for the joint fit
+  int rank_id = 0, rank_exp = 0;        // after clamping
+  Eigen::VectorXd mean;                 // 3V: n-bar
+  Eigen::MatrixXd U_id, U_exp;          // 3V by r_id, 3V by r_exp
+  Eigen::VectorXd sigma_id, sigma_exp;  // singular values of the two data matrices (descending)
+  LeastSquares basis;                   // of [U_id U_exp], for the joint fit
 };
 
 struct LinearFit {
@@ -40,7 +40,7 @@ struct LinearFit {
 // Throws mg::Error when meshes is not 3V by n_id * n_exp, n_id < 2, n_exp < 2 or a rank < 1.
 LinearModel fit_linear(const Eigen::MatrixXd& meshes, int n_id, int n_exp, const LinearOptions& opt = {});
 
-LinearFit fit_linear_mesh(const LinearModel& m, const Eigen::VectorXd& mesh);           // mesh: 3V
+LinearFit fit_linear_mesh(const LinearModel& m, const Eigen::VectorXd& mesh);  // mesh: 3V
 Eigen::VectorXd linear_reconstruct(const LinearModel& m, const Eigen::VectorXd& a, const Eigen::VectorXd& b);
 Eigen::VectorXd linear_identity_mesh(const LinearModel& m, const Eigen::VectorXd& a);
 Eigen::VectorXd linear_expression_mesh(const LinearModel& m, const Eigen::VectorXd& b);

@@ -129,7 +129,9 @@ int Args::get_int32(const std::string& name, int fallback, int lo, int hi) {
   return x;
 }
 
-uint64_t Args::get_seed(const std::string& name, uint64_t fallback) { return uint64_t(get_int(name, long(fallback), 0)); }
+uint64_t Args::get_seed(const std::string& name, uint64_t fallback) {
+  return uint64_t(get_int(name, long(fallback), 0));
+}
 
 namespace {
 
@@ -143,13 +145,16 @@ std::string alternatives(const std::vector<std::string>& choices, const char* qu
 
 }  // namespace
 
-std::string Args::check_choice(const std::string& name, const std::string& v, const std::vector<std::string>& choices) const {
+std::string Args::check_choice(const std::string& name, const std::string& v,
+                               const std::vector<std::string>& choices) const {
   for (const std::string& c : choices)
     if (v == c) return v;
-  throw UsageError(msg("meshgrad ", command_, ": ", name, " is '", printable(v), "', expected ", alternatives(choices)));
+  throw UsageError(
+      msg("meshgrad ", command_, ": ", name, " is '", printable(v), "', expected ", alternatives(choices)));
 }
 
-std::string Args::get_choice(const std::string& name, const std::string& fallback, const std::vector<std::string>& choices) {
+std::string Args::get_choice(const std::string& name, const std::string& fallback,
+                             const std::vector<std::string>& choices) {
   const bool given = has(name);
   const std::string v = get(name, fallback);
   return given ? check_choice(name, v, choices) : v;
@@ -169,7 +174,8 @@ std::string Args::subcommand(int argc, char** argv, const std::vector<std::strin
   if (argc < 2) throw UsageError(msg("meshgrad ", command, ": expected ", expected, "\n", usage));
   for (const std::string& s : subs)
     if (first == s) return first;
-  throw UsageError(msg("meshgrad ", command, ": unknown subcommand '", printable(first), "' (expected ", expected, ")\n", usage));
+  throw UsageError(
+      msg("meshgrad ", command, ": unknown subcommand '", printable(first), "' (expected ", expected, ")\n", usage));
 }
 
 std::vector<std::string> Args::positionals() {

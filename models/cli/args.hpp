@@ -55,7 +55,8 @@ class Args {
  private:
   long parse_int(const std::string& name, const std::string& v) const;
   void check_range(const std::string& name, long x, long lo, long hi) const;
-  std::string check_choice(const std::string& name, const std::string& v, const std::vector<std::string>& choices) const;
+  std::string check_choice(const std::string& name, const std::string& v,
+                           const std::vector<std::string>& choices) const;
   std::string command_, usage_;
   std::vector<std::string> tokens_;
   std::vector<bool> used_;

@@ -38,7 +38,8 @@ int run(int argc, char** argv) {
   for (auto& v : a.get_all("--coma-neutral")) {
     auto eq = v.find('=');
     if (eq == std::string::npos || eq == 0 || eq + 1 == v.size())
-      throw mg::UsageError(mg::msg("meshgrad prepare: --coma-neutral expects SUBJECT=SEQUENCE/FRAME, got '", mg::printable(v), "'"));
+      throw mg::UsageError(
+          mg::msg("meshgrad prepare: --coma-neutral expects SUBJECT=SEQUENCE/FRAME, got '", mg::printable(v), "'"));
     o.coma_neutral[v.substr(0, eq)] = v.substr(eq + 1);
   }
   o.coma_frame_step = a.get_int32("--coma-frame-step", 1);

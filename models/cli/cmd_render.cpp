@@ -27,7 +27,8 @@ const char* kUsage =
 std::pair<double, double> parse_pair(const std::string& option, const std::string& v, char sep) {
   auto at = v.find(sep);
   auto bad = [&] {
-    return mg::UsageError(mg::msg("meshgrad render: ", option, " expects two numbers as A", sep, "B, got '", mg::printable(v), "'"));
+    return mg::UsageError(
+        mg::msg("meshgrad render: ", option, " expects two numbers as A", sep, "B, got '", mg::printable(v), "'"));
   };
   if (at == std::string::npos || at == 0 || at + 1 == v.size()) throw bad();
   std::string a = v.substr(0, at), b = v.substr(at + 1);
@@ -72,8 +73,8 @@ int run(int argc, char** argv) {
     auto f = mg::read_npy<double>(field_path);
     bool column = f.shape.size() == 1 || (f.shape.size() == 2 && f.shape[1] == 1);
     if (!column || f.shape[0] != mesh.V.rows())
-      throw mg::Error(mg::msg(field_path, ": shape ", mg::shape_string(f.shape), " but expected (", mesh.V.rows(), ",) — one value per vertex of ",
-                              files[0]));
+      throw mg::Error(mg::msg(field_path, ": shape ", mg::shape_string(f.shape), " but expected (", mesh.V.rows(),
+                              ",) — one value per vertex of ", files[0]));
     Eigen::VectorXd field = Eigen::Map<const Eigen::VectorXd>(f.data.data(), Eigen::Index(f.data.size()));
     for (Eigen::Index i = 0; i < field.size(); ++i)
       if (!std::isfinite(field[i])) throw mg::Error(mg::msg(field_path, ": value ", i, " is not finite"));

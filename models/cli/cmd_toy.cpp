@@ -12,14 +12,13 @@
 
 namespace {
 
-const char* kUsage =
-    "usage: meshgrad toy [--out DIR] [--steps N] [--seed S] [--quiet]\n"
-    "Trains a 1 -> 32 -> 32 -> 1 tanh MLP on y = sin(3x) + N(0, 0.05^2), x ~ U[-1, 1] (256 points),\n"
-    "with full-batch Adam through meshgrad's autograd engine, and prints the falling loss.\n"
-    "  --out DIR    write DIR/report.md (loss at a few steps) and DIR/loss.csv (every step)\n"
-    "  --steps N    Adam steps, default 2000\n"
-    "  --seed S     data, noise and initial weights, default 1\n"
-    "  --quiet      no progress lines on stderr (the summary still goes to stdout)\n";
+const char* kUsage = "usage: meshgrad toy [--out DIR] [--steps N] [--seed S] [--quiet]\n"
+                     "Trains a 1 -> 32 -> 32 -> 1 tanh MLP on y = sin(3x) + N(0, 0.05^2), x ~ U[-1, 1] (256 points),\n"
+                     "with full-batch Adam through meshgrad's autograd engine, and prints the falling loss.\n"
+                     "  --out DIR    write DIR/report.md (loss at a few steps) and DIR/loss.csv (every step)\n"
+                     "  --steps N    Adam steps, default 2000\n"
+                     "  --seed S     data, noise and initial weights, default 1\n"
+                     "  --quiet      no progress lines on stderr (the summary still goes to stdout)\n";
 
 std::string fmt(const char* f, double v) {
   char b[64];
@@ -30,16 +29,17 @@ std::string fmt(const char* f, double v) {
 std::string report_md(const mg::model::ToyOptions& o, const mg::model::ToyResult& r) {
   std::string s = "# meshgrad toy regression\n\n";
   s += "A 1 -> " + std::to_string(o.hidden) + " -> " + std::to_string(o.hidden) +
-       " -> 1 tanh MLP fitted to y = sin(3x) + N(0, " + fmt("%g", o.noise) + "^2) on " +
-       std::to_string(o.samples) + " points, x ~ U[-1, 1], full-batch Adam (lr " + fmt("%g", o.lr) +
-       "), seed " + std::to_string(o.seed) + ", float32, through meshgrad's autograd engine.\n\n";
+       " -> 1 tanh MLP fitted to y = sin(3x) + N(0, " + fmt("%g", o.noise) + "^2) on " + std::to_string(o.samples) +
+       " points, x ~ U[-1, 1], full-batch Adam (lr " + fmt("%g", o.lr) + "), seed " + std::to_string(o.seed) +
+       ", float32, through meshgrad's autograd engine.\n\n";
   s += "| step | training MSE |\n|---:|---:|\n";
   for (int64_t step : {int64_t(0), int64_t(1), int64_t(10), int64_t(100), int64_t(1000), int64_t(10000)})
     if (step < o.steps) s += "| " + std::to_string(step) + " | " + fmt("%.6f", r.loss[size_t(step)]) + " |\n";
   s += "| " + std::to_string(o.steps) + " (final) | " + fmt("%.6f", r.final_loss) + " |\n\n";
   s += "Held-out MSE against noise-free sin(3x) on 201 grid points: untrained " + fmt("%.6f", r.test_mse_untrained) +
        ", trained " + fmt("%.6f", r.test_mse_trained) + " (the noise floor of the training loss is " +
-       fmt("%.6f", o.noise * o.noise) + ").\n\nTraining took " + fmt("%.2f", r.seconds) + " s. Every step's loss: loss.csv.\n";
+       fmt("%.6f", o.noise * o.noise) + ").\n\nTraining took " + fmt("%.2f", r.seconds) +
+       " s. Every step's loss: loss.csv.\n";
   return s;
 }
 
@@ -56,8 +56,8 @@ int run(int argc, char** argv) {
   mg::Progress progress("toy", quiet);
   const int64_t every = o.steps >= 10 ? o.steps / 10 : 1;  // ten log lines over the run
   auto r = mg::model::train_toy(o, [&](int64_t step, double loss) {
-    const std::string text = "step " + std::to_string(step + 1) + "/" + std::to_string(o.steps) + "  loss " +
-                             fmt("%.6f", loss);
+    const std::string text =
+        "step " + std::to_string(step + 1) + "/" + std::to_string(o.steps) + "  loss " + fmt("%.6f", loss);
     progress.update(double(step + 1) / double(o.steps), text);
     if ((step + 1) % every == 0 || step + 1 == o.steps) progress.finish_line(text);
   });

@@ -7,10 +7,9 @@
 
 namespace {
 
-const char* kUsage =
-    "usage: meshgrad transfer --run RUN --source A.obj --target B.obj --out C.obj\n"
-    "Encodes A and B, decodes A's expression code z_exp with B's identity code z_id through the\n"
-    "fusion network and DR decode. A and B must have the run's reference topology.\n";
+const char* kUsage = "usage: meshgrad transfer --run RUN --source A.obj --target B.obj --out C.obj\n"
+                     "Encodes A and B, decodes A's expression code z_exp with B's identity code z_id through the\n"
+                     "fusion network and DR decode. A and B must have the run's reference topology.\n";
 
 int run(int argc, char** argv) {
   mg::cli::Args a(argc, argv, kUsage);

@@ -45,7 +45,8 @@ int main(int argc, char** argv) {
     const auto launch = mg::nn::dist::launch_from_env();
     if (launch.size > 1 && name != "train") {
       if (launch.rank == 0)
-        std::fprintf(stderr, "error: meshgrad %s runs as one process: mpirun started %d; only train runs data-parallel\n",
+        std::fprintf(stderr,
+                     "error: meshgrad %s runs as one process: mpirun started %d; only train runs data-parallel\n",
                      name.c_str(), launch.size);
       return 2;
     }

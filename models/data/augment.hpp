@@ -17,8 +17,8 @@ namespace mg::data {
 std::vector<double> polar_to_cartesian(double r, const std::vector<double>& theta);
 
 struct AugmentDraw {
-  std::vector<int> sources;         // m distinct identities, drawn from the candidates
-  std::vector<double> coefficients; // a_1..a_m
+  std::vector<int> sources;          // m distinct identities, drawn from the candidates
+  std::vector<double> coefficients;  // a_1..a_m
   double r = 0;
 };
 

@@ -27,7 +27,8 @@ std::vector<std::string> sorted_entries(const fs::path& dir, bool want_dirs, con
 
 FaceDataset read_coma(const std::string& root, const ComaOptions& coma, const DatasetOptions& options) {
   std::error_code ec;
-  if (!fs::is_directory(root, ec)) throw Error(msg(root, ": not a folder (expected the coma layout ROOT/subject/sequence/frame.ply)"));
+  if (!fs::is_directory(root, ec))
+    throw Error(msg(root, ": not a folder (expected the coma layout ROOT/subject/sequence/frame.ply)"));
   if (coma.frame_step < 1) throw UsageError(msg("coma: frame step must be >= 1, got ", coma.frame_step));
   FaceDataset d;
   d.layout = "coma";
@@ -38,7 +39,11 @@ FaceDataset read_coma(const std::string& root, const ComaOptions& coma, const Da
     if (std::find(d.identities.begin(), d.identities.end(), subject) == d.identities.end())
       throw UsageError(msg(root, ": neutral frame given for unknown subject '", printable(subject), "'"));
 
-  struct Entry { int identity; std::string sequence, file; bool neutral; };
+  struct Entry {
+    int identity;
+    std::string sequence, file;
+    bool neutral;
+  };
   std::vector<Entry> entries;
   std::vector<std::string> labels;
   for (int s = 0; s < int(d.identities.size()); ++s) {
@@ -51,7 +56,8 @@ FaceDataset read_coma(const std::string& root, const ComaOptions& coma, const Da
       neutral = it->second;
       if (neutral.size() < 4 || neutral.substr(neutral.size() - 4) != ".ply") neutral += ".ply";
       if (!fs::is_regular_file(fs::path(root) / subject / neutral, ec))
-        throw UsageError(msg(root, "/", subject, "/", neutral, ": the neutral frame chosen for subject '", subject, "' does not exist"));
+        throw UsageError(msg(root, "/", subject, "/", neutral, ": the neutral frame chosen for subject '", subject,
+                             "' does not exist"));
     }
     bool found_neutral = false;
     for (auto& seq : sequences) {
@@ -67,7 +73,8 @@ FaceDataset read_coma(const std::string& root, const ComaOptions& coma, const Da
         entries.push_back({s, seq, subject + "/" + rel, is_neutral});
       }
     }
-    if (!found_neutral) throw Error(msg(root, "/", subject, "/", neutral, ": neutral frame not found among the frames"));
+    if (!found_neutral)
+      throw Error(msg(root, "/", subject, "/", neutral, ": neutral frame not found among the frames"));
   }
   std::sort(labels.begin(), labels.end(), natural_less);
   labels.erase(std::unique(labels.begin(), labels.end()), labels.end());

@@ -12,7 +12,8 @@ namespace mg::data {
 
 FaceDataset read_fwh(const std::string& root, const DatasetOptions& options) {
   std::error_code ec;
-  if (!fs::is_directory(root, ec)) throw Error(msg(root, ": not a folder (expected the fwh layout ROOT/Tester_i/Blendshape/shape_j.obj)"));
+  if (!fs::is_directory(root, ec))
+    throw Error(msg(root, ": not a folder (expected the fwh layout ROOT/Tester_i/Blendshape/shape_j.obj)"));
   const std::regex tester_re("Tester_([0-9]+)"), shape_re("shape_([0-9]+)\\.obj");
   int n_id = 0, max_tester = 0, n_exp = 0;
   for (auto& e : fs::directory_iterator(root)) {
@@ -28,7 +29,8 @@ FaceDataset read_fwh(const std::string& root, const DatasetOptions& options) {
       if (std::regex_match(fname, m, shape_re)) n_exp = std::max(n_exp, std::stoi(m[1]) + 1);
     }
   }
-  if (n_id == 0) throw Error(msg(root, ": no Tester_<i> folders (expected the fwh layout ROOT/Tester_i/Blendshape/shape_j.obj)"));
+  if (n_id == 0)
+    throw Error(msg(root, ": no Tester_<i> folders (expected the fwh layout ROOT/Tester_i/Blendshape/shape_j.obj)"));
   if (n_exp == 0) throw Error(msg(root, ": no shape_<j>.obj files under Tester_*/Blendshape"));
 
   FaceDataset d;

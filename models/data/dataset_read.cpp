@@ -68,9 +68,7 @@ void read_dataset_meshes(FaceDataset& d, const DatasetOptions& o) {
       {
         try {
           m = mesh::read_mesh(path(k));
-        } catch (const std::exception& e) {
-          error = e.what();
-        }
+        } catch (const std::exception& e) { error = e.what(); }
       }
       if (!error.empty()) throw Error(error);
     }

@@ -27,10 +27,11 @@ FaceLandmarks find_face_landmarks(const mesh::Mesh& generic) {
   const mesh::Vertices& V = generic.V;
   auto loops = mesh::boundary_loops(generic.F);
   if (loops.size() != 4)
-    throw Error(msg("face landmarks: expected the ICT face's 4 boundary loops (outline, mouth, 2 eyes), found ",
-                    loops.size()));
+    throw Error(
+        msg("face landmarks: expected the ICT face's 4 boundary loops (outline, mouth, 2 eyes), found ", loops.size()));
   // The outline is the longest loop; of the other three the mouth is the one nearest x = 0.
-  std::sort(loops.begin(), loops.end(), [](auto& a, auto& b) { return a.size() > b.size() || (a.size() == b.size() && a[0] < b[0]); });
+  std::sort(loops.begin(), loops.end(),
+            [](auto& a, auto& b) { return a.size() > b.size() || (a.size() == b.size() && a[0] < b[0]); });
   std::vector<Eigen::Vector3d> c;
   for (size_t l = 1; l < 4; ++l) c.push_back(centroid(V, loops[l]));
   size_t mouth = 0;
@@ -72,7 +73,8 @@ JawHinge find_jaw_hinge(const IctModel& model, const FaceLandmarks& f) {
   if (!(m_max > 0)) throw Error("jaw hinge: the jawOpen blendshape does not move any vertex");
   h.weight.resize(V.rows());
   for (int v = 0; v < V.rows(); ++v)
-    h.weight[v] = V(v, 2) < h.point.z() ? 0.0 : smoothstep01((m[v] / m_max - kJawWeightLo) / (kJawWeightHi - kJawWeightLo));
+    h.weight[v] =
+        V(v, 2) < h.point.z() ? 0.0 : smoothstep01((m[v] / m_max - kJawWeightLo) / (kJawWeightHi - kJawWeightLo));
   return h;
 }
 
@@ -86,7 +88,8 @@ std::vector<int> front_face_vertices(const mesh::Vertices& generic, const FaceLa
 
 mesh::Vertices rotate_jaw(const mesh::Vertices& V, const Eigen::Vector3d& hinge, const Eigen::VectorXd& weight,
                           double angle) {
-  if (weight.size() != V.rows()) throw Error(msg("rotate_jaw: ", weight.size(), " weights for ", V.rows(), " vertices"));
+  if (weight.size() != V.rows())
+    throw Error(msg("rotate_jaw: ", weight.size(), " weights for ", V.rows(), " vertices"));
   mesh::Vertices out = V;
   for (int v = 0; v < V.rows(); ++v) {
     const double b = weight[v];

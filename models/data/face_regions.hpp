@@ -24,8 +24,8 @@ struct FaceLandmarks {
   Eigen::Vector3d mouth;                // centroid of the mouth-hole loop
   Eigen::Vector3d nose_tip;             // position of the vertex with the largest z
   int nose_tip_vertex = -1;
-  std::vector<int> ears;                // vertices with |x| ≥ kEarFraction · max |x|, ascending
-  double eye_mouth = 0;                 // eye-centre y − mouth-centre y (the face's vertical scale)
+  std::vector<int> ears;  // vertices with |x| ≥ kEarFraction · max |x|, ascending
+  double eye_mouth = 0;   // eye-centre y − mouth-centre y (the face's vertical scale)
 };
 
 constexpr double kEarFraction = 0.9;

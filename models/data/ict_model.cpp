@@ -29,16 +29,14 @@ std::vector<mesh::Vertices> read_offsets(const std::string& path, int64_t vertic
   for (int64_t k = 0; k < a.shape[0]; ++k) {
     const double* src = a.data.data() + k * vertices * 3;
     for (int64_t i = 0; i < vertices * 3; ++i)
-      if (!std::isfinite(src[i]))
-        throw Error(msg(path, ": non-finite value in mode ", k, ", vertex ", i / 3));
+      if (!std::isfinite(src[i])) throw Error(msg(path, ": non-finite value in mode ", k, ", vertex ", i / 3));
     std::copy(src, src + vertices * 3, out[size_t(k)].data());
   }
   return out;
 }
 
 std::vector<std::string> names(const nlohmann::json& meta, const std::string& path, const char* key, size_t expected) {
-  if (!meta.contains(key) || !meta[key].is_array())
-    throw Error(msg(path, ": missing array '", key, "'"));
+  if (!meta.contains(key) || !meta[key].is_array()) throw Error(msg(path, ": missing array '", key, "'"));
   std::vector<std::string> out;
   for (auto& n : meta[key]) {
     if (!n.is_string()) throw Error(msg(path, ": '", key, "' must hold strings, found ", printable(n.dump())));
@@ -65,15 +63,16 @@ std::string default_ict_dir() {
   if (n > 0) {
     std::string exe(buf, size_t(n));
     std::string bin = exe.substr(0, exe.find_last_of('/'));
-    for (const char* rel : {"/../../data/ict-face", "/../data/ict-face", "/../share/meshgrad/data/ict-face",
-                            "/../../../data/ict-face"})
+    for (const char* rel :
+         {"/../../data/ict-face", "/../data/ict-face", "/../share/meshgrad/data/ict-face", "/../../../data/ict-face"})
       if (is_dir(bin + rel)) return bin + rel;
   }
   return "data/ict-face";
 }
 
 IctModel load_ict_model(const std::string& dir) {
-  if (!is_dir(dir)) throw Error(msg(dir, ": the ICT face model folder does not exist (set --model or MESHGRAD_ICT_DIR)"));
+  if (!is_dir(dir))
+    throw Error(msg(dir, ": the ICT face model folder does not exist (set --model or MESHGRAD_ICT_DIR)"));
   IctModel m;
   m.dir = dir;
   m.neutral = mesh::read_mesh(dir + "/neutral.obj");
@@ -85,7 +84,8 @@ IctModel load_ict_model(const std::string& dir) {
   const std::string meta_path = dir + "/meta.json";
   const nlohmann::json meta = read_json_file(meta_path, "the ICT model's metadata (names, vertex count, source)");
   if (meta.contains("vertex_count") && meta["vertex_count"] != V)
-    throw Error(msg(meta_path, ": vertex_count ", printable(meta["vertex_count"].dump()), " but neutral.obj has ", V, " vertices"));
+    throw Error(msg(meta_path, ": vertex_count ", printable(meta["vertex_count"].dump()), " but neutral.obj has ", V,
+                    " vertices"));
   m.identity_names = names(meta, meta_path, "identity_names", m.identity.size());
   m.expression_names = names(meta, meta_path, "expression_names", m.expression.size());
   if (meta.contains("source")) m.source = meta["source"].dump();

@@ -11,13 +11,13 @@
 namespace mg::data {
 
 struct IctModel {
-  mesh::Mesh neutral;                             // V = 9409 vertices, F = 18460 triangles (cm)
-  std::vector<mesh::Vertices> identity;           // K (100) offsets, each #V by 3 (cm per unit weight)
-  std::vector<mesh::Vertices> expression;         // E (53) blendshape offsets, each #V by 3 (cm at weight 1)
-  std::vector<std::string> identity_names;        // K names (meta.json identity_names)
-  std::vector<std::string> expression_names;      // E names (meta.json expression_names, ARKit style)
-  std::string source;                             // meta.json "source" (provenance, for synth's meta.json)
-  std::string dir;                                // the folder it was read from
+  mesh::Mesh neutral;                         // V = 9409 vertices, F = 18460 triangles (cm)
+  std::vector<mesh::Vertices> identity;       // K (100) offsets, each #V by 3 (cm per unit weight)
+  std::vector<mesh::Vertices> expression;     // E (53) blendshape offsets, each #V by 3 (cm at weight 1)
+  std::vector<std::string> identity_names;    // K names (meta.json identity_names)
+  std::vector<std::string> expression_names;  // E names (meta.json expression_names, ARKit style)
+  std::string source;                         // meta.json "source" (provenance, for synth's meta.json)
+  std::string dir;                            // the folder it was read from
 
   int expression_index(const std::string& name) const;  // throws mg::Error for an unknown name
 };

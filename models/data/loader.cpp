@@ -93,7 +93,8 @@ void Normalisation::normalise(const float* x, float* out, int64_t rows) const {
 void Normalisation::denormalise(const float* x, float* out, int64_t rows) const {
   const size_t n = min.size();
   for (int64_t r = 0; r < rows; ++r)
-    for (size_t d = 0; d < n; ++d) out[size_t(r) * n + d] = float(double(x[size_t(r) * n + d]) / 0.9 * half_range(d) + centre(d));
+    for (size_t d = 0; d < n; ++d)
+      out[size_t(r) * n + d] = float(double(x[size_t(r) * n + d]) / 0.9 * half_range(d) + centre(d));
 }
 
 std::vector<float> Normalisation::scale() const {
@@ -160,7 +161,8 @@ PreparedData PreparedData::open(const std::string& dir) {
 
   p.front_face_ = front_face_mask(m, dir, V);
 
-  for (int k = 0; k < int(M); ++k) (p.is_test_identity(p.mesh_identity_[size_t(k)]) ? p.test_meshes_ : p.train_meshes_).push_back(k);
+  for (int k = 0; k < int(M); ++k)
+    (p.is_test_identity(p.mesh_identity_[size_t(k)]) ? p.test_meshes_ : p.train_meshes_).push_back(k);
   return p;
 }
 

@@ -47,13 +47,13 @@ class PreparedData {
   static PreparedData open(const std::string& dir);
 
   const std::string& dir() const { return dir_; }
-  const std::string& layout() const { return layout_; }   // "fwh" or "coma"
-  int vertices() const { return n_vertices_; }            // V
-  int meshes() const { return n_meshes_; }                // every mesh of the dataset (train + test)
+  const std::string& layout() const { return layout_; }  // "fwh" or "coma"
+  int vertices() const { return n_vertices_; }           // V
+  int meshes() const { return n_meshes_; }               // every mesh of the dataset (train + test)
   int identities() const { return int(identity_names_.size()); }
   int expressions() const { return int(expression_names_.size()); }
   int augmented() const { return n_aug_; }
-  int expression_targets() const { return n_targets_; }   // fwh: = expressions(); coma: = meshes()
+  int expression_targets() const { return n_targets_; }  // fwh: = expressions(); coma: = meshes()
   const std::vector<std::string>& identity_names() const { return identity_names_; }
   const std::vector<std::string>& expression_names() const { return expression_names_; }
 
@@ -87,11 +87,11 @@ class PreparedData {
   bool grid() const { return grid_; }
 
   // Geometry in millimetres (double). The reference is the mean neutral of the training identities.
-  const mesh::Vertices& reference() const { return reference_; }  // #V by 3
-  const mesh::Faces& faces() const { return faces_; }             // #F by 3
-  mesh::Vertices mesh(int k) const;                               // M: #V by 3
+  const mesh::Vertices& reference() const { return reference_; }                                        // #V by 3
+  const mesh::Faces& faces() const { return faces_; }                                                   // #F by 3
+  mesh::Vertices mesh(int k) const;                                                                     // M: #V by 3
   mesh::Vertices identity_mesh_vertices(int k) const { return mesh(identity_mesh(mesh_identity(k))); }  // M_id
-  mesh::Vertices exp_mesh(int target) const;                      // M_exp of an expression target
+  mesh::Vertices exp_mesh(int target) const;  // M_exp of an expression target
 
   // Raw (un-normalised) float32 features, #V by 9 row-major, pointers into the loaded arrays.
   const float* G(int k) const { return dr_.data() + size_t(k) * row_; }

@@ -21,9 +21,7 @@ void for_each_item(int n, int threads, Progress& progress, const std::string& un
   for (int k = 0; k < n; ++k) {
     try {
       f(k);
-    } catch (const std::exception& e) {
-      errors[size_t(k)] = e.what();
-    }
+    } catch (const std::exception& e) { errors[size_t(k)] = e.what(); }
 #pragma omp critical(mg_data_progress)
     {
       ++done;

@@ -89,7 +89,8 @@ std::vector<int32_t> read_front_face(const std::string& data_dir, const FaceData
     idx = std::move(mapped);
   }
   if (idx.size() < 3)
-    throw Error(msg(path, ": ", idx.size(), " front-face vertices", d.kept_vertices.empty() ? "" : " survive the decimation",
+    throw Error(msg(path, ": ", idx.size(), " front-face vertices",
+                    d.kept_vertices.empty() ? "" : " survive the decimation",
                     ", at least 3 are needed for a rigid fit"));
   return idx;
 }
@@ -110,7 +111,8 @@ namespace {
 
 void check_options(const PrepareOptions& o) {
   if (o.data.empty() || o.out.empty()) throw UsageError("prepare: --data and --out are required");
-  if (o.layout != "fwh" && o.layout != "coma") throw UsageError(msg("prepare: --layout must be fwh or coma, got '", printable(o.layout), "'"));
+  if (o.layout != "fwh" && o.layout != "coma")
+    throw UsageError(msg("prepare: --layout must be fwh or coma, got '", printable(o.layout), "'"));
   if (o.augment < 0) throw UsageError(msg("prepare: --augment must be >= 0, got ", o.augment));
   if (o.augment_m < 1) throw UsageError(msg("prepare: the augmentation m must be >= 1, got ", o.augment_m));
   if (o.vertices < 0 || (o.vertices > 0 && o.vertices < 100))
@@ -144,7 +146,8 @@ void encode_meshes(PrepArrays& a, const mesh::DrReference& ref, int threads, Pro
   store(a.dr_mean, 0, mesh::dr_encode(ref, a.reference));
   const int M = int(d.items.size());
   a.dr.resize(size_t(M) * row);
-  for_each_item(M, threads, progress, "encode", [&](int k) { store(a.dr, size_t(k), mesh::dr_encode(ref, d.V[size_t(k)])); });
+  for_each_item(M, threads, progress, "encode",
+                [&](int k) { store(a.dr, size_t(k), mesh::dr_encode(ref, d.V[size_t(k)])); });
 }
 
 // Step 6, fwh (paper §4.1): M_exp(j) = mean over TRAINING identities of M(·, j); G_exp = DR of it.

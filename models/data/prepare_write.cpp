@@ -14,9 +14,18 @@ using json = nlohmann::json;
 
 template <typename T>
 const char* dtype_of();
-template <> const char* dtype_of<float>() { return "<f4"; }
-template <> const char* dtype_of<double>() { return "<f8"; }
-template <> const char* dtype_of<int32_t>() { return "<i4"; }
+template <>
+const char* dtype_of<float>() {
+  return "<f4";
+}
+template <>
+const char* dtype_of<double>() {
+  return "<f8";
+}
+template <>
+const char* dtype_of<int32_t>() {
+  return "<i4";
+}
 
 class ArrayWriter {
  public:
@@ -41,16 +50,16 @@ class ArrayWriter {
 
 void write_prep(const std::string& dir, const PrepArrays& a, const PrepareOptions& o) {
   const FaceDataset& d = a.data;
-  const int64_t N = int64_t(d.identities.size()), M = int64_t(d.items.size()), V = a.reference.rows(),
-                F = d.F.rows(), T = int64_t(a.exp_target_identity.size()), A = int64_t(a.dr_aug.size()) / (V * 9),
-                m = a.aug_m;
+  const int64_t N = int64_t(d.identities.size()), M = int64_t(d.items.size()), V = a.reference.rows(), F = d.F.rows(),
+                T = int64_t(a.exp_target_identity.size()), A = int64_t(a.dr_aug.size()) / (V * 9), m = a.aug_m;
   json arrays = json::object();
   ArrayWriter w(dir, arrays);
   std::vector<int32_t> faces(d.F.data(), d.F.data() + F * 3);
   w("faces", {F, 3}, faces);
   w("reference", {V, 3}, a.reference.data());
   std::vector<double> meshes(size_t(M * V * 3));
-  for (int64_t k = 0; k < M; ++k) std::copy(d.V[size_t(k)].data(), d.V[size_t(k)].data() + V * 3, meshes.begin() + k * V * 3);
+  for (int64_t k = 0; k < M; ++k)
+    std::copy(d.V[size_t(k)].data(), d.V[size_t(k)].data() + V * 3, meshes.begin() + k * V * 3);
   w("meshes", {M, V, 3}, meshes);
   std::vector<int32_t> mesh_identity, mesh_expression;
   for (auto& it : d.items) {
@@ -82,34 +91,62 @@ void write_prep(const std::string& dir, const PrepArrays& a, const PrepareOption
       {"layout", d.layout},
       {"source_root", d.root},
       {"units", "mm"},
-      {"counts", {{"identities", N}, {"expressions", d.expressions.size()}, {"meshes", M}, {"vertices", V},
-                  {"faces", F}, {"expression_targets", T}, {"augmented", A}}},
+      {"counts",
+       {{"identities", N},
+        {"expressions", d.expressions.size()},
+        {"meshes", M},
+        {"vertices", V},
+        {"faces", F},
+        {"expression_targets", T},
+        {"augmented", A}}},
       {"grid", d.grid},
       {"identities", d.identities},
       {"expressions", d.expressions},
-      {"split", {{"train", a.train_ids}, {"test", a.test_ids},
-                 {"rule", o.test_identities < 0 ? "the paper's split (docs/data.md, Split): the last max(2, floor(N/10)) identities are test"
-                                                : "--test-identities K: the last K identities are test"}}},
+      {"split",
+       {{"train", a.train_ids},
+        {"test", a.test_ids},
+        {"rule", o.test_identities < 0
+                     ? "the paper's split (docs/data.md, Split): the last max(2, floor(N/10)) identities are test"
+                     : "--test-identities K: the last K identities are test"}}},
       {"source_files", files},
-      {"reference", {{"vertices", "reference.npy"}, {"faces", "faces.npy"}, {"obj", "reference.obj"},
-                     {"definition", "mean neutral (M_id) of the training identities"}}},
+      {"reference",
+       {{"vertices", "reference.npy"},
+        {"faces", "faces.npy"},
+        {"obj", "reference.obj"},
+        {"definition", "mean neutral (M_id) of the training identities"}}},
       {"expression_targets", d.grid ? "fwh: M_exp(j) = mean over training identities of M(., j); G_exp = DR(M_exp)"
                                     : "coma: G_exp(k) = G_mean + G(k) - G(M_id of k); M_exp = decode(G_exp)"},
-      {"statistics", {{"min", "norm_min.npy"}, {"max", "norm_max.npy"}, {"range", {-0.9, 0.9}},
-                      {"computed_from", a.stats_from}}},
-      {"augmentation", {{"count", A}, {"m", m}, {"seed", o.seed}, {"r", {0.5, 1.2}}, {"theta", {0.0, 1.5707963267948966}},
-                        {"definition", "paper §3.4 (docs/data.md, Augmentation): sum_k a_k G(M_id of aug_sources[k]), decoded and re-encoded"}}},
-      {"decimation", {{"requested_vertices", o.vertices}, {"original_vertices", d.original_vertices},
-                      {"kept_vertices", d.kept_vertices}}},
-      {"arguments", {{"data", o.data}, {"layout", o.layout}, {"test_identities", o.test_identities},
-                     {"augment", o.augment}, {"vertices", o.vertices}, {"seed", o.seed},
-                     {"coma_neutral", o.coma_neutral}, {"coma_frame_step", o.coma_frame_step},
-                     {"command_line", o.command_line}}},
+      {"statistics",
+       {{"min", "norm_min.npy"}, {"max", "norm_max.npy"}, {"range", {-0.9, 0.9}}, {"computed_from", a.stats_from}}},
+      {"augmentation",
+       {{"count", A},
+        {"m", m},
+        {"seed", o.seed},
+        {"r", {0.5, 1.2}},
+        {"theta", {0.0, 1.5707963267948966}},
+        {"definition",
+         "paper §3.4 (docs/data.md, Augmentation): sum_k a_k G(M_id of aug_sources[k]), decoded and re-encoded"}}},
+      {"decimation",
+       {{"requested_vertices", o.vertices},
+        {"original_vertices", d.original_vertices},
+        {"kept_vertices", d.kept_vertices}}},
+      {"arguments",
+       {{"data", o.data},
+        {"layout", o.layout},
+        {"test_identities", o.test_identities},
+        {"augment", o.augment},
+        {"vertices", o.vertices},
+        {"seed", o.seed},
+        {"coma_neutral", o.coma_neutral},
+        {"coma_frame_step", o.coma_frame_step},
+        {"command_line", o.command_line}}},
       {"arrays", arrays},
   };
   if (!a.front_face.empty())
-    manifest["front_face"] = {{"file", "front_face.npy"}, {"source", "front_face.txt of the dataset"},
-                              {"listed", a.front_face_listed}, {"vertices", a.front_face.size()},
+    manifest["front_face"] = {{"file", "front_face.npy"},
+                              {"source", "front_face.txt of the dataset"},
+                              {"listed", a.front_face_listed},
+                              {"vertices", a.front_face.size()},
                               {"definition", "vertices of the front face (0-based, ascending) for the authors' "
                                              "evaluation protocol; optional"}};
   write_file_atomic(dir + "/manifest.json", manifest.dump(1) + "\n");

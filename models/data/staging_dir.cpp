@@ -19,7 +19,8 @@ void check_replaceable(const std::string& dir, const std::string& marker) {
   if (!fs::is_directory(dir, ec)) throw Error(msg(dir, ": exists and is not a folder; choose another output path"));
   if (fs::is_empty(dir, ec)) return;
   if (!fs::exists(fs::path(dir) / marker, ec))
-    throw Error(msg(dir, ": exists and was not written by meshgrad (no ", marker, "); remove it or choose another output path"));
+    throw Error(msg(dir, ": exists and was not written by meshgrad (no ", marker,
+                    "); remove it or choose another output path"));
 }
 // The pid of `name` if it is `prefix` followed by digits only, else 0.
 pid_t pid_suffix(const std::string& name, const std::string& prefix) {
@@ -57,7 +58,8 @@ void recover_dead_runs(const std::string& final_dir) {
 
 }  // namespace
 
-StagingDir::StagingDir(std::string final_dir, std::string marker) : final_(std::move(final_dir)), marker_(std::move(marker)) {
+StagingDir::StagingDir(std::string final_dir, std::string marker)
+    : final_(std::move(final_dir)), marker_(std::move(marker)) {
   while (final_.size() > 1 && final_.back() == '/') final_.pop_back();
   if (final_.empty()) throw Error("output folder: empty path");
   recover_dead_runs(final_);

@@ -20,7 +20,7 @@ class StagingDir {
   StagingDir& operator=(const StagingDir&) = delete;
   ~StagingDir();
 
-  const std::string& path() const { return tmp_; }        // write here
+  const std::string& path() const { return tmp_; }  // write here
   const std::string& final_path() const { return final_; }
   std::string file(const std::string& name) const { return tmp_ + "/" + name; }
   void commit();  // replaces FINAL (if it exists) with the staged folder

@@ -57,7 +57,9 @@ std::vector<int> restrict_mask(const std::vector<int>& full_mask, const std::vec
   return out;
 }
 
-std::string identity_dir(const std::string& root, int i) { return root + "/Tester_" + std::to_string(i + 1) + "/Blendshape"; }
+std::string identity_dir(const std::string& root, int i) {
+  return root + "/Tester_" + std::to_string(i + 1) + "/Blendshape";
+}
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -97,7 +99,8 @@ void write_front_face(const std::string& path, const std::vector<int>& vertices)
 
 // meta.json with a last key "performers": one compact line per identity (nlohmann's indented dump
 // would give every number its own line, 2 per (identity, expression)).
-std::string with_performer_rows(std::string text, const PerformerVariation& p, const std::vector<Eigen::Vector3d>& hinges) {
+std::string with_performer_rows(std::string text, const PerformerVariation& p,
+                                const std::vector<Eigen::Vector3d>& hinges) {
   std::string rows;
   for (size_t i = 0; i < p.factor.size(); ++i) {
     nlohmann::json r = {{"identity", i + 1},
@@ -114,12 +117,9 @@ std::string with_performer_rows(std::string text, const PerformerVariation& p, c
 
 nlohmann::json geometry_meta(const SynthesisGeometry& g) {
   auto v3 = [](const Eigen::Vector3d& p) { return nlohmann::json::array({p.x(), p.y(), p.z()}); };
-  return {{"eye_left_mm", v3(g.landmarks.eye_left)},
-          {"eye_right_mm", v3(g.landmarks.eye_right)},
-          {"mouth_mm", v3(g.landmarks.mouth)},
-          {"nose_tip_mm", v3(g.landmarks.nose_tip)},
-          {"eye_mouth_mm", g.landmarks.eye_mouth},
-          {"ear_vertices_full_resolution", g.landmarks.ears.size()},
+  return {{"eye_left_mm", v3(g.landmarks.eye_left)}, {"eye_right_mm", v3(g.landmarks.eye_right)},
+          {"mouth_mm", v3(g.landmarks.mouth)},       {"nose_tip_mm", v3(g.landmarks.nose_tip)},
+          {"eye_mouth_mm", g.landmarks.eye_mouth},   {"ear_vertices_full_resolution", g.landmarks.ears.size()},
           {"generic_hinge_mm", v3(g.hinge.point)}};
 }
 
@@ -171,7 +171,8 @@ SynthResult synthesize(const SynthOptions& o) {
   const mesh::Vertices& generic = model.neutral.V;
   auto recipes = make_recipes(model, o.expressions - 1, o.seed);
   if (o.identity_modes > int(model.identity.size()))
-    throw UsageError(msg("synth: --identity-modes ", o.identity_modes, " but the model has ", model.identity.size(), " identity modes"));
+    throw UsageError(msg("synth: --identity-modes ", o.identity_modes, " but the model has ", model.identity.size(),
+                         " identity modes"));
 
   const int N = o.identities, K = o.identity_modes, R = int(recipes.size());
   // Performer variation: intensity f_ij (1 without jitter) and jaw angle (degrees) per (i, j ≥ 1).
@@ -226,40 +227,54 @@ SynthResult synthesize(const SynthOptions& o) {
                     {"scale_to_output", kMillimetresPerCentimetre},
                     {"ict_source", model.source.empty() ? nlohmann::json() : nlohmann::json::parse(model.source)}};
   meta["seed"] = o.seed;
-  meta["counts"] = {{"identities", N}, {"expressions", o.expressions}, {"vertices", generic.rows()}, {"faces", F.rows()},
+  meta["counts"] = {{"identities", N},
+                    {"expressions", o.expressions},
+                    {"vertices", generic.rows()},
+                    {"faces", F.rows()},
                     {"identity_modes", K}};
   // Threads and --quiet are left out on purpose: they must not change a byte of the output.
-  meta["arguments"] = {{"identities", N},         {"expressions", o.expressions},
-                       {"seed", o.seed},           {"vertices", o.vertices},
-                       {"identity_modes", K},      {"intensity_jitter", o.intensity_jitter},
+  meta["arguments"] = {{"identities", N},
+                       {"expressions", o.expressions},
+                       {"seed", o.seed},
+                       {"vertices", o.vertices},
+                       {"identity_modes", K},
+                       {"intensity_jitter", o.intensity_jitter},
                        {"jaw_hinge_deg", o.jaw_hinge_deg}};
   meta["decimation"] = decimation;
-  meta["identity_weights"] = {{"distribution", msg("N(0, 1) per mode, the first ", K, " of ", K_all, " modes (all ", K_all, " drawn)")},
-                              {"rng", "mg::ag::Rng(seed).split(1).split(i), Box-Muller normals"}};
+  meta["identity_weights"] = {
+      {"distribution", msg("N(0, 1) per mode, the first ", K, " of ", K_all, " modes (all ", K_all, " drawn)")},
+      {"rng", "mg::ag::Rng(seed).split(1).split(i), Box-Muller normals"}};
   nlohmann::json variation = geometry_meta(geo);
-  variation["intensity"] = msg("f_ij ~ U(1 - J, 1 + J), J = ", o.intensity_jitter,
-                               ", rounded to 1e-6, from mg::ag::Rng(seed).split(5).split(i).split(j); scales every blendshape weight of recipe j-1 and the jaw angle");
-  variation["jaw"] = msg("jaw angle = f_ij * w_jawOpen * ", o.jaw_hinge_deg,
-                         " deg, applied after the transfer: p' = h_i + R_x(b_v * angle)(p - h_i), h_i = identity i's hinge (x = 0), b_v from the jawOpen blendshape (docs/data.md)");
-  variation["per_identity"] = "the last key, performers: one line per identity: hinge_mm [y, z], intensity and jaw_deg for shape_1 .. shape_{E-1}";
+  variation["intensity"] = msg(
+      "f_ij ~ U(1 - J, 1 + J), J = ", o.intensity_jitter,
+      ", rounded to 1e-6, from mg::ag::Rng(seed).split(5).split(i).split(j); scales every blendshape weight of recipe j-1 and the jaw angle");
+  variation["jaw"] = msg(
+      "jaw angle = f_ij * w_jawOpen * ", o.jaw_hinge_deg,
+      " deg, applied after the transfer: p' = h_i + R_x(b_v * angle)(p - h_i), h_i = identity i's hinge (x = 0), b_v from the jawOpen blendshape (docs/data.md)");
+  variation["per_identity"] =
+      "the last key, performers: one line per identity: hinge_mm [y, z], intensity and jaw_deg for shape_1 .. shape_{E-1}";
   meta["performer_variation"] = variation;
-  meta["front_face"] = {{"file", "front_face.txt"},
-                        {"vertices", geo.front_face.size()},
-                        {"full_resolution_vertices", geo.full_front_face},
-                        {"rule", msg("generic full-resolution vertices within ", kFrontFaceRadius,
-                                     " x eye_mouth_mm of the nose tip, mapped through the decimation's kept vertices")}};
+  meta["front_face"] = {
+      {"file", "front_face.txt"},
+      {"vertices", geo.front_face.size()},
+      {"full_resolution_vertices", geo.full_front_face},
+      {"rule", msg("generic full-resolution vertices within ", kFrontFaceRadius,
+                   " x eye_mouth_mm of the nose tip, mapped through the decimation's kept vertices")}};
   nlohmann::json rj = nlohmann::json::array();
   rj.push_back({{"file", "shape_0.obj"}, {"name", "neutral"}, {"blendshapes", nlohmann::json::array()}});
   for (size_t j = 0; j < recipes.size(); ++j) {
     nlohmann::json shapes = nlohmann::json::array();
     for (auto& s : recipes[j].shapes) shapes.push_back({{"name", s.name}, {"weight", s.weight}});
-    rj.push_back({{"file", "shape_" + std::to_string(j + 1) + ".obj"}, {"name", recipes[j].name}, {"blendshapes", shapes}});
+    rj.push_back(
+        {{"file", "shape_" + std::to_string(j + 1) + ".obj"}, {"name", recipes[j].name}, {"blendshapes", shapes}});
   }
   meta["expressions"] = rj;
-  meta["transfer"] = "deformation transfer (Sumner & Popovic 2004) of generic neutral -> generic + sum b_e expression[e] onto each identity's neutral";
+  meta["transfer"] =
+      "deformation transfer (Sumner & Popovic 2004) of generic neutral -> generic + sum b_e expression[e] onto each identity's neutral";
   write_file_atomic(out.file("meta.json"), with_performer_rows(meta.dump(1), perf, hinges) + "\n");
   out.commit();
-  progress.finish_line(msg(N, " identities x ", o.expressions, " expressions, ", generic.rows(), " vertices -> ", o.out));
+  progress.finish_line(
+      msg(N, " identities x ", o.expressions, " expressions, ", generic.rows(), " vertices -> ", o.out));
   return {N, o.expressions, int(generic.rows()), int(F.rows()), progress.seconds()};
 }
 

@@ -27,31 +27,31 @@ constexpr double kVertexTolerance = 0.05;
 constexpr double kMaxJawHingeDeg = 60.0;
 
 struct SynthOptions {
-  std::string out;             // DIR (written as DIR.tmp-<pid>, renamed at the end)
-  std::string model_dir;       // the ICT model folder; empty -> default_ict_dir()
-  int identities = 20;         // N ≥ 1
-  int expressions = 10;        // E ≥ 1 (shape_0 .. shape_{E−1})
+  std::string out;        // DIR (written as DIR.tmp-<pid>, renamed at the end)
+  std::string model_dir;  // the ICT model folder; empty -> default_ict_dir()
+  int identities = 20;    // N ≥ 1
+  int expressions = 10;   // E ≥ 1 (shape_0 .. shape_{E−1})
   uint64_t seed = 1;
-  int vertices = 0;            // 0: full resolution; else decimate the template once to T (see above)
-  int threads = 0;             // 0: OpenMP's default
+  int vertices = 0;  // 0: full resolution; else decimate the template once to T (see above)
+  int threads = 0;   // 0: OpenMP's default
   bool quiet = false;
   // Performer variation (docs/data.md). intensity_jitter 0 and jaw_hinge_deg 0 give the
   // recipe-only data (every performer the same intensity, the jaw only the blendshape's).
-  int identity_modes = 100;        // K ∈ [1, 100]: identities use the first K ICT identity modes
-  double intensity_jitter = 0.3;   // J ∈ [0, 1): f_ij ~ U(1 − J, 1 + J) per (identity, expression)
-  double jaw_hinge_deg = 15.0;     // DEG ∈ [0, 60]: jaw rotation at jawOpen weight 1 and f = 1 (0: off)
+  int identity_modes = 100;       // K ∈ [1, 100]: identities use the first K ICT identity modes
+  double intensity_jitter = 0.3;  // J ∈ [0, 1): f_ij ~ U(1 − J, 1 + J) per (identity, expression)
+  double jaw_hinge_deg = 15.0;    // DEG ∈ [0, 60]: jaw rotation at jawOpen weight 1 and f = 1 (0: off)
 };
 
 // The model and face regions at synthesis resolution, in millimetres (what synthesize() uses):
 // every per-vertex array restricted to the kept vertices of the decimated template.
 struct SynthesisGeometry {
-  IctModel model;                  // mm, at synthesis resolution
-  std::vector<int> kept;           // full-resolution index of each vertex (0..V−1 when not decimated)
-  FaceLandmarks landmarks;         // found at full resolution (positions in mm)
-  JawHinge hinge;                  // weight restricted to the kept vertices
-  std::vector<int> front_face;     // at synthesis resolution, ascending
+  IctModel model;               // mm, at synthesis resolution
+  std::vector<int> kept;        // full-resolution index of each vertex (0..V−1 when not decimated)
+  FaceLandmarks landmarks;      // found at full resolution (positions in mm)
+  JawHinge hinge;               // weight restricted to the kept vertices
+  std::vector<int> front_face;  // at synthesis resolution, ascending
   int full_vertices = 0;
-  int full_front_face = 0;         // the mask's size at full resolution
+  int full_front_face = 0;  // the mask's size at full resolution
 };
 SynthesisGeometry synthesis_geometry(const std::string& model_dir, int target_vertices);
 

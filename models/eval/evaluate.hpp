@@ -46,8 +46,8 @@ struct EvalOptions {
   int figure_meshes = 4;               // test meshes shown in the decomposition / error figures
   int fit_codes = 0;                   // > 0: also the first run with codes fitted per test mesh (Adam steps)
   model::FitLoss fit_loss = model::FitLoss::Features;  // what the fit minimises (TrainedModel::fit)
-  double fit_lr = 0.02;                // its Adam learning rate
-  bool on_training = false;            // evaluate on the identities the network trained on (diagnostic)
+  double fit_lr = 0.02;                                // its Adam learning rate
+  bool on_training = false;                            // evaluate on the identities the network trained on (diagnostic)
   bool quiet = false;
   // report.html's resources; null: eval writes everything else and says on stderr (unless quiet)
   // that report.html was skipped.
@@ -85,8 +85,10 @@ std::string run_label(const std::string& run);
 // on fit_loss (TrainedModel::fit), labelled "... (codes fitted to the features, N steps)".
 MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep, int fit_steps = 0,
                               model::FitLoss fit_loss = model::FitLoss::Features, double fit_lr = 0.02);
-MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id, int rank_exp);
-MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id, int rank_exp);
+MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id,
+                               int rank_exp);
+MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id,
+                             int rank_exp);
 
 // The identities the network's gradient steps see: prep's training identities minus the
 // validation identities training holds out (model::validation_identities with `fraction`).

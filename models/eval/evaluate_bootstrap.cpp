@@ -22,7 +22,8 @@ int below(ag::Rng& r, uint64_t n) {
 }  // namespace
 
 std::vector<std::vector<int>> bootstrap_draws(int n, const Bootstrap& b) {
-  if (n < 1 || b.resamples < 1) throw Error(msg("bootstrap: ", n, " identities, ", b.resamples, " resamples; need >= 1 each"));
+  if (n < 1 || b.resamples < 1)
+    throw Error(msg("bootstrap: ", n, " identities, ", b.resamples, " resamples; need >= 1 each"));
   ag::Rng r(b.seed);
   std::vector<std::vector<int>> draws(size_t(b.resamples), std::vector<int>(size_t(n)));
   for (auto& d : draws)
@@ -51,7 +52,8 @@ Interval grouped_mean_interval(const std::vector<double>& values, const std::vec
   const double pivot = values[0];
   std::vector<double> sum(n, 0.0), count(n, 0.0);
   for (size_t k = 0; k < values.size(); ++k) {
-    if (owner[k] < 0 || size_t(owner[k]) >= n) throw Error(msg("bootstrap: owner ", owner[k], " out of range [0, ", n, ")"));
+    if (owner[k] < 0 || size_t(owner[k]) >= n)
+      throw Error(msg("bootstrap: owner ", owner[k], " out of range [0, ", n, ")"));
     sum[size_t(owner[k])] += values[k] - pivot;
     count[size_t(owner[k])] += 1.0;
   }

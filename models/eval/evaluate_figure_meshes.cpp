@@ -32,20 +32,26 @@ std::vector<int> pick(const data::PreparedData& prep, int n) {
 }
 
 std::string caption(const data::PreparedData& prep, int k) {
-  return prep.identity_names()[size_t(prep.mesh_identity(k))] + "/" + prep.expression_names()[size_t(prep.mesh_expression(k))];
+  return prep.identity_names()[size_t(prep.mesh_identity(k))] + "/" +
+         prep.expression_names()[size_t(prep.mesh_expression(k))];
 }
 
 // Rows input / identity / expression / output of methods[0] on the shown test meshes.
 FigureSection decomposition(const MethodOutputs& ours, const data::PreparedData& prep, const std::vector<int>& shown) {
   const auto& tm = prep.test_meshes();
-  FigureSection s{"decomposition", "Decomposition (" + ours.label + "): input / identity mesh / expression mesh / output",
-                  int(shown.size()), 0, {}};
+  FigureSection s{"decomposition",
+                  "Decomposition (" + ours.label + "): input / identity mesh / expression mesh / output",
+                  int(shown.size()),
+                  0,
+                  {}};
   const char* rows[] = {"input ", "identity ", "expression ", "output "};
   for (int row = 0; row < 4; ++row)
     for (int t : shown) {
       const size_t i = size_t(t);
-      const mesh::Vertices V = row == 0 ? centred(prep.mesh(tm[i])) : row == 1 ? ours.identity[i]
-                                                                  : row == 2 ? ours.expression[i] : ours.full[i];
+      const mesh::Vertices V = row == 0   ? centred(prep.mesh(tm[i]))
+                               : row == 1 ? ours.identity[i]
+                               : row == 2 ? ours.expression[i]
+                                          : ours.full[i];
       s.tiles.push_back({V, {}, rows[row] + caption(prep, tm[i])});
     }
   return s;
@@ -55,7 +61,8 @@ FigureSection decomposition(const MethodOutputs& ours, const data::PreparedData&
 FigureSection reconstruction_error(const std::vector<MethodOutputs>& methods, const data::PreparedData& prep,
                                    const std::vector<int>& shown) {
   const auto& tm = prep.test_meshes();
-  FigureSection s{"reconstruction_error", "Reconstruction error per vertex (mm), rows: methods", int(shown.size()), 0, {}};
+  FigureSection s{
+      "reconstruction_error", "Reconstruction error per vertex (mm), rows: methods", int(shown.size()), 0, {}};
   for (auto& m : methods)
     for (int t : shown) {
       const size_t i = size_t(t);
@@ -74,7 +81,9 @@ FigureSection interpolation(const model::TrainedModel& net, const data::Prepared
   FigureSection s{"interpolation",
                   "Latent interpolation " + caption(prep, a * E + ea) + " -> " + caption(prep, b * E + eb) +
                       " (rows: z_id, columns: z_exp)",
-                  0, 0, {}};
+                  0,
+                  0,
+                  {}};
   for (auto& c : cells) {
     s.cols = std::max(s.cols, c.j + 1);
     s.tiles.push_back({centred(c.V), {}, "id " + short_number(c.t_id) + " exp " + short_number(c.t_exp)});
@@ -90,8 +99,11 @@ FigureSection transfer(const std::vector<MethodOutputs>& methods, const data::Pr
   for (auto& m : methods)
     if (m.kind == "bilinear" && m.transfer) ms.push_back(&m);
   const mesh::Vertices target = prep.mesh(b * E);
-  FigureSection s{"transfer", "Expression transfer onto " + caption(prep, b * E) + ": error to ground truth per vertex (mm)",
-                  int(3 + ms.size()), 0, {}};
+  FigureSection s{"transfer",
+                  "Expression transfer onto " + caption(prep, b * E) + ": error to ground truth per vertex (mm)",
+                  int(3 + ms.size()),
+                  0,
+                  {}};
   for (int j = 1; j < E && j <= 3; ++j) {
     const mesh::Vertices src = prep.mesh(a * E + j), gt = centred(prep.mesh(b * E + j));
     s.tiles.push_back({centred(src), {}, "source " + caption(prep, a * E + j)});
@@ -101,7 +113,9 @@ FigureSection transfer(const std::vector<MethodOutputs>& methods, const data::Pr
       mesh::Vertices V = m->transfer(src, target);
       Eigen::VectorXd e = vertex_error(gt, V);
       s.error_hi = std::max(s.error_hi, e.maxCoeff());
-      numbers.push_back({{"method", m->label}, {"source", caption(prep, a * E + j)}, {"target", caption(prep, b * E)},
+      numbers.push_back({{"method", m->label},
+                         {"source", caption(prep, a * E + j)},
+                         {"target", caption(prep, b * E)},
                          {"E_avd", e.mean()}});
       const std::string cap = m->label + " mean " + short_number(e.mean()) + " mm";
       s.tiles.push_back({std::move(V), std::move(e), cap});

@@ -19,7 +19,7 @@ struct FigureTile {
 };
 
 struct FigureSection {
-  std::string key;      // file stem: "decomposition", "reconstruction_error", "interpolation", "transfer"
+  std::string key;  // file stem: "decomposition", "reconstruction_error", "interpolation", "transfer"
   std::string title;
   int cols = 1;         // tiles are row-major in a grid of this many columns
   double error_hi = 0;  // the section's shared colour range is 0..error_hi (mm)

@@ -28,7 +28,8 @@ std::string base64(const void* data, size_t n) {
   std::string out;
   out.reserve((n + 2) / 3 * 4);
   for (size_t i = 0; i < n; i += 3) {
-    const unsigned v = unsigned(p[i]) << 16 | (i + 1 < n ? unsigned(p[i + 1]) << 8 : 0u) | (i + 2 < n ? unsigned(p[i + 2]) : 0u);
+    const unsigned v =
+        unsigned(p[i]) << 16 | (i + 1 < n ? unsigned(p[i + 1]) << 8 : 0u) | (i + 2 < n ? unsigned(p[i + 2]) : 0u);
     out += tab[v >> 18 & 63];
     out += tab[v >> 12 & 63];
     out += i + 1 < n ? tab[v >> 6 & 63] : '=';
@@ -67,8 +68,11 @@ json page_data(const FigureMeshes& figures, const HtmlAssets& assets) {
     const mesh::Rgb c = mesh::colormap(mesh::Colormap::Viridis, double(i) / (kBarStops - 1));
     bar.push_back({c.r, c.g, c.b});
   }
-  json d = {{"three_version", std::string(assets.three_version)}, {"faces", base64(idx.data(), idx.size() * 4)},
-            {"colorbar", bar}, {"positions", json::array()}, {"sections", json::array()}};
+  json d = {{"three_version", std::string(assets.three_version)},
+            {"faces", base64(idx.data(), idx.size() * 4)},
+            {"colorbar", bar},
+            {"positions", json::array()},
+            {"sections", json::array()}};
   std::map<std::string, int> pool;
   for (const FigureSection& s : figures.sections) {
     if (std::find_if(std::begin(kHtmlSections), std::end(kHtmlSections), [&](const char* k) { return s.key == k; }) ==
@@ -88,8 +92,8 @@ json page_data(const FigureMeshes& figures, const HtmlAssets& assets) {
       }
       tiles.push_back(tile);
     }
-    d["sections"].push_back({{"key", s.key}, {"title", s.title}, {"cols", s.cols}, {"error_hi", s.error_hi},
-                             {"tiles", tiles}});
+    d["sections"].push_back(
+        {{"key", s.key}, {"title", s.title}, {"cols", s.cols}, {"error_hi", s.error_hi}, {"tiles", tiles}});
   }
   return d;
 }
@@ -115,7 +119,8 @@ std::string fill(std::string_view page, const std::map<std::string, std::string>
   }
   out.append(page.substr(at));
   for (auto& [name, v] : values)
-    if (used[name] != 1) throw Error(msg("report.html template: placeholder @", name, "@ occurs ", used[name], " times, expected once"));
+    if (used[name] != 1)
+      throw Error(msg("report.html template: placeholder @", name, "@ occurs ", used[name], " times, expected once"));
   return out;
 }
 
@@ -128,11 +133,12 @@ std::string render_html_report(const FigureMeshes& figures, const std::string& r
   std::string data = page_data(figures, assets).dump();
   for (size_t at = data.find("</"); at != std::string::npos; at = data.find("</", at + 3)) data.replace(at, 2, "<\\/");
   const std::string js = "data:text/javascript;base64,";
-  return fill(assets.page, {{"MESHGRAD_DATA", data},
-                            {"MESHGRAD_REPORT", markdown_to_html(report_md)},
-                            {"MESHGRAD_THREE_VERSION", std::string(assets.three_version)},
-                            {"MESHGRAD_THREE_URL", js + base64(assets.three_module.data(), assets.three_module.size())},
-                            {"MESHGRAD_ORBIT_URL", js + base64(assets.orbit_controls.data(), assets.orbit_controls.size())}});
+  return fill(assets.page,
+              {{"MESHGRAD_DATA", data},
+               {"MESHGRAD_REPORT", markdown_to_html(report_md)},
+               {"MESHGRAD_THREE_VERSION", std::string(assets.three_version)},
+               {"MESHGRAD_THREE_URL", js + base64(assets.three_module.data(), assets.three_module.size())},
+               {"MESHGRAD_ORBIT_URL", js + base64(assets.orbit_controls.data(), assets.orbit_controls.size())}});
 }
 
 }  // namespace mg::eval

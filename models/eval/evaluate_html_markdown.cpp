@@ -100,7 +100,8 @@ std::string markdown_to_html(const std::string& md) {
       flush();
       const size_t level = l.find_first_not_of('#');
       const int h = int(std::min<size_t>(level, 6)) + 1;  // the page's own <h1> is above the report
-      o << "<h" << std::min(h, 6) << ">" << inline_html(l.substr(std::min(l.size(), level + 1))) << "</h" << std::min(h, 6) << ">\n";
+      o << "<h" << std::min(h, 6) << ">" << inline_html(l.substr(std::min(l.size(), level + 1))) << "</h"
+        << std::min(h, 6) << ">\n";
     } else if (starts(l, "|")) {
       flush();
       std::vector<std::string> rows;
@@ -110,7 +111,8 @@ std::string markdown_to_html(const std::string& md) {
     } else if (starts(l, "- ")) {
       flush();
       o << "<ul>\n";
-      for (; i < lines.size() && starts(lines[i], "- "); ++i) o << "<li>" << inline_html(lines[i].substr(2)) << "</li>\n";
+      for (; i < lines.size() && starts(lines[i], "- "); ++i)
+        o << "<li>" << inline_html(lines[i].substr(2)) << "</li>\n";
       --i;
       o << "</ul>\n";
     } else if (starts(l, "![") && l.find("](") != std::string::npos && l.back() == ')') {

@@ -39,8 +39,12 @@ json bilinear_row(const Data& d, const std::string& name, int rank_id, int rank_
   const double work = double(ri) * re * double(ri) * re * double(d.train.rows());
   o.with_core = work <= kMaxCoreGramWork;
   const baselines::BilinearModel b = baselines::fit_bilinear(d.train, d.n_train, d.n_exp, o);
-  json row = {{"fit", name}, {"model", "bilinear"}, {"rank_id", b.rank_id}, {"rank_exp", b.rank_exp},
-              {"requested_rank_id", rank_id}, {"requested_rank_exp", rank_exp},
+  json row = {{"fit", name},
+              {"model", "bilinear"},
+              {"rank_id", b.rank_id},
+              {"rank_exp", b.rank_exp},
+              {"requested_rank_id", rank_id},
+              {"requested_rank_exp", rank_exp},
               {"train", relative(baselines::bilinear_projection_residual(b, d.train), d.den_train)}};
   if (!o.with_core) {
     row["test"] = nullptr;
@@ -58,14 +62,18 @@ json bilinear_row(const Data& d, const std::string& name, int rank_id, int rank_
 
 json additive_row(const Data& d) {
   const baselines::AdditiveModel a = baselines::fit_additive(d.train, d.n_train, d.n_exp);
-  return {{"fit", "additive a_i + b_j"}, {"model", "additive"}, {"rank_id", nullptr}, {"rank_exp", nullptr},
+  return {{"fit", "additive a_i + b_j"},
+          {"model", "additive"},
+          {"rank_id", nullptr},
+          {"rank_exp", nullptr},
           {"train", relative(baselines::additive_residual(a, d.train, d.n_train), d.den_train)},
           {"test", relative(baselines::additive_residual(a, d.test, d.n_test), d.den_test)}};
 }
 
 }  // namespace
 
-json linearity_diagnostic(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id, int rank_exp) {
+json linearity_diagnostic(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id,
+                          int rank_exp) {
   Data d;
   d.train = training_tensor(prep, train_ids);
   d.test = training_tensor(prep, prep.test_identities());

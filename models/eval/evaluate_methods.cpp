@@ -30,15 +30,13 @@ namespace {
 void require_run(const std::string& run) {
   if (!fs::is_directory(run)) throw Error(msg("--run ", run, ": no such directory"));
   if (!fs::exists(model::run_files::in_run(run, model::run_files::kConfig)))
-    throw Error(msg("--run ", run, ": not a run directory (no ", model::run_files::kConfig,
-                    "; run meshgrad train first)"));
+    throw Error(
+        msg("--run ", run, ": not a run directory (no ", model::run_files::kConfig, "; run meshgrad train first)"));
 }
 
 Eigen::VectorXd flat(const mesh::Vertices& V) { return Eigen::Map<const Eigen::VectorXd>(V.data(), V.size()); }
 
-mesh::Vertices unflat(const Eigen::VectorXd& x) {
-  return Eigen::Map<const mesh::Vertices>(x.data(), x.size() / 3, 3);
-}
+mesh::Vertices unflat(const Eigen::VectorXd& x) { return Eigen::Map<const mesh::Vertices>(x.data(), x.size() / 3, 3); }
 
 }  // namespace
 
@@ -160,8 +158,12 @@ BaselineFace face_of(std::shared_ptr<const Model> model, Fit (*fit)(const Model&
 
 nlohmann::json ranks(int rank_id, int rank_exp, int requested_id, int requested_exp, size_t identities,
                      int expressions) {
-  return {{"rank_id", rank_id},           {"rank_exp", rank_exp},       {"requested_rank_id", requested_id},
-          {"requested_rank_exp", requested_exp}, {"identities", identities}, {"expressions", expressions}};
+  return {{"rank_id", rank_id},
+          {"rank_exp", rank_exp},
+          {"requested_rank_id", requested_id},
+          {"requested_rank_exp", requested_exp},
+          {"identities", identities},
+          {"expressions", expressions}};
 }
 
 std::string rank_label(const std::string& name, int rank_id, int rank_exp) {
@@ -177,10 +179,10 @@ MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector
   auto b = std::make_shared<const baselines::BilinearModel>(
       baselines::fit_bilinear(training_tensor(prep, ids), int(ids.size()), prep.expressions(), o));
   using baselines::BilinearFit;
-  MethodOutputs m = baseline_outputs(
-      prep, face_of(b, &baselines::fit_bilinear_mesh, &BilinearFit::alpha_id, &BilinearFit::alpha_exp,
-                    &baselines::bilinear_reconstruct, &baselines::bilinear_identity_mesh,
-                    &baselines::bilinear_expression_mesh));
+  MethodOutputs m =
+      baseline_outputs(prep, face_of(b, &baselines::fit_bilinear_mesh, &BilinearFit::alpha_id, &BilinearFit::alpha_exp,
+                                     &baselines::bilinear_reconstruct, &baselines::bilinear_identity_mesh,
+                                     &baselines::bilinear_expression_mesh));
   m.label = rank_label("Bilinear", b->rank_id, b->rank_exp);
   m.kind = "bilinear";
   m.source = "HOSVD of the training identities x expressions, ALS fit per test mesh";

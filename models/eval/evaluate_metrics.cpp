@@ -88,7 +88,8 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   const int rexp = c0.model.variant == model::Variant::MeshAE ? 25 : c0.model.latent_exp;
   for (auto& b : opt.baselines) {
     progress.update(double(methods.size()) / double(opt.runs.size() + opt.baselines.size()), msg("baseline ", b));
-    methods.push_back(b == "bilinear" ? bilinear_outputs(prep, fit_ids, rid, rexp) : linear_outputs(prep, fit_ids, rid, rexp));
+    methods.push_back(b == "bilinear" ? bilinear_outputs(prep, fit_ids, rid, rexp)
+                                      : linear_outputs(prep, fit_ids, rid, rexp));
   }
   // Two runs with one configuration get their directory names appended, so rows stay distinct.
   std::map<std::string, int> seen;
@@ -97,13 +98,16 @@ nlohmann::json run_eval(const EvalOptions& opt) {
     if (seen[m.label] > 1 && m.kind == "network") m.label += " (" + fs::path(m.source).filename().string() + ")";
 
   const Bootstrap boot;
-  nlohmann::json metrics = {{"data", data_description(prep)}, {"protocols", protocol_description(prep, boot)},
+  nlohmann::json metrics = {{"data", data_description(prep)},
+                            {"protocols", protocol_description(prep, boot)},
                             {"methods", nlohmann::json::array()}};
   metrics["data"]["evaluated_on"] = opt.on_training ? "training identities" : "test identities";
   for (auto& m : methods) metrics["methods"].push_back(method_metrics(m, prep, boot));
   std::vector<std::string> fit_names;
   for (int i : fit_ids) fit_names.push_back(prep.identity_names()[size_t(i)]);
-  metrics["baselines"] = {{"identities", fit_names}, {"requested_rank_id", rid}, {"requested_rank_exp", rexp},
+  metrics["baselines"] = {{"identities", fit_names},
+                          {"requested_rank_id", rid},
+                          {"requested_rank_exp", rexp},
                           {"validation_fraction", c0.train.validation_fraction},
                           {"rule", "training identities minus the validation identities of the first run's config"}};
   if (prep.grid()) {
@@ -124,8 +128,7 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   // The report is rendered from the file just written, never from the in-memory numbers.
   const std::string report = render_report(read_json_file(out + "/metrics.json", "the metrics.json just written"));
   write_file_atomic(out + "/report.md", report);
-  if (opt.html)
-    write_file_atomic(out + "/report.html", render_html_report(figures, report, *opt.html));
+  if (opt.html) write_file_atomic(out + "/report.html", render_html_report(figures, report, *opt.html));
   else if (!opt.quiet)
     std::fprintf(stderr, "eval: report.html not written: this build has no three.js (npm was missing or failed when "
                          "CMake configured it; scripts/install-deps.sh installs npm, then reconfigure)\n");

@@ -17,8 +17,8 @@ using json = nlohmann::json;
 
 // Where each test mesh sits: the slot of its identity in prep.test_identities() and the groups.
 struct TestIndex {
-  std::vector<int> slot;                                // per test mesh
-  std::vector<std::vector<int>> by_id, by_exp;          // test mesh indices per identity / expression
+  std::vector<int> slot;                        // per test mesh
+  std::vector<std::vector<int>> by_id, by_exp;  // test mesh indices per identity / expression
   std::vector<std::string> id_names, exp_names;
   std::vector<std::vector<std::pair<int, int>>> exp_slots;  // per expression: (slot, test mesh)
 };
@@ -58,7 +58,8 @@ std::vector<double> per_identity(const std::vector<double>& v, const std::vector
 
 // Authors' protocol for E_id / E_exp: each group's meshes rigidly aligned (rotation + translation,
 // all vertices) to the group's first mesh; the first stays as it is.
-std::vector<mesh::Vertices> align_groups(const std::vector<mesh::Vertices>& parts, const std::vector<std::vector<int>>& groups) {
+std::vector<mesh::Vertices> align_groups(const std::vector<mesh::Vertices>& parts,
+                                         const std::vector<std::vector<int>>& groups) {
   std::vector<mesh::Vertices> out = parts;
   for (const auto& g : groups)
     for (size_t k = 1; k < g.size(); ++k) out[size_t(g[k])] = mesh::align_to(parts[size_t(g[k])], parts[size_t(g[0])]);
@@ -66,8 +67,8 @@ std::vector<mesh::Vertices> align_groups(const std::vector<mesh::Vertices>& part
 }
 
 json spread(const std::vector<mesh::Vertices>& parts, const std::vector<std::vector<int>>& groups,
-            const std::vector<std::string>& names, const std::vector<std::vector<int>>& draws,
-            double level, const std::vector<std::vector<std::pair<int, int>>>* exp_slots) {
+            const std::vector<std::string>& names, const std::vector<std::vector<int>>& draws, double level,
+            const std::vector<std::vector<std::pair<int, int>>>* exp_slots) {
   std::vector<std::vector<mesh::Vertices>> g;
   for (auto& idx : groups) {
     g.emplace_back();
@@ -76,7 +77,7 @@ json spread(const std::vector<mesh::Vertices>& parts, const std::vector<std::vec
   const std::vector<double> v = mesh::decomposition_error(g).per_group;
   Interval ci;
   if (exp_slots) ci = expression_spread_interval(parts, *exp_slots, draws, level);  // E_exp
-  else {  // E_id: one value per identity slot
+  else {                                                                            // E_id: one value per identity slot
     std::vector<int> own(v.size());
     for (size_t s = 0; s < own.size(); ++s) own[s] = int(s);
     ci = grouped_mean_interval(v, own, draws, level);
@@ -93,7 +94,8 @@ const char* protocol_key(Protocol p) { return p == Protocol::Authors ? "authors"
 json protocol_metrics(const MethodOutputs& m, const data::PreparedData& prep, Protocol p,
                       const std::vector<std::vector<int>>& draws, double level) {
   const auto& tm = prep.test_meshes();
-  if (m.full.size() != tm.size()) throw Error(msg("eval: ", m.label, ": ", m.full.size(), " reconstructions for ", tm.size(), " test meshes"));
+  if (m.full.size() != tm.size())
+    throw Error(msg("eval: ", m.label, ": ", m.full.size(), " reconstructions for ", tm.size(), " test meshes"));
   const TestIndex x = index_test(prep);
   const bool authors = p == Protocol::Authors;
   const std::vector<int>& front = prep.front_face();  // empty: every vertex
@@ -145,7 +147,8 @@ json protocol_metrics(const MethodOutputs& m, const data::PreparedData& prep, Pr
 json method_metrics(const MethodOutputs& m, const data::PreparedData& prep, const Bootstrap& b) {
   const auto draws = bootstrap_draws(int(prep.test_identities().size()), b);
   json j = {{"label", m.label}, {"kind", m.kind}, {"source", m.source}, {"config", m.config}};
-  for (Protocol p : {Protocol::Authors, Protocol::Centroid}) j[protocol_key(p)] = protocol_metrics(m, prep, p, draws, b.level);
+  for (Protocol p : {Protocol::Authors, Protocol::Centroid})
+    j[protocol_key(p)] = protocol_metrics(m, prep, p, draws, b.level);
   return j;
 }
 
@@ -153,14 +156,17 @@ json protocol_description(const data::PreparedData& prep, const Bootstrap& b) {
   const auto& ff = prep.front_face();
   json front = ff.empty() ? json(nullptr)
                           : json{{"vertices", ff.size()}, {"of", prep.vertices()}, {"source", "PREP/front_face.npy"}};
-  const std::string where = ff.empty() ? "every vertex (PREP has no front_face.npy)"
-                                       : "the " + std::to_string(ff.size()) + " front-face vertices (PREP/front_face.npy)";
+  const std::string where = ff.empty()
+                                ? "every vertex (PREP has no front_face.npy)"
+                                : "the " + std::to_string(ff.size()) + " front-face vertices (PREP/front_face.npy)";
   return {
       {"authors",
        {{"name", "authors' protocol (src/measurement.py; paper §4.2)"},
         {"front_face", front},
-        {"E_avd", "each reconstruction rigidly aligned to its target (Kabsch: rotation + translation, no scale), fitted "
-                  "over " + where + "; E_avd over " + where},
+        {"E_avd",
+         "each reconstruction rigidly aligned to its target (Kabsch: rotation + translation, no scale), fitted "
+         "over " +
+             where + "; E_avd over " + where},
         {"E_sed", "on the aligned reconstruction, every edge (E_sed is invariant to rigid motion)"},
         {"E_id_E_exp", "each identity (expression) group's meshes rigidly aligned to the group's first mesh over every "
                        "vertex, then the spread over every vertex"}}},
@@ -170,10 +176,14 @@ json protocol_description(const data::PreparedData& prep, const Bootstrap& b) {
         {"E_sed", "on the centred meshes, every edge"},
         {"E_id_E_exp", "every mesh minus its own centroid, spread over every vertex"}}},
       {"bootstrap",
-       {{"resamples", b.resamples}, {"seed", b.seed}, {"level", b.level}, {"unit", "test identities, with replacement"},
+       {{"resamples", b.resamples},
+        {"seed", b.seed},
+        {"level", b.level},
+        {"unit", "test identities, with replacement"},
         {"interval", "percentile (linear interpolation between order statistics)"},
-        {"statistics", "E_avd/E_sed: mean over the drawn identities' meshes; E_id: mean of the drawn identities' values; "
-                       "E_exp: per-expression spreads recomputed over the drawn identities' meshes, then their mean"},
+        {"statistics",
+         "E_avd/E_sed: mean over the drawn identities' meshes; E_id: mean of the drawn identities' values; "
+         "E_exp: per-expression spreads recomputed over the drawn identities' meshes, then their mean"},
         {"paired", "the same draws for every metric, method and protocol"}}}};
 }
 

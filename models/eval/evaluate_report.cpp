@@ -71,7 +71,8 @@ void configuration_section(std::ostream& r, const json& methods) {
   };
   const json& ours = methods.at(0);
   for (auto& m : methods) {
-    r << "- **" << m.at("label").get<std::string>() << "** (`" << m.at("source").get<std::string>() << "`): " << config_line(m);
+    r << "- **" << m.at("label").get<std::string>() << "** (`" << m.at("source").get<std::string>()
+      << "`): " << config_line(m);
     if (m.at("kind") == "network" && ours.at("kind") == "network" && epochs(m) < epochs(ours))
       r << " — trained with fewer epochs (" << epochs(m) << ") than " << ours.at("label").get<std::string>() << " ("
         << epochs(ours) << "), so its row is not a like-for-like comparison";
@@ -81,13 +82,14 @@ void configuration_section(std::ostream& r, const json& methods) {
 
 void data_section(std::ostream& r, const json& d) {
   r << "\n## Data\n\n";
-  r << "- prepared data: `" << d.at("prep").get<std::string>() << "`, layout " << d.at("layout").get<std::string>() << "\n";
+  r << "- prepared data: `" << d.at("prep").get<std::string>() << "`, layout " << d.at("layout").get<std::string>()
+    << "\n";
   r << "- " << d.at("identities").get<int>() << " identities x " << d.at("expressions").get<int>() << " expressions, "
     << d.at("meshes").get<int>() << " meshes; " << d.at("augmented_identities").get<int>() << " augmented identities\n";
   r << "- training identities (" << d.at("train_identities").size() << "): " << list(d.at("train_identities")) << "\n";
   r << "- test identities (" << d.at("test_identities").size() << "): " << list(d.at("test_identities")) << "\n";
-  r << "- " << d.at("vertices").get<int>() << " vertices, " << d.at("faces").get<int>() << " faces; units: "
-    << d.at("units").get<std::string>() << "\n";
+  r << "- " << d.at("vertices").get<int>() << " vertices, " << d.at("faces").get<int>()
+    << " faces; units: " << d.at("units").get<std::string>() << "\n";
   r << "- alignment: " << d.at("alignment").get<std::string>() << "\n\n";
 }
 
@@ -110,7 +112,8 @@ void figures_section(std::ostream& r, const json& files) {
       {"transfer", "Expression transfer, ours vs bilinear vs ground truth, per-vertex error (paper Fig. 5)"},
       {"reconstruction_error", "Per-vertex reconstruction error of every method"}};
   for (auto& [key, title] : figs)
-    if (files.contains(key)) r << "### " << title << "\n\n![" << key << "](" << files.at(key).get<std::string>() << ")\n\n";
+    if (files.contains(key))
+      r << "### " << title << "\n\n![" << key << "](" << files.at(key).get<std::string>() << ")\n\n";
 }
 
 }  // namespace

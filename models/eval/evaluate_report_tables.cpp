@@ -48,8 +48,7 @@ void table1(std::ostream& r, const json& metrics, const std::string& protocol) {
   if (authors)
     r << "## Table 1 (authors' protocol: Kabsch over the " << (front ? "front face" : "whole face, no front-face mask")
       << "; paper §4.2)\n\n";
-  else
-    r << "## Table 1 (centroid protocol: centroids removed, all vertices)\n\n";
+  else r << "## Table 1 (centroid protocol: centroids removed, all vertices)\n\n";
   r << "| Method |";
   for (const char* k : kMetrics) r << " " << k << " mean | " << k << " median | " << k << " 95% CI |";
   r << "\n|---|";
@@ -71,8 +70,11 @@ void table1(std::ostream& r, const json& metrics, const std::string& protocol) {
     const json& b = p.at("bootstrap");
     r << "E_avd, E_id and E_exp in mm; E_sed is relative (dimensionless, paper eq. 7-8). Mean and median over the test "
          "meshes (E_avd, E_sed), the test identities (E_id) and the expressions (E_exp). 95% CI: percentile bootstrap "
-         "interval of the mean, " << b.at("resamples").get<int>() << " resamples of the test identities with "
-         "replacement (seed " << b.at("seed").get<uint64_t>() << "; " << b.at("statistics").get<std::string>()
+         "interval of the mean, "
+      << b.at("resamples").get<int>()
+      << " resamples of the test identities with "
+         "replacement (seed "
+      << b.at("seed").get<uint64_t>() << "; " << b.at("statistics").get<std::string>()
       << "). \"-\": the method has no identity/expression decomposition (MeshAE, as in the paper).\n\n";
   }
 }
@@ -117,16 +119,19 @@ void baseline_section(std::ostream& r, const json& metrics) {
   if (!metrics.contains("baselines")) return;
   const json& b = metrics.at("baselines");
   r << "## Baselines' ranks and data\n\n";
-  r << "Fitted on the " << b.at("identities").size() << " identities the network trains on (" << b.at("rule").get<std::string>()
-    << ", validation fraction " << num(b.at("validation_fraction")) << "), all " << metrics.at("data").at("expressions").get<int>() << " expressions; requested ranks = the first run's "
-    << "latent sizes (" << b.at("requested_rank_id").get<int>() << " x " << b.at("requested_rank_exp").get<int>() << ").\n\n";
+  r << "Fitted on the " << b.at("identities").size() << " identities the network trains on ("
+    << b.at("rule").get<std::string>() << ", validation fraction " << num(b.at("validation_fraction")) << "), all "
+    << metrics.at("data").at("expressions").get<int>() << " expressions; requested ranks = the first run's "
+    << "latent sizes (" << b.at("requested_rank_id").get<int>() << " x " << b.at("requested_rank_exp").get<int>()
+    << ").\n\n";
   r << "| Baseline | identity rank | expression rank | requested | clamped to |\n|---|---|---|---|---|\n";
   for (auto& m : metrics.at("methods")) {
     if (m.at("kind") == "network") continue;
     const json& c = m.at("config");
-    r << "| " << m.at("label").get<std::string>() << " | " << c.at("rank_id").get<int>() << " | " << c.at("rank_exp").get<int>()
-      << " | " << c.at("requested_rank_id").get<int>() << " x " << c.at("requested_rank_exp").get<int>() << " | "
-      << c.at("identities").get<int>() << " identities x " << c.at("expressions").get<int>() << " expressions |\n";
+    r << "| " << m.at("label").get<std::string>() << " | " << c.at("rank_id").get<int>() << " | "
+      << c.at("rank_exp").get<int>() << " | " << c.at("requested_rank_id").get<int>() << " x "
+      << c.at("requested_rank_exp").get<int>() << " | " << c.at("identities").get<int>() << " identities x "
+      << c.at("expressions").get<int>() << " expressions |\n";
   }
   r << "\n";
 }
@@ -140,8 +145,8 @@ void linearity_section(std::ostream& r, const json& metrics) {
     r << "| " << f.at("fit").get<std::string>() << " | ";
     if (f.at("rank_id").is_null()) r << "-";
     else
-      r << f.at("rank_id").get<int>() << " x " << f.at("rank_exp").get<int>() << " (" << f.at("requested_rank_id").get<int>()
-        << " x " << f.at("requested_rank_exp").get<int>() << ")";
+      r << f.at("rank_id").get<int>() << " x " << f.at("rank_exp").get<int>() << " ("
+        << f.at("requested_rank_id").get<int>() << " x " << f.at("requested_rank_exp").get<int>() << ")";
     r << " | " << num(f.at("train")) << " | " << num(f.at("test")) << " |\n";
   }
   r << "\n- training (" << l.at("train_meshes").get<int>() << " meshes): " << l.at("train").get<std::string>()
@@ -165,8 +170,8 @@ void verdict(std::ostream& r, const json& metrics) {
       continue;
     }
     const bool lower = a.at("mean").get<double>() < b.at("mean").get<double>();
-    r << "- " << key << ": " << me << " " << num(a.at("mean")) << " " << interval(a) << " vs bilinear " << num(b.at("mean"))
-      << " " << interval(b) << " — "
+    r << "- " << key << ": " << me << " " << num(a.at("mean")) << " " << interval(a) << " vs bilinear "
+      << num(b.at("mean")) << " " << interval(b) << " — "
       << (lower ? "ours is lower, as the paper claims" : "**ours is NOT lower than the bilinear baseline's**")
       << (overlap(a, b) ? "; the 95% intervals overlap, so these test identities do not separate the two."
                         : "; the 95% intervals do not overlap.")

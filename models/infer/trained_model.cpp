@@ -19,7 +19,8 @@ TrainedModel TrainedModel::open(const std::string& run, const std::string& check
   m.run_ = run;
   using namespace run_files;
   const std::string cfg_path = in_run(run, kConfig);
-  if (!fs::exists(cfg_path)) throw Error(msg(run, ": not a run directory (no ", kConfig, "; run meshgrad train first)"));
+  if (!fs::exists(cfg_path))
+    throw Error(msg(run, ": not a run directory (no ", kConfig, "; run meshgrad train first)"));
   m.cfg_ = load_config(cfg_path);
   mesh::Mesh ref = mesh::read_mesh(in_run(run, kReference));
   m.ref_V_ = ref.V;
@@ -63,7 +64,8 @@ mesh::Vertices TrainedModel::to_mesh(const float* row) const {
   const int64_t V = ref_V_.rows(), d = cfg_.model.feature_dim();
   std::vector<float> raw(size_t(V * d));
   norm_.denormalise(row, raw.data(), 1);
-  if (cfg_.model.features == FeatureKind::DR) return dr_dec_->decode(data::PreparedData::to_features(raw.data(), int(V)));
+  if (cfg_.model.features == FeatureKind::DR)
+    return dr_dec_->decode(data::PreparedData::to_features(raw.data(), int(V)));
   return Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(raw.data(), V, 3).cast<double>();
 }
 
@@ -105,10 +107,11 @@ Codes TrainedModel::fit(const mesh::Vertices& V, int steps, double lr, FitLoss l
     // The decode is centred on the reference centroid, so the target is V moved there; Euclidean
     // features are the positions themselves.
     const bool dr = cfg_.model.features == FeatureKind::DR;
-    const Eigen::RowVector3d t = dr ? Eigen::RowVector3d(ref_V_.colwise().mean() - V.colwise().mean())
-                                    : Eigen::RowVector3d::Zero();
+    const Eigen::RowVector3d t =
+        dr ? Eigen::RowVector3d(ref_V_.colwise().mean() - V.colwise().mean()) : Eigen::RowVector3d::Zero();
     std::vector<float> target(size_t(n * 3));
-    Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(target.data(), n, 3) = (V.rowwise() + t).cast<float>();
+    Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(target.data(), n, 3) =
+        (V.rowwise() + t).cast<float>();
     auto target_var = ag::constant(ag::Tensor<float>::from({1, n, 3}, target));
     auto positions = [&](const ag::Var<float>& G_hat) {
       auto raw = ag::add(ag::mul(G_hat, scale), shift);

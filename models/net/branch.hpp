@@ -22,10 +22,10 @@ using ag::Tensor;
 using ag::Var;
 
 struct BranchShape {
-  int64_t V = 0, d = 9;            // vertices, feature dim
-  std::vector<int> channels;       // encoder ChebConv widths before the bottleneck
-  int bottleneck = 3;              // last ChebConv width
-  bool bottleneck_tanh = false;    // expression branch: tanh after the last ChebConv
+  int64_t V = 0, d = 9;          // vertices, feature dim
+  std::vector<int> channels;     // encoder ChebConv widths before the bottleneck
+  int bottleneck = 3;            // last ChebConv width
+  bool bottleneck_tanh = false;  // expression branch: tanh after the last ChebConv
   int hidden = 300, latent = 50, K = 3;
 };
 
@@ -64,7 +64,8 @@ class Branch {
       h = convs_[i](h, last && s_.bottleneck_tanh ? nn::Activation::Tanh : nn::Activation::LeakyRelu);
     }
     Var<T> hidden = dense_(nn::flatten(h));
-    return {mu_(nn::activate(hidden, nn::Activation::LeakyRelu)), logvar_(nn::activate(hidden, nn::Activation::Sigmoid))};
+    return {mu_(nn::activate(hidden, nn::Activation::LeakyRelu)),
+            logvar_(nn::activate(hidden, nn::Activation::Sigmoid))};
   }
 
   // z = mu + exp(1/2 log sigma^2) eps with eps [B, latent] a constant: the sample is a deterministic

@@ -92,7 +92,9 @@ class DrNet {
   Losses<T> losses(Stage stage, const Batch<T>& b, const Tensor<T>& mean_face) const {
     Losses<T> L;
     auto G = ag::constant(b.G);
-    auto z_of = [](const Encoded<T>& e, const Tensor<T>& eps) { return eps.numel() ? Branch<T>::sample(e, eps) : e.mu; };
+    auto z_of = [](const Encoded<T>& e, const Tensor<T>& eps) {
+      return eps.numel() ? Branch<T>::sample(e, eps) : e.mu;
+    };
     switch (stage) {
       case Stage::AE: {  // MeshAE: L_rec = ||D(E(G)) - G||_1 + alpha KL
         if (!is_meshae()) throw Error("stage ae belongs to the meshae variant");
@@ -130,7 +132,7 @@ class DrNet {
       }
       case Stage::E2E: {  // eq. (6)
         auto e_id = id_.encode(G), e_exp = exp_.encode(G);
-        auto G_id_hat = id_.decode(z_of(e_id, b.eps_id));     // D_id(z_id)
+        auto G_id_hat = id_.decode(z_of(e_id, b.eps_id));      // D_id(z_id)
         auto G_exp_hat = exp_.decode(z_of(e_exp, b.eps_exp));  // D_exp(z_exp)
         L.L_id = l1(G_id_hat, ag::constant(b.G_id));
         L.L_exp = l1(G_exp_hat, ag::constant(b.G_exp));
@@ -139,8 +141,8 @@ class DrNet {
         L.L_rec = l1(reconstruct(G_id_hat, G_exp_hat, mean_face), G);
         // eq. (5): the expression branch sees no expression in Ĝ_id, the identity branch no identity in Ĝ_exp.
         auto Gbar = ag::constant(mean_face);
-        L.L_dis = ag::add(l1(exp_.decode(exp_.encode(G_id_hat).mu), Gbar),
-                          l1(id_.decode(id_.encode(G_exp_hat).mu), Gbar));
+        L.L_dis =
+            ag::add(l1(exp_.decode(exp_.encode(G_id_hat).mu), Gbar), l1(id_.decode(id_.encode(G_exp_hat).mu), Gbar));
         L.L_total = ag::add(ag::add(ag::add(L.L_rec, L.L_dis), ag::add(L.L_id, L.L_exp)),
                             ag::add(ag::scale(L.L_id_kld, T(alpha_id_)), ag::scale(L.L_exp_kld, T(alpha_exp_))));
         return L;

@@ -20,8 +20,8 @@ class Fusion {
  public:
   Fusion() = default;
   // pre: widths before the residual blocks; residual blocks at pre.back(); post: widths after.
-  Fusion(nn::ParamStore<T>& store, const std::string& prefix, std::shared_ptr<const nn::ChebGraph<T>> graph,
-         int64_t d, const std::vector<int>& pre, int residual, const std::vector<int>& post, int K, ag::Rng& rng) {
+  Fusion(nn::ParamStore<T>& store, const std::string& prefix, std::shared_ptr<const nn::ChebGraph<T>> graph, int64_t d,
+         const std::vector<int>& pre, int residual, const std::vector<int>& post, int K, ag::Rng& rng) {
     int64_t in = 2 * d;
     auto add = [&](int64_t out) {
       convs_.emplace_back(store, prefix + ".cheb" + std::to_string(convs_.size()), graph, in, out, K,

@@ -171,18 +171,26 @@ Config parse_config(const nlohmann::json& j, const std::string& file) {
 }
 
 Config load_config(const std::string& path) {
-  return parse_config(read_json_file(path, "a model configuration (configs/*.json, docs/model.md)", Blame::Usage), path);
+  return parse_config(read_json_file(path, "a model configuration (configs/*.json, docs/model.md)", Blame::Usage),
+                      path);
 }
 
 nlohmann::json to_json(const Config& c) {
   const ModelConfig& m = c.model;
-  nlohmann::json model = {{"variant", to_string(m.variant)},   {"features", to_string(m.features)},
-                          {"fusion", m.fusion},                 {"latent_id", m.latent_id},
-                          {"latent_exp", m.latent_exp},         {"latent_ae", m.latent_ae},
-                          {"cheb_order", m.cheb_order},         {"enc_channels", m.enc_channels},
-                          {"id_bottleneck", m.id_bottleneck},   {"exp_bottleneck", m.exp_bottleneck},
-                          {"hidden", m.hidden},                 {"fusion_pre", m.fusion_pre},
-                          {"fusion_residual", m.fusion_residual}, {"fusion_post", m.fusion_post},
+  nlohmann::json model = {{"variant", to_string(m.variant)},
+                          {"features", to_string(m.features)},
+                          {"fusion", m.fusion},
+                          {"latent_id", m.latent_id},
+                          {"latent_exp", m.latent_exp},
+                          {"latent_ae", m.latent_ae},
+                          {"cheb_order", m.cheb_order},
+                          {"enc_channels", m.enc_channels},
+                          {"id_bottleneck", m.id_bottleneck},
+                          {"exp_bottleneck", m.exp_bottleneck},
+                          {"hidden", m.hidden},
+                          {"fusion_pre", m.fusion_pre},
+                          {"fusion_residual", m.fusion_residual},
+                          {"fusion_post", m.fusion_post},
                           {"init_seed", m.init_seed}};
   const TrainConfig& t = c.train;
   nlohmann::json stages = nlohmann::json::object();
@@ -255,9 +263,9 @@ void check_training_memory(const Config& c, int64_t vertices, const std::string&
   const TrainingSize t = training_size(c, vertices);
   const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
   if (memory > 0 && t.bytes > memory)
-    throw UsageError(msg(file, ": this model needs about ", t.bytes / 1e9, " GB to train on ", vertices,
-                         " vertices (", t.parameters, " parameters, batch ", t.batch, "), more than this machine's ",
-                         memory / 1e9, " GB of memory; reduce model.hidden, the channel widths or the batch"));
+    throw UsageError(msg(file, ": this model needs about ", t.bytes / 1e9, " GB to train on ", vertices, " vertices (",
+                         t.parameters, " parameters, batch ", t.batch, "), more than this machine's ", memory / 1e9,
+                         " GB of memory; reduce model.hidden, the channel widths or the batch"));
 }
 
 }  // namespace mg::model

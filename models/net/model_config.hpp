@@ -29,11 +29,11 @@ namespace mg::model {
 
 // Documented maxima (docs/reliability.md): far above any face model, low enough that a typo (a
 // digit too many) is refused by name before it reaches the allocator.
-constexpr int kMaxWidth = 4096;       // every channel width, hidden, latent and bottleneck
-constexpr int kMaxChebOrder = 32;     // cheb_order (K)
-constexpr int kMaxResidual = 64;      // fusion_residual
-constexpr int kMaxEpochs = 1000000;   // epochs and every
-constexpr int kMaxBatch = 65536;      // batch
+constexpr int kMaxWidth = 4096;      // every channel width, hidden, latent and bottleneck
+constexpr int kMaxChebOrder = 32;    // cheb_order (K)
+constexpr int kMaxResidual = 64;     // fusion_residual
+constexpr int kMaxEpochs = 1000000;  // epochs and every
+constexpr int kMaxBatch = 65536;     // batch
 
 enum class Variant { Disentangled, MeshAE };
 enum class FeatureKind { DR, Euclidean };
@@ -63,14 +63,14 @@ struct ModelConfig {
   FeatureKind features = FeatureKind::DR;
   bool fusion = true;  // false: G = Ḡ + D_id + D_exp (the "w/o fusion" ablation)
   int latent_id = 50, latent_exp = 25, latent_ae = 75;
-  int cheb_order = 3;                          // K
+  int cheb_order = 3;                              // K
   std::vector<int> enc_channels{128, 64, 64, 64};  // ChebConv widths before the bottleneck ChebConv
-  int id_bottleneck = 3, exp_bottleneck = 1;   // channels of the last encoder ChebConv
-  int hidden = 300;                            // the dense layer around the latent
-  std::vector<int> fusion_pre{256, 128};       // ChebConv widths before the residual blocks
-  int fusion_residual = 3;                     // residual ChebConv blocks at width fusion_pre.back()
-  std::vector<int> fusion_post{64};            // widths after them (then -> d, tanh)
-  uint64_t init_seed = 1;                      // Glorot initialisation
+  int id_bottleneck = 3, exp_bottleneck = 1;       // channels of the last encoder ChebConv
+  int hidden = 300;                                // the dense layer around the latent
+  std::vector<int> fusion_pre{256, 128};           // ChebConv widths before the residual blocks
+  int fusion_residual = 3;                         // residual ChebConv blocks at width fusion_pre.back()
+  std::vector<int> fusion_post{64};                // widths after them (then -> d, tanh)
+  uint64_t init_seed = 1;                          // Glorot initialisation
 
   int feature_dim() const { return features == FeatureKind::DR ? 9 : 3; }  // d
 };

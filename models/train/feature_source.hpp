@@ -23,11 +23,11 @@ class FeatureSource {
   FeatureKind kind() const { return kind_; }
 
   // Normalised rows written to out (row() floats).
-  void G(int mesh, float* out) const;       // G_ori of mesh k
-  void G_id(int mesh, float* out) const;    // its identity's neutral
-  void G_exp(int mesh, float* out) const;   // its expression on the mean face
-  void G_aug(int n, float* out) const;      // augmented identity n
-  void G_mean(float* out) const;            // Ḡ
+  void G(int mesh, float* out) const;      // G_ori of mesh k
+  void G_id(int mesh, float* out) const;   // its identity's neutral
+  void G_exp(int mesh, float* out) const;  // its expression on the mean face
+  void G_aug(int n, float* out) const;     // augmented identity n
+  void G_mean(float* out) const;           // Ḡ
   int augmented() const { return n_aug_; }
 
   const data::Normalisation& normalisation() const { return norm_; }

@@ -61,7 +61,8 @@ uint64_t fnv1a(const void* data, size_t bytes) {
 std::vector<double> halves(uint64_t h) { return {double(h & 0xffffffffu), double(h >> 32)}; }
 
 // Every rank's `mine` against rank 0's: the first (rank, index) that differs, or rank -1.
-std::pair<int, size_t> first_difference(nn::dist::Comm& comm, const std::vector<double>& mine, std::vector<double>& all) {
+std::pair<int, size_t> first_difference(nn::dist::Comm& comm, const std::vector<double>& mine,
+                                        std::vector<double>& all) {
   all = comm.allgather(mine);
   for (int r = 1; r < comm.size(); ++r)
     for (size_t i = 0; i < mine.size(); ++i)
@@ -79,8 +80,8 @@ void check_same_run(nn::dist::Comm& comm, const std::string& resolved_config, in
   std::vector<double> all;
   const auto [r, i] = first_difference(comm, mine, all);
   if (r < 0) return;
-  const char* what[] = {"configuration", "configuration", "parameter count", "prepared mesh count", "vertex count",
-                        "augmented identity count"};
+  const char* what[] = {"configuration",       "configuration", "parameter count",
+                        "prepared mesh count", "vertex count",  "augmented identity count"};
   throw nn::dist::AgreedError(
       msg("rank ", r, " of ", comm.size(), " has another ", what[i], " than rank 0 (",
           i < 2 ? std::string("the configs differ") : msg(all[size_t(r) * mine.size() + i], " vs ", all[i]),
@@ -90,7 +91,8 @@ void check_same_run(nn::dist::Comm& comm, const std::string& resolved_config, in
 void check_replicas(nn::dist::Comm& comm, const float* values, int64_t n, int64_t step) {
   std::vector<double> all;
   const int r = first_difference(comm, halves(fnv1a(values, size_t(n) * sizeof(float))), all).first;
-  if (r >= 0) throw nn::dist::AgreedError(msg("rank ", r, "'s parameters differ from rank 0's after global step ", step));
+  if (r >= 0)
+    throw nn::dist::AgreedError(msg("rank ", r, "'s parameters differ from rank 0's after global step ", step));
 }
 
 }  // namespace mg::model

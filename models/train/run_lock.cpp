@@ -71,7 +71,8 @@ RunLock::RunLock(const std::string& run) {
        !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
     if (it.depth() >= 1) it.disable_recursion_pending();  // RUN and RUN/<stage> only
     std::error_code rm;
-    if (it->is_regular_file(rm) && is_train_temporary(it->path().filename().string())) std::filesystem::remove(it->path(), rm);
+    if (it->is_regular_file(rm) && is_train_temporary(it->path().filename().string()))
+      std::filesystem::remove(it->path(), rm);
   }
 }
 

@@ -29,8 +29,7 @@ bool is_record(const nlohmann::json& j) {
 }
 
 double term(const nlohmann::json& record, const char* group, const char* key) {
-  if (!record.contains(group) || !record[group].contains(key) || record[group][key].is_null())
-    return 0.0;
+  if (!record.contains(group) || !record[group].contains(key) || record[group][key].is_null()) return 0.0;
   return record[group][key].get<double>();
 }
 
@@ -49,7 +48,8 @@ std::vector<LogRecord> read_log(const std::string& path) {
     if (line.empty()) continue;
     nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
     if (j.is_discarded() || !is_record(j))
-      throw Error(msg(path, ": line ", number, " is not a log record (expected a JSON object with an integer \"epoch\" ",
+      throw Error(msg(path, ": line ", number,
+                      " is not a log record (expected a JSON object with an integer \"epoch\" ",
                       ">= 0 and \"train\", \"val\" objects of numbers): ", printable(line)));
     records.push_back({j["epoch"].get<int>(), std::move(j), line});
   }

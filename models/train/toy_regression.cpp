@@ -77,8 +77,8 @@ double test_mse(const Mlp& net) {
 
 ToyResult train_toy(const ToyOptions& o, const std::function<void(int64_t, double)>& on_step) {
   if (o.steps < 1 || o.samples < 1 || o.hidden < 1)
-    throw UsageError(msg("toy: steps, samples and hidden must be >= 1 (got ", o.steps, ", ", o.samples, ", ",
-                         o.hidden, ")"));
+    throw UsageError(
+        msg("toy: steps, samples and hidden must be >= 1 (got ", o.steps, ", ", o.samples, ", ", o.hidden, ")"));
   const auto start = std::chrono::steady_clock::now();
   Rng rng(o.seed);
   Rng data_rng = rng.split(0), init_rng = rng.split(1);

@@ -33,7 +33,8 @@ std::vector<StageSummary> train(const TrainOptions& opt) {
   if (selected.empty()) {
     std::string known;
     for (auto& n : names) known += " " + n;
-    throw UsageError(msg("train: --stage '", printable(opt.stage), "' is not a stage of this model (stages:", known, ", all)"));
+    throw UsageError(
+        msg("train: --stage '", printable(opt.stage), "' is not a stage of this model (stages:", known, ", all)"));
   }
   nn::dist::Comm::init();
   if (opt.threads > 0) omp_set_num_threads(opt.threads);

@@ -21,8 +21,8 @@ struct TrainOptions {
   std::string prep, config_path, out;
   std::string stage = "all";  // one stage name or "all"
   bool resume = false, quiet = false;
-  int threads = 0;            // 0: OpenMP default
-  bool has_seed = false;      // --seed overrides train.seed
+  int threads = 0;        // 0: OpenMP default
+  bool has_seed = false;  // --seed overrides train.seed
   uint64_t seed = 0;
   bool shard_optimizer = false;  // under mpirun: each rank keeps Adam's m and v for its shard only
   bool check_replicas = false;   // under mpirun: compare every rank's parameters after every step

@@ -7,8 +7,7 @@
 
 namespace mg::model {
 
-StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int>& validation_ids,
-                           bool augmented) {
+StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int>& validation_ids, bool augmented) {
   StageSamples s;
   for (int k : prep.train_meshes()) {
     const bool val = std::binary_search(validation_ids.begin(), validation_ids.end(), prep.mesh_identity(k));

@@ -35,7 +35,8 @@ bool all_finite(const float* p, int64_t n) {
 // value (and its prepared sample), or the network itself when the inputs are finite.
 std::string nonfinite_source(const Batch<float>& b, const std::vector<Sample>& train, const std::vector<size_t>& order,
                              size_t first) {
-  const std::pair<const char*, const ag::Tensor<float>*> inputs[] = {{"G", &b.G}, {"G_id", &b.G_id}, {"G_exp", &b.G_exp}};
+  const std::pair<const char*, const ag::Tensor<float>*> inputs[] = {
+      {"G", &b.G}, {"G_id", &b.G_id}, {"G_exp", &b.G_exp}};
   for (auto& [name, t] : inputs) {
     if (t->numel() == 0) continue;
     const int64_t row = t->numel() / t->shape()[0];
@@ -59,7 +60,7 @@ std::string nonfinite_gradient(const nn::ParamStore<float>& store) {
 // Every loss term by name, L_total last.
 using Terms = std::pair<const char*, const Var<float>*>;
 std::vector<Terms> loss_terms(const Losses<float>& L) {
-  return {{"L_id", &L.L_id},   {"L_id_kld", &L.L_id_kld}, {"L_exp", &L.L_exp}, {"L_exp_kld", &L.L_exp_kld},
+  return {{"L_id", &L.L_id},   {"L_id_kld", &L.L_id_kld}, {"L_exp", &L.L_exp},    {"L_exp_kld", &L.L_exp_kld},
           {"L_rec", &L.L_rec}, {"L_dis", &L.L_dis},       {"L_total", &L.L_total}};
 }
 
@@ -98,8 +99,12 @@ void write_run_assets(const std::string& run, const nlohmann::json& resolved, co
 }  // namespace
 
 Trainer::Trainer(const data::PreparedData& prep, const Config& cfg, std::string run, bool quiet, RankOptions ranks)
-    : prep_(prep), cfg_(cfg), resolved_(to_json(cfg)), run_(std::move(run)),
-      quiet_(quiet || nn::dist::Comm::world().rank() != 0), comm_(nn::dist::Comm::world()),
+    : prep_(prep),
+      cfg_(cfg),
+      resolved_(to_json(cfg)),
+      run_(std::move(run)),
+      quiet_(quiet || nn::dist::Comm::world().rank() != 0),
+      comm_(nn::dist::Comm::world()),
       src_(prep, cfg.model.features),
       net_(cfg.model, make_cheb_graph<float>(prep.vertices(), prep.faces()), cfg.train),
       val_ids_(validation_identities(prep.train_identities(), cfg.train.validation_fraction)),
@@ -116,8 +121,11 @@ Trainer::Trainer(const data::PreparedData& prep, const Config& cfg, std::string 
 nn::CheckpointMeta Trainer::meta(const std::string& stage, const Resumable& r) const {
   nn::CheckpointMeta m;
   // JSON has no infinity: before the first epoch best_val is absent (best_epoch -1).
-  m.config = {{"stage", stage},          {"best_val", r.best_epoch >= 0 ? r.best_val : 0.0}, {"best_epoch", r.best_epoch},
-              {"skipped", r.skipped},    {"run_config", resolved_}};
+  m.config = {{"stage", stage},
+              {"best_val", r.best_epoch >= 0 ? r.best_val : 0.0},
+              {"best_epoch", r.best_epoch},
+              {"skipped", r.skipped},
+              {"run_config", resolved_}};
   m.step = r.step;
   m.epoch = r.epoch;
   m.seed = cfg_.train.seed;
@@ -171,7 +179,8 @@ Resumable Trainer::read_start(const std::string& name, size_t index, bool resume
     const std::string before = stage_names(cfg_.model)[index - 1];
     const std::string prev = run_files::in_stage(run_, before, run_files::kBest);
     if (!fs::exists(prev))
-      throw UsageError(msg("stage ", name, " starts from ", prev, ", which does not exist: train stage ", before, " first"));
+      throw UsageError(
+          msg("stage ", name, " starts from ", prev, ", which does not exist: train stage ", before, " first"));
     nn::load_checkpoint<float>(prev, store, nullptr);
   }
   return r;
@@ -215,7 +224,7 @@ Trainer::Epoch Trainer::train_epoch(const std::string& name, size_t index, int e
         net_.latent_exp() ? ag::randn<float>({int64_t(n), net_.latent_exp()}, rng) : ag::Tensor<float>();
     store.zero_grad();
     Losses<float> L;
-    const std::vector<Terms> terms = loss_terms(L);  // points into L, which the forward fills
+    const std::vector<Terms> terms = loss_terms(L);         // points into L, which the forward fills
     std::vector<double> local(terms.size(), std::nan(""));  // NaN: undefined in this stage
     std::string bad;
     if (part.count > 0) {
@@ -236,10 +245,8 @@ Trainer::Epoch Trainer::train_epoch(const std::string& name, size_t index, int e
       if (sync_) sync_->begin(double(part.count) / double(n));
       if (part.count > 0) ag::backward(L.L_total, sync_ ? sync_->hook() : nullptr);
       std::string grad_bad;
-      if (sync_)
-        grad_bad = sync_->reduce();
-      else if (!all_finite(store.grads(), store.arena_size()))
-        grad_bad = nonfinite_gradient(store);
+      if (sync_) grad_bad = sync_->reduce();
+      else if (!all_finite(store.grads(), store.arena_size())) grad_bad = nonfinite_gradient(store);
       bad = agree(comm_, grad_bad.empty() ? "" : "gradient of L_total in tensor " + grad_bad);
     } else {
       ag::clear_tape<float>();
@@ -247,8 +254,8 @@ Trainer::Epoch Trainer::train_epoch(const std::string& name, size_t index, int e
     if (!bad.empty()) {
       const std::string last = run_files::in_stage(run_, name, run_files::kLast);
       if (!cfg_.train.skip_nonfinite) {
-        const std::string what = msg("stage ", name, ": non-finite ", bad, " at epoch ", epoch, " step ", s, " (global step ",
-                                     r.step, "); stopped, the last good checkpoint ",
+        const std::string what = msg("stage ", name, ": non-finite ", bad, " at epoch ", epoch, " step ", s,
+                                     " (global step ", r.step, "); stopped, the last good checkpoint ",
                                      fs::exists(last) ? last : std::string("(none yet)"), " is kept");
         if (comm_.distributed()) throw nn::dist::AgreedError(what);
         throw Error(what);
@@ -270,8 +277,9 @@ Trainer::Epoch Trainer::train_epoch(const std::string& name, size_t index, int e
       if (!std::isnan(global[t])) sums[terms[t].first] += global[t] * double(n);
     e.weight += double(n);
     e.step_seconds += since(t_step);
-    progress.update((double(epoch - first_epoch) + double(s + 1) / double(e.steps)) / double(sc.epochs - first_epoch),
-                    msg("epoch ", epoch + 1, "/", sc.epochs, "  step ", s + 1, "/", e.steps, "  loss ", float(global.back())));
+    progress.update(
+        (double(epoch - first_epoch) + double(s + 1) / double(e.steps)) / double(sc.epochs - first_epoch),
+        msg("epoch ", epoch + 1, "/", sc.epochs, "  step ", s + 1, "/", e.steps, "  loss ", float(global.back())));
   }
   for (auto& [k, v] : sums) e.terms[k] = v / std::max(e.weight, 1.0);
   return e;
@@ -336,10 +344,16 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
     sum.last_val = validation_terms(net_, stage, src_, samples.validation, int(std::max<size_t>(sc.batch, 4)), comm_);
     const double val = sum.last_val.at("objective"), seconds = since(t_epoch);
     const bool improved = val < r.best_val;
-    nlohmann::json line = {{"epoch", epoch},          {"stage", name},           {"lr", adam.lr()},
-                           {"train", e.terms},        {"val", sum.last_val},     {"seconds", seconds},
+    nlohmann::json line = {{"epoch", epoch},
+                           {"stage", name},
+                           {"lr", adam.lr()},
+                           {"train", e.terms},
+                           {"val", sum.last_val},
+                           {"seconds", seconds},
                            {"step_seconds", e.weight > 0 ? e.step_seconds / double(e.steps) : 0.0},
-                           {"steps", r.step},         {"skipped", r.skipped},    {"best", improved}};
+                           {"steps", r.step},
+                           {"skipped", r.skipped},
+                           {"best", improved}};
     log_lines.push_back(line.dump());
     std::string text;
     for (auto& l : log_lines) text += l + "\n";

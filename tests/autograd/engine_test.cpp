@@ -126,8 +126,8 @@ TEST_CASE("engine: a custom op through record()") {
   };
   auto k = constant(Tensor<double>({}, 2.0));
   Rng r(5);
-  auto res = gradcheck([&](const std::vector<Var<double>>& v) { return sum(cube(v[0], k)); },
-                       {randn<double>({2, 3}, r)});
+  auto res =
+      gradcheck([&](const std::vector<Var<double>>& v) { return sum(cube(v[0], k)); }, {randn<double>({2, 3}, r)});
   INFO(res.str());
   CHECK(res.max_rel_error <= 1e-6);
   auto x = parameter(Tensor<double>::from({2}, {1.0, -2.0}));

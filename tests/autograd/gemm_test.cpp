@@ -30,8 +30,8 @@ double rel_diff(const Mat& x, const Eigen::MatrixXd& ref) {
 TEST_CASE("gemm: the per-thread split agrees with a plain product for thin and wide and transposed shapes") {
   const int saved = omp_get_max_threads();
   // rows, inner, cols: a batch of 16 through wide layers, a ChebConv-like tall product, odd sizes
-  for (auto [m, k, n] : {std::tuple<int64_t, int64_t, int64_t>{16, 2000, 300}, {16, 300, 5000}, {3001, 81, 70},
-                         {37, 129, 1031}}) {
+  for (auto [m, k, n] :
+       {std::tuple<int64_t, int64_t, int64_t>{16, 2000, 300}, {16, 300, 5000}, {3001, 81, 70}, {37, 129, 1031}}) {
     const Mat a = random_mat(m, k, 1), b = random_mat(k, n, 2), g = random_mat(m, n, 3);
     const Eigen::MatrixXd ad = a.cast<double>(), bd = b.cast<double>(), gd = g.cast<double>();
     for (int threads : {1, 2}) {
@@ -68,7 +68,8 @@ TEST_CASE("gemm: a deep inner dimension split across threads agrees with a plain
   const int saved = omp_get_max_threads();
   const int64_t rows = 70001, fin = 40, fout = 24;
   const Mat x = random_mat(rows, fin, 6), du = random_mat(rows, fout, 7);
-  const Eigen::MatrixXd ref = Eigen::MatrixXd::Constant(fin, fout, 0.5) + x.cast<double>().transpose() * du.cast<double>();
+  const Eigen::MatrixXd ref =
+      Eigen::MatrixXd::Constant(fin, fout, 0.5) + x.cast<double>().transpose() * du.cast<double>();
   for (int threads : {1, 2, 3}) {
     omp_set_num_threads(threads);
     Mat d1 = Mat::Constant(fin, fout, 0.5f), d2 = d1;

@@ -52,8 +52,9 @@ void check_unary(const char* name, Op op, bool positive, bool avoid_zero) {
   for (uint64_t seed = 0; seed < kSeeds; ++seed) {
     Rng r(seed);
     Shape s = random_shape(r, random_rank(r, 0, 4));
-    Tensor<double> x = positive ? rand_uniform<double>(s, 0.1, 3.0, r)
-                                : avoid_zero ? away_from_zero(s, r) : randn<double>(s, r);
+    Tensor<double> x = positive     ? rand_uniform<double>(s, 0.1, 3.0, r)
+                       : avoid_zero ? away_from_zero(s, r)
+                                    : randn<double>(s, r);
     expect_ok(name, seed, [&](const Vars& v) { return weigh(op(v[0]), seed); }, {x});
   }
 }
@@ -77,22 +78,32 @@ TEST_CASE("gradcheck: add, sub, mul") {
 }
 
 TEST_CASE("gradcheck: scale, add_scalar") {
-  check_unary("scale", [](auto x) { return scale(x, -1.7); }, false, false);
-  check_unary("add_scalar", [](auto x) { return add_scalar(x, 0.3); }, false, false);
+  check_unary(
+      "scale", [](auto x) { return scale(x, -1.7); }, false, false);
+  check_unary(
+      "add_scalar", [](auto x) { return add_scalar(x, 0.3); }, false, false);
 }
 
 TEST_CASE("gradcheck: abs, leaky_relu (away from the kink)") {
-  check_unary("abs", [](auto x) { return abs(x); }, false, true);
-  check_unary("leaky_relu", [](auto x) { return leaky_relu(x, 0.2); }, false, true);
-  check_unary("relu (leaky_relu slope 0)", [](auto x) { return leaky_relu(x, 0.0); }, false, true);
+  check_unary(
+      "abs", [](auto x) { return abs(x); }, false, true);
+  check_unary(
+      "leaky_relu", [](auto x) { return leaky_relu(x, 0.2); }, false, true);
+  check_unary(
+      "relu (leaky_relu slope 0)", [](auto x) { return leaky_relu(x, 0.0); }, false, true);
 }
 
 TEST_CASE("gradcheck: square, exp, log (positive), tanh, sigmoid") {
-  check_unary("square", [](auto x) { return square(x); }, false, false);
-  check_unary("exp", [](auto x) { return exp(x); }, false, false);
-  check_unary("log", [](auto x) { return log(x); }, true, false);
-  check_unary("tanh", [](auto x) { return tanh(x); }, false, false);
-  check_unary("sigmoid", [](auto x) { return sigmoid(scale(x, 3.0)); }, false, false);
+  check_unary(
+      "square", [](auto x) { return square(x); }, false, false);
+  check_unary(
+      "exp", [](auto x) { return exp(x); }, false, false);
+  check_unary(
+      "log", [](auto x) { return log(x); }, true, false);
+  check_unary(
+      "tanh", [](auto x) { return tanh(x); }, false, false);
+  check_unary(
+      "sigmoid", [](auto x) { return sigmoid(scale(x, 3.0)); }, false, false);
 }
 
 TEST_CASE("gradcheck: sum, mean") {
@@ -159,9 +170,11 @@ TEST_CASE("gradcheck: concat along every axis") {
       xs.push_back(randn<double>(sk, r));
     }
     // square after concat: each piece must land in the right place to get its own gradient
-    expect_ok("concat", seed, [&](const Vars& v) { return weigh(square(concat(v, axis)), seed); }, xs);
+    expect_ok(
+        "concat", seed, [&](const Vars& v) { return weigh(square(concat(v, axis)), seed); }, xs);
     const int negative = axis - int(s.size());  // the same axis counted from the end
-    expect_ok("concat negative axis", seed, [&](const Vars& v) { return weigh(concat(v, negative), seed); }, xs);
+    expect_ok(
+        "concat negative axis", seed, [&](const Vars& v) { return weigh(concat(v, negative), seed); }, xs);
   }
 }
 

@@ -23,9 +23,7 @@ template <typename Fn>
 std::string refusal(Fn fn) {
   try {
     fn();
-  } catch (const mg::Error& e) {
-    return e.what();
-  }
+  } catch (const mg::Error& e) { return e.what(); }
   return "";
 }
 
@@ -55,9 +53,7 @@ TEST_CASE("read_json_file and JsonFields: a usage file throws UsageError, a data
   bool usage = false;
   try {
     mg::read_json_file(bad, "a manifest");
-  } catch (const mg::UsageError&) {
-    usage = true;
-  } catch (const mg::Error&) {
+  } catch (const mg::UsageError&) { usage = true; } catch (const mg::Error&) {
   }
   CHECK(!usage);
 
@@ -69,9 +65,7 @@ TEST_CASE("read_json_file and JsonFields: a usage file throws UsageError, a data
   usage = false;
   try {
     data.required<int>("missing");
-  } catch (const mg::UsageError&) {
-    usage = true;
-  } catch (const mg::Error& e) {
+  } catch (const mg::UsageError&) { usage = true; } catch (const mg::Error& e) {
     CHECK(std::string(e.what()) == "m.json: arrays.missing: missing required key");
   }
   CHECK(!usage);

@@ -10,7 +10,7 @@ using namespace mg::ag;
 #ifndef MG_BLOCK_CACHE_BYPASS
 TEST_CASE("memory: a large tensor freed and allocated again reuses its block without new mappings") {
   auto& cache = BlockCache::instance();
-  cache.trim();  // blocks cached by earlier tests must not take part
+  cache.trim();                    // blocks cached by earlier tests must not take part
   const Shape big{3, 1000, 1000};  // 12 MB of float: above the cache threshold
   const void* first = nullptr;
   {

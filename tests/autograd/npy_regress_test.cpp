@@ -33,9 +33,7 @@ template <typename T>
 std::string error_of(const std::string& path) {
   try {
     mg::read_npy<T>(path);
-  } catch (const mg::Error& e) {
-    return e.what();
-  }
+  } catch (const mg::Error& e) { return e.what(); }
   return "";
 }
 

@@ -64,9 +64,7 @@ std::string read_with_its_reader(const std::string& name) {
     } else {
       FAIL("no reader for " << name);
     }
-  } catch (const mg::Error& e) {
-    return e.what();
-  }
+  } catch (const mg::Error& e) { return e.what(); }
   return "";
 }
 
@@ -113,7 +111,8 @@ TEST_CASE("bad input: the CLI exits 1 on a bad mesh and 2 on a bad config, with 
       CHECK_MESSAGE(mg::test::is_message_text(r.err), "raw bytes in: " << mg::printable(r.err, r.err.size()));
     } else if (ext == "json") {
       // The config is read before the prepared data, so a missing --prep does not mask it.
-      const auto r = mg::test::fault::cli_shell("train --prep /nonexistent-prep --out /nonexistent-run --config '" + path + "' --quiet");
+      const auto r = mg::test::fault::cli_shell("train --prep /nonexistent-prep --out /nonexistent-run --config '" +
+                                                path + "' --quiet");
       CHECK(r.code == 2);
       CHECK_MESSAGE(r.err.find(want.get<std::string>()) != std::string::npos, r.err);
       CHECK_MESSAGE(mg::test::is_message_text(r.err), "raw bytes in: " << mg::printable(r.err, r.err.size()));

@@ -43,22 +43,24 @@ TEST_CASE("data CLI: synth and prepare exit 0 on success and write their outputs
   const std::string model = std::string(" --model ") + MESHGRAD_SOURCE_DIR + "/data/ict-face";
   CHECK(exit_code_of("synth --help") == 0);
   CHECK(exit_code_of("prepare --help") == 0);
-  REQUIRE(exit_code_of("synth --out " + d + " --identities 4 --expressions 3 --vertices 600 --seed 3 --quiet" + model) == 0);
+  REQUIRE(exit_code_of("synth --out " + d + " --identities 4 --expressions 3 --vertices 600 --seed 3 --quiet" +
+                       model) == 0);
   CHECK(fs::exists(d + "/Tester_4/Blendshape/shape_2.obj"));
   CHECK(fs::exists(d + "/meta.json"));
-  REQUIRE(exit_code_of("prepare --data " + d + " --layout fwh --out " + prep + " --augment 2 --threads 2 --quiet") == 0);
+  REQUIRE(exit_code_of("prepare --data " + d + " --layout fwh --out " + prep + " --augment 2 --threads 2 --quiet") ==
+          0);
   CHECK(fs::exists(prep + "/manifest.json"));
   CHECK(fs::exists(prep + "/dr.npy"));
 }
 
 TEST_CASE("data CLI: usage errors exit 2, runtime errors exit 1") {
   auto out = scratch("bad");
-  CHECK(exit_code_of("synth") == 2);                                         // --out missing
-  CHECK(exit_code_of("synth --out " + out + " --identities 0") == 2);        // impossible count
-  CHECK(exit_code_of("synth --out " + out + " --bogus 1") == 2);             // unknown option
-  CHECK(exit_code_of("synth --out " + out + " --seed x") == 2);              // not an integer
+  CHECK(exit_code_of("synth") == 2);                                   // --out missing
+  CHECK(exit_code_of("synth --out " + out + " --identities 0") == 2);  // impossible count
+  CHECK(exit_code_of("synth --out " + out + " --bogus 1") == 2);       // unknown option
+  CHECK(exit_code_of("synth --out " + out + " --seed x") == 2);        // not an integer
   CHECK(exit_code_of("prepare --data " + out + " --layout xyz --out " + out + "p") == 2);
-  CHECK(exit_code_of("prepare --layout fwh --out " + out + "p") == 2);       // --data missing
+  CHECK(exit_code_of("prepare --layout fwh --out " + out + "p") == 2);                          // --data missing
   CHECK(exit_code_of("prepare --data " + out + "/none --layout fwh --out " + out + "p") == 1);  // no such folder
   CHECK(exit_code_of("synth --out " + out + " --model " + out + "/no-model") == 1);
   CHECK(!fs::exists(out + "p"));
@@ -67,15 +69,17 @@ TEST_CASE("data CLI: usage errors exit 2, runtime errors exit 1") {
 
 TEST_CASE("data CLI: synth variation out-of-range values are usage errors naming the flag and the range") {
   auto out = scratch("variation-bad");
-  const std::string model = std::string(" --model ") + MESHGRAD_SOURCE_DIR + "/data/ict-face" + " --identities 1 --expressions 1 --vertices 300 --out " + out;
+  const std::string model = std::string(" --model ") + MESHGRAD_SOURCE_DIR + "/data/ict-face" +
+                            " --identities 1 --expressions 1 --vertices 300 --out " + out;
   struct Bad {
     std::string args, flag, range;
   };
-  for (const Bad& c : {Bad{"--identity-modes 0", "--identity-modes", "1..100"}, Bad{"--identity-modes 101", "--identity-modes", "1..100"},
-                       Bad{"--intensity-jitter -0.1", "--intensity-jitter", "[0, 1)"},
-                       Bad{"--intensity-jitter 1", "--intensity-jitter", "[0, 1)"},
-                       Bad{"--jaw-hinge -5", "--jaw-hinge", "[0, 60]"}, Bad{"--jaw-hinge 61", "--jaw-hinge", "[0, 60]"},
-                       Bad{"--jaw-hinge nan", "--jaw-hinge", ""}}) {
+  for (const Bad& c :
+       {Bad{"--identity-modes 0", "--identity-modes", "1..100"},
+        Bad{"--identity-modes 101", "--identity-modes", "1..100"},
+        Bad{"--intensity-jitter -0.1", "--intensity-jitter", "[0, 1)"},
+        Bad{"--intensity-jitter 1", "--intensity-jitter", "[0, 1)"}, Bad{"--jaw-hinge -5", "--jaw-hinge", "[0, 60]"},
+        Bad{"--jaw-hinge 61", "--jaw-hinge", "[0, 60]"}, Bad{"--jaw-hinge nan", "--jaw-hinge", ""}}) {
     std::string err;
     CHECK_MESSAGE(run_synth(c.args + model, err) == 2, c.args);
     CHECK_MESSAGE(err.find(c.flag) != std::string::npos, c.args, ": ", err);

@@ -8,9 +8,10 @@
 
 TEST_CASE("cli: configs/smoke.json trains every stage and eval reports both protocols and the linearity diagnostic") {
   const std::string root = mg::test::models_tmp(), run = root + "/smoke-run", out = root + "/smoke-eval";
-  REQUIRE_MESSAGE(mg::test::run_cli("train --prep " + mg::test::tiny_prep() + " --config " MESHGRAD_SOURCE_DIR
-                                    "/configs/smoke.json --out " + run + " --quiet") == 0,
-                  mg::test::cli_log());
+  REQUIRE_MESSAGE(
+      mg::test::run_cli("train --prep " + mg::test::tiny_prep() +
+                        " --config " MESHGRAD_SOURCE_DIR "/configs/smoke.json --out " + run + " --quiet") == 0,
+      mg::test::cli_log());
   for (const char* stage : {"id", "exp", "fusion", "e2e"})
     CHECK(!mg::test::slurp(run + "/" + stage + "/log.jsonl").empty());
   const auto cfg = nlohmann::json::parse(mg::test::slurp(run + "/config.json"));

@@ -33,13 +33,24 @@ TEST_CASE("disk faults: a failed train write of any output exits 1 naming the fi
   // Budgets: 0 fails the first write of the file; a size past the first write fails the second
   // one (last.safetensors is 2.7 MB, a log line about 310 bytes in this run), so the earlier
   // version exists when the write fails.
-  const std::vector<Fault> faults = {
-      {"/config.json", 0},       {"/config.json", 100},          {"/reference.obj", 0},  {"/reference.obj", 1000},
-      {"/norm_min.npy", 0},      {"/norm_max.npy", 200},         {"/run.json", 0},       {"id/log.jsonl", 0},
-      {"id/log.jsonl", 400},     {"fusion/log.jsonl", 0},        {"id/last.safetensors", 0},
-      {"id/last.safetensors", 1000}, {"id/last.safetensors", 3000000}, {"exp/last.safetensors", 3000000},
-      {"id/best.safetensors", 0}, {"e2e/last.safetensors", 3000000}, {"/final.safetensors", 0},
-      {"/final.safetensors", 1000}};
+  const std::vector<Fault> faults = {{"/config.json", 0},
+                                     {"/config.json", 100},
+                                     {"/reference.obj", 0},
+                                     {"/reference.obj", 1000},
+                                     {"/norm_min.npy", 0},
+                                     {"/norm_max.npy", 200},
+                                     {"/run.json", 0},
+                                     {"id/log.jsonl", 0},
+                                     {"id/log.jsonl", 400},
+                                     {"fusion/log.jsonl", 0},
+                                     {"id/last.safetensors", 0},
+                                     {"id/last.safetensors", 1000},
+                                     {"id/last.safetensors", 3000000},
+                                     {"exp/last.safetensors", 3000000},
+                                     {"id/best.safetensors", 0},
+                                     {"e2e/last.safetensors", 3000000},
+                                     {"/final.safetensors", 0},
+                                     {"/final.safetensors", 1000}};
   int injected = 0, survived = 0;
   for (size_t k = 0; k < faults.size(); ++k) {
     const Fault& f = faults[k];
@@ -68,7 +79,8 @@ TEST_CASE("disk faults: a failed checkpoint write on --resume keeps the previous
   Run one = cli(train_args(tiny_prep(), smoke_config(1), run, false));
   REQUIRE_MESSAGE(one.code == 0, one.err);
   const auto before = snapshot(run);
-  for (const Fault& f : std::vector<Fault>{{"id/last.safetensors", 0}, {"id/last.safetensors", 100000}, {"id/log.jsonl", 10}}) {
+  for (const Fault& f :
+       std::vector<Fault>{{"id/last.safetensors", 0}, {"id/last.safetensors", 100000}, {"id/log.jsonl", 10}}) {
     CAPTURE(f.file);
     const std::string previous = file_bytes(run + "/" + f.file);
     Run r = cli(train_args(tiny_prep(), smoke_config(2), run, true), {fail_after(f.bytes, f.file)});
@@ -80,7 +92,8 @@ TEST_CASE("disk faults: a failed checkpoint write on --resume keeps the previous
   CHECK(file_bytes(run + "/id/last.safetensors") == before.at("id/last.safetensors"));  // still epoch 1
   // The later stages and final were never reached: as before, byte for byte.
   for (auto& [name, bytes] : before)
-    if (name.rfind("id/", 0) != 0 && name.find('/') != std::string::npos) CHECK_MESSAGE(file_bytes(run + "/" + name) == bytes, name);
+    if (name.rfind("id/", 0) != 0 && name.find('/') != std::string::npos)
+      CHECK_MESSAGE(file_bytes(run + "/" + name) == bytes, name);
   CHECK(file_bytes(run + "/final.safetensors") == before.at("final.safetensors"));
   Run resumed = cli(train_args(tiny_prep(), smoke_config(2), run, true));
   REQUIRE_MESSAGE(resumed.code == 0, resumed.err);
@@ -90,7 +103,8 @@ TEST_CASE("disk faults: a failed checkpoint write on --resume keeps the previous
 TEST_CASE("disk faults: a failed PREP write leaves no PREP that train accepts, and an earlier PREP untouched") {
   const std::string prep = root() + "/prep-fault", cfg = smoke_config(1);
   int injected = 0;
-  for (const Fault& f : std::vector<Fault>{{"/dr.npy", 0}, {"/meshes.npy", 1000}, {"/manifest.json", 0}, {"/faces.npy", 64}}) {
+  for (const Fault& f :
+       std::vector<Fault>{{"/dr.npy", 0}, {"/meshes.npy", 1000}, {"/manifest.json", 0}, {"/faces.npy", 64}}) {
     CAPTURE(f.file);
     Run r = cli(prepare_args(prep), {fail_after(f.bytes, f.file)});
     CHECK(r.code == 1);
@@ -148,6 +162,7 @@ TEST_CASE("disk faults: a malformed MESHGRAD_FAIL_WRITE_AFTER is an error, not a
   Run r = cli(train_args(tiny_prep(), smoke_config(1), root() + "/run-bad-hook", false),
               {"MESHGRAD_FAIL_WRITE_AFTER=12x:log"});
   CHECK(r.code == 1);
-  CHECK_MESSAGE(r.err.find("MESHGRAD_FAIL_WRITE_AFTER: expected <bytes>[:<path text>], got '12x:log'") != std::string::npos,
-                r.err);
+  CHECK_MESSAGE(
+      r.err.find("MESHGRAD_FAIL_WRITE_AFTER: expected <bytes>[:<path text>], got '12x:log'") != std::string::npos,
+      r.err);
 }

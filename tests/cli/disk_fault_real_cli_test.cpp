@@ -44,7 +44,8 @@ class Tmpfs {
 
 }  // namespace
 
-TEST_CASE("disk faults for real: a full tmpfs stops train with ENOSPC, and --resume after it grows completes bit-identically") {
+TEST_CASE(
+    "disk faults for real: a full tmpfs stops train with ENOSPC, and --resume after it grows completes bit-identically") {
   const std::string ref = reference_final();
   // The run needs about 15 MB (four stages of last + best, 2.7 and 0.9 MB); 4 MB fills in stage exp.
   Tmpfs disk(root() + "/full", "4m");
@@ -80,7 +81,8 @@ TEST_CASE("disk faults for real: a read-only file system stops train --resume wi
   Run r = cli(train_args(tiny_prep(), smoke_config(2), run, true));
   CHECK(r.code == 1);
   // The lock still works read-only; the first write of the run, its config, fails by name.
-  CHECK_MESSAGE(r.err.find(run + "/config.json: cannot open for writing (Read-only file system)") != std::string::npos, r.err);
+  CHECK_MESSAGE(r.err.find(run + "/config.json: cannot open for writing (Read-only file system)") != std::string::npos,
+                r.err);
   MESSAGE("read-only tmpfs: " << r.err);
   CHECK(snapshot(run) == before);
   disk.remount("size=64m");

@@ -59,10 +59,8 @@ TEST_CASE("cli dr: encode then decode an ICT expression round-trips within 1e-4 
     Eigen::RowVector3d t = m.V.colwise().mean() - b.V.colwise().mean();
     double err = ((b.V.rowwise() + t) - m.V).rowwise().norm().mean() / diam;
     MESSAGE("CLI round trip" << std::string(iters) << ": E_avd / diameter = " << err);
-    if (*iters)
-      CHECK(err > 1e-4);
-    else
-      CHECK(err < 1e-4);
+    if (*iters) CHECK(err > 1e-4);
+    else CHECK(err < 1e-4);
   }
   for (auto& p : {mesh, dr, back}) std::remove(p.c_str());
 }
@@ -73,7 +71,8 @@ TEST_CASE("cli dr: --iterations out of range or not an integer exits 2, encode d
     Output r = cli_output(base + " --iterations " + bad);
     CHECK_MESSAGE(r.code == 2, "--iterations '", bad, "': ", r.out);
   }
-  CHECK(cli_output(base + " --iterations -1").out.find("--iterations -1 is out of range (expected 0..100)") != std::string::npos);
+  CHECK(cli_output(base + " --iterations -1").out.find("--iterations -1 is out of range (expected 0..100)") !=
+        std::string::npos);
   CHECK(cli_output("dr encode --ref " + kRef + " --mesh m.obj --out x.npy --iterations 2").code == 2);
   CHECK(cli_output("dr --help").out.find("--iterations N") != std::string::npos);
 }

@@ -6,7 +6,6 @@
 #include "tests/models/eval_check.hpp"
 #include "tests/models/eval_fixture.hpp"
 
-
 TEST_CASE("cli: eval writes metrics.json, report.md and figures, the table matches the metrics") {
   const std::string out = mg::test::models_tmp() + "/eval-cli";
   REQUIRE_MESSAGE(mg::test::run_cli("eval --run " + mg::test::tiny_run() + " --prep " + mg::test::tiny_prep() +
@@ -44,10 +43,10 @@ TEST_CASE("cli: eval with a bad --run exits 1 naming the path, unknown option ex
 
 TEST_CASE("cli: eval --identities train measures the training identities, with the baselines fitted on them") {
   const std::string out = mg::test::models_tmp() + "/eval-cli-train";
-  REQUIRE_MESSAGE(mg::test::run_cli("eval --run " + mg::test::tiny_run() + " --prep " + mg::test::tiny_prep() +
-                                    " --baselines bilinear --identities train --out " + out +
-                                    " --figure-meshes 1 --quiet") == 0,
-                  mg::test::cli_log());
+  REQUIRE_MESSAGE(
+      mg::test::run_cli("eval --run " + mg::test::tiny_run() + " --prep " + mg::test::tiny_prep() +
+                        " --baselines bilinear --identities train --out " + out + " --figure-meshes 1 --quiet") == 0,
+      mg::test::cli_log());
   const auto metrics = nlohmann::json::parse(mg::test::slurp(out + "/metrics.json"));
   CHECK(metrics["data"]["evaluated_on"] == "training identities");
   // The evaluated identities are exactly those the baselines were fitted on (training minus validation).

@@ -76,7 +76,8 @@ inline pid_t spawn_program(const std::vector<std::string>& all, const std::strin
 }
 
 // Starts `meshgrad ARGS...` in the background (as spawn_program).
-inline pid_t spawn_cli(const std::vector<std::string>& args, const std::string& log, const std::vector<std::string>& env = {}) {
+inline pid_t spawn_cli(const std::vector<std::string>& args, const std::string& log,
+                       const std::vector<std::string>& env = {}) {
   std::vector<std::string> all = {MESHGRAD_CLI};
   all.insert(all.end(), args.begin(), args.end());
   return spawn_program(all, log, env);
@@ -231,9 +232,7 @@ inline std::string not_whole(const std::string& dir, int* temporaries = nullptr)
       } else if (ext == ".png") {
         if (file_bytes(p).compare(0, 8, "\x89PNG\r\n\x1a\n") != 0) return p + ": not a PNG";
       }
-    } catch (const std::exception& ex) {
-      return p + ": " + ex.what();
-    }
+    } catch (const std::exception& ex) { return p + ": " + ex.what(); }
   }
   return "";
 }

@@ -46,7 +46,8 @@ TEST_CASE("kill anytime: train killed at 20 seeded moments over all stages resum
   // every millisecond); e2e's window ends at final, after which a kill finds the work done.
   std::vector<double> start(stages.size(), -1);
   double final_at = -1;
-  const std::vector<std::string> args = train_args(tiny_prep(), cfg, ref_run, false);  // PREP made before the clock starts
+  const std::vector<std::string> args =
+      train_args(tiny_prep(), cfg, ref_run, false);  // PREP made before the clock starts
   const auto t0 = Clock::now();
   const pid_t ref = spawn_cli(args, root() + "/kill-reference.log");
   while (::waitpid(ref, nullptr, WNOHANG) == 0) {
@@ -60,8 +61,8 @@ TEST_CASE("kill anytime: train killed at 20 seeded moments over all stages resum
   const std::string ref_final = file_bytes(ref_run + "/final.safetensors");
   for (size_t s = 1; s < stages.size(); ++s)
     if (start[s] < 0) start[s] = start[s - 1];  // a stage too short to be seen: an empty window
-  MESSAGE("uninterrupted run: final after " << total << " s; stages start at " << start[0] << ", " << start[1] << ", " << start[2]
-                               << ", " << start[3] << " s");
+  MESSAGE("uninterrupted run: final after " << total << " s; stages start at " << start[0] << ", " << start[1] << ", "
+                                            << start[2] << ", " << start[3] << " s");
 
   std::mt19937 gen(24);
   int killed = 0, finished_first = 0, temporaries = 0, identical = 0;
@@ -107,7 +108,7 @@ TEST_CASE("kill anytime: train killed at 20 seeded moments over all stages resum
 TEST_CASE("kill anytime: prepare killed at 20 seeded moments leaves no half PREP that train accepts") {
   const std::string prep = root() + "/prep-kill", cfg = smoke_config(1);
   std::vector<std::string> args = prepare_args(prep);  // synthesises the data before the clock starts
-  args.insert(args.end(), {"--augment", "300"});  // a longer prepare: more moments inside its writes
+  args.insert(args.end(), {"--augment", "300"});       // a longer prepare: more moments inside its writes
   const auto t0 = Clock::now();
   Run ref = cli(args);
   const double total = seconds_since(t0);

@@ -27,8 +27,10 @@ TEST_CASE("manifest paths: an array file outside the prepared folder is refused 
     const std::string run = root() + "/run-path";
     Run r = cli(train_args(prep, cfg, run, false));
     CHECK(r.code == 1);
-    CHECK_MESSAGE(r.err.find(prep + "/manifest.json: arrays.dr.file: expected a file name inside the prepared folder "
-                             "(not empty, not absolute, no '..'), got " + nlohmann::json(file).dump()) != std::string::npos,
+    CHECK_MESSAGE(r.err.find(prep +
+                             "/manifest.json: arrays.dr.file: expected a file name inside the prepared folder "
+                             "(not empty, not absolute, no '..'), got " +
+                             nlohmann::json(file).dump()) != std::string::npos,
                   r.err);
     CHECK(!fs::exists(run));
     refused += r.code == 1;

@@ -50,7 +50,8 @@ TEST_CASE("reliability CLI: integer options beyond int are refused, not wrapped"
   const std::string out = root() + "/never";
   Run r = cli_shell("synth --out " + out + " --identities 4294967297" + kModel);  // would wrap to 1
   CHECK(r.code == 2);
-  CHECK(r.err.find("--identities expects an integer in [-2147483648, 2147483647], got 4294967297") != std::string::npos);
+  CHECK(r.err.find("--identities expects an integer in [-2147483648, 2147483647], got 4294967297") !=
+        std::string::npos);
   r = cli_shell("prepare --data " + out + " --layout fwh --out " + out + "p --augment 99999999999999999999");
   CHECK(r.code == 2);
   CHECK(r.err.find("--augment expects an integer") != std::string::npos);
@@ -58,9 +59,11 @@ TEST_CASE("reliability CLI: integer options beyond int are refused, not wrapped"
   CHECK(!fs::exists(out + "p"));
 }
 
-TEST_CASE("reliability CLI: prepare --augment with more than memory holds is refused with the size, before allocating") {
+TEST_CASE(
+    "reliability CLI: prepare --augment with more than memory holds is refused with the size, before allocating") {
   const std::string out = root() + "/prep-huge";
-  Run r = cli_shell("prepare --data " + synth_data() + " --layout fwh --out " + out + " --test-identities 1 --augment 2000000000 --quiet");
+  Run r = cli_shell("prepare --data " + synth_data() + " --layout fwh --out " + out +
+                    " --test-identities 1 --augment 2000000000 --quiet");
   CHECK(r.code == 2);
   CHECK_MESSAGE(r.err.find("prepare: --augment 2000000000 needs ") != std::string::npos, r.err);
   CHECK(r.err.find("more than this machine's") != std::string::npos);
@@ -69,10 +72,12 @@ TEST_CASE("reliability CLI: prepare --augment with more than memory holds is ref
 
 TEST_CASE("reliability CLI: a config too large for memory is refused with its estimate, before the model is built") {
   const nlohmann::json huge = {
-      {"model", {{"enc_channels", {4096, 4096}}, {"hidden", 4096}, {"fusion_pre", {4096, 4096}}, {"fusion_residual", 64}}},
+      {"model",
+       {{"enc_channels", {4096, 4096}}, {"hidden", 4096}, {"fusion_pre", {4096, 4096}}, {"fusion_residual", 64}}},
       {"train", {{"batch", 65536}}}};
   const std::string run = root() + "/run-huge";
-  Run r = cli_shell("train --prep " + tiny_prep() + " --config " + write_config("huge.json", huge) + " --out " + run + " --quiet");
+  Run r = cli_shell("train --prep " + tiny_prep() + " --config " + write_config("huge.json", huge) + " --out " + run +
+                    " --quiet");
   CHECK(r.code == 2);
   CHECK_MESSAGE(r.err.find("huge.json: this model needs about ") != std::string::npos, r.err);
   CHECK(r.err.find(" vertices (") != std::string::npos);
@@ -91,10 +96,12 @@ TEST_CASE("reliability CLI: final.safetensors is replaced atomically (new inode)
   const std::string final_path = run + "/final.safetensors", link = run + "/final-before.safetensors";
   REQUIRE(fs::exists(final_path));
   fs::create_hard_link(final_path, link);
-  struct stat before {}, after {};
+  struct stat before {
+  }, after{};
   REQUIRE(::stat(final_path.c_str(), &before) == 0);
   // The stage is complete: --resume trains nothing and writes final again.
-  r = cli_shell("train --prep " + tiny_prep() + " --config " + config + " --out " + run + " --resume --quiet --threads 1");
+  r = cli_shell("train --prep " + tiny_prep() + " --config " + config + " --out " + run +
+                " --resume --quiet --threads 1");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   REQUIRE(::stat(final_path.c_str(), &after) == 0);
   // An in-place copy (the old fs::copy_file) keeps the inode: a kill mid-copy leaves a torn final.
@@ -124,24 +131,28 @@ void poison(const std::string& data, const std::vector<int>& meshes) {
 }
 
 nlohmann::json nan_config(int epochs, int batch, const char* on_nonfinite) {
-  return {{"model", {{"variant", "meshae"}, {"features", "dr"}, {"latent_ae", 4}, {"enc_channels", {8}}, {"hidden", 8}}},
-          {"train", {{"seed", 3}, {"on_nonfinite", on_nonfinite},
-                     {"stages", {{"ae", {{"epochs", epochs}, {"lr", 2e-3}, {"batch", batch}}}}}}}};
+  return {
+      {"model", {{"variant", "meshae"}, {"features", "dr"}, {"latent_ae", 4}, {"enc_channels", {8}}, {"hidden", 8}}},
+      {"train",
+       {{"seed", 3},
+        {"on_nonfinite", on_nonfinite},
+        {"stages", {{"ae", {{"epochs", epochs}, {"lr", 2e-3}, {"batch", batch}}}}}}}};
 }
 
 }  // namespace
 
-TEST_CASE("reliability CLI: a NaN in the data stops the stage naming step, loss term and tensor and keeps the last checkpoint") {
+TEST_CASE(
+    "reliability CLI: a NaN in the data stops the stage naming step, loss term and tensor and keeps the last checkpoint") {
   // One clean epoch, then the same PREP path with NaN features, resumed for two more epochs.
   const std::string data = copy_prep("prep-nan-stop"), run = root() + "/run-nan-stop";
-  Run r = cli_shell("train --prep " + data + " --config " + write_config("nan1.json", nan_config(1, 4, "stop")) + " --out " +
-              run + " --quiet --threads 1");
+  Run r = cli_shell("train --prep " + data + " --config " + write_config("nan1.json", nan_config(1, 4, "stop")) +
+                    " --out " + run + " --quiet --threads 1");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const std::string last = run + "/ae/last.safetensors", before = file_bytes(last);
   REQUIRE(!before.empty());
   poison(data, {});
-  r = cli_shell("train --prep " + data + " --config " + write_config("nan3.json", nan_config(3, 4, "stop")) + " --out " + run +
-          " --resume --quiet --threads 1");
+  r = cli_shell("train --prep " + data + " --config " + write_config("nan3.json", nan_config(3, 4, "stop")) +
+                " --out " + run + " --resume --quiet --threads 1");
   CHECK(r.code == 1);
   CHECK_MESSAGE(r.err.find("stage ae: non-finite L_") != std::string::npos, r.err);
   CHECK_MESSAGE(r.err.find(" from input tensor G (prepared mesh ") != std::string::npos, r.err);
@@ -154,8 +165,8 @@ TEST_CASE("reliability CLI: on_nonfinite skip skips and counts each bad batch an
   // The stop message names a training mesh; poison only that one (validation stays finite).
   const std::string all = copy_prep("prep-nan-find"), run0 = root() + "/run-nan-find";
   poison(all, {});
-  Run r = cli_shell("train --prep " + all + " --config " + write_config("nanf.json", nan_config(1, 1, "stop")) + " --out " +
-              run0 + " --quiet --threads 1");
+  Run r = cli_shell("train --prep " + all + " --config " + write_config("nanf.json", nan_config(1, 1, "stop")) +
+                    " --out " + run0 + " --quiet --threads 1");
   REQUIRE(r.code == 1);
   const std::string key = "prepared mesh ";
   const size_t at = r.err.find(key);
@@ -163,8 +174,8 @@ TEST_CASE("reliability CLI: on_nonfinite skip skips and counts each bad batch an
   const int mesh = std::stoi(r.err.substr(at + key.size()));
   const std::string one = copy_prep("prep-nan-skip"), run = root() + "/run-nan-skip";
   poison(one, {mesh});
-  r = cli_shell("train --prep " + one + " --config " + write_config("nans.json", nan_config(2, 1, "skip")) + " --out " + run +
-          " --quiet --threads 1");
+  r = cli_shell("train --prep " + one + " --config " + write_config("nans.json", nan_config(2, 1, "skip")) + " --out " +
+                run + " --quiet --threads 1");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   std::ifstream log(run + "/ae/log.jsonl");
   std::vector<nlohmann::json> lines;

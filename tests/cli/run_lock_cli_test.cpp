@@ -27,11 +27,12 @@ TEST_CASE("run lock: a second train on a run folder refuses at once, and a SIGKI
     const auto t0 = std::chrono::steady_clock::now();
     Run second = cli(train_args(tiny_prep(), cfg_short, run, resume));
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    MESSAGE("second train" << std::string(resume ? " --resume" : "") << ": exit " << second.code << " after " << seconds << " s");
+    MESSAGE("second train" << std::string(resume ? " --resume" : "") << ": exit " << second.code << " after " << seconds
+                           << " s");
     CHECK(second.code == 1);
-    CHECK_MESSAGE(second.err.find(run + ": another meshgrad train is writing this run folder (PID " + pid) !=
-                      std::string::npos,
-                  second.err);
+    CHECK_MESSAGE(
+        second.err.find(run + ": another meshgrad train is writing this run folder (PID " + pid) != std::string::npos,
+        second.err);
     CHECK(seconds < 10);  // refused at once, not after waiting for the holder
   }
   REQUIRE(::waitpid(first, nullptr, WNOHANG) == 0);  // the refusals did not disturb the holder

@@ -19,8 +19,9 @@ TEST_CASE("run log: a damaged log.jsonl on --resume is refused by name and quote
     std::ofstream(run + "/id/log.jsonl", std::ios::binary) << line << "\n";
     Run r = cli(train_args(tiny_prep(), smoke_config(2), run, true));
     CHECK(r.code == 1);
-    CHECK_MESSAGE(r.err.find(run + "/id/log.jsonl: line 1 is not a log record (expected a JSON object") != std::string::npos,
-                  r.err);
+    CHECK_MESSAGE(
+        r.err.find(run + "/id/log.jsonl: line 1 is not a log record (expected a JSON object") != std::string::npos,
+        r.err);
     CHECK_MESSAGE(mg::test::is_message_text(r.err), r.err);
   }
 }

@@ -52,7 +52,8 @@ TEST_CASE("coma reader: subjects, sequence labels, default and chosen neutral fr
   c.neutral = {{"nobody", "x/y"}};
   CHECK_THROWS_WITH_AS(data::read_coma(root, c), doctest::Contains("nobody"), mg::UsageError);
   test::write_text(root + "/FaceTalk_170728/bareteeth/bareteeth.000002.ply", "ply\nformat ascii 1.0\nbroken");
-  CHECK_THROWS_WITH_AS(data::read_coma(root), doctest::Contains("FaceTalk_170728/bareteeth/bareteeth.000002.ply"), mg::Error);
+  CHECK_THROWS_WITH_AS(data::read_coma(root), doctest::Contains("FaceTalk_170728/bareteeth/bareteeth.000002.ply"),
+                       mg::Error);
 }
 
 TEST_CASE("prepare on coma: identity meshes, residual expression targets, split by subject") {

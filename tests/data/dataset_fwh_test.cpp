@@ -12,9 +12,7 @@ namespace {
 std::string error_of(const std::string& root) {
   try {
     data::read_fwh(root);
-  } catch (const mg::Error& e) {
-    return e.what();
-  }
+  } catch (const mg::Error& e) { return e.what(); }
   return "";
 }
 bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
@@ -78,11 +76,11 @@ TEST_CASE("prepare writes nothing under PREP when it fails part-way, and keeps a
   test::write_text(root + "/d/Tester_4/Blendshape/shape_0.obj", "v 1 2\n");  // broken again
   CHECK_THROWS_AS(data::prepare(o), mg::Error);
   CHECK(test::hash_tree(o.out) == before);
-
 }
 
 TEST_CASE("the split of the paper: the last 10 % of identities, at least 2, K overrides") {
-  CHECK(data::test_split(150) == std::vector<int>{135, 136, 137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 147, 148, 149});
+  CHECK(data::test_split(150) ==
+        std::vector<int>{135, 136, 137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 147, 148, 149});
   CHECK(data::test_split(12) == std::vector<int>{10, 11});
   CHECK(data::test_split(12, 3) == std::vector<int>{9, 10, 11});
   CHECK_THROWS_AS(data::test_split(5, 4), mg::UsageError);  // fewer than 2 training identities

@@ -30,9 +30,7 @@ data::PrepareOptions prep_options(const std::string& data, const std::string& ou
 std::string prepare_error(const std::string& data, const std::string& out) {
   try {
     data::prepare(prep_options(data, out));
-  } catch (const mg::Error& e) {
-    return e.what();
-  }
+  } catch (const mg::Error& e) { return e.what(); }
   return "";
 }
 
@@ -80,7 +78,8 @@ TEST_CASE("front face: a bad front_face.txt or front_face.npy is an error naming
   CHECK(prepare_error(root + "/d", root + "/p").find("front_face.txt: line 3: vertex 49 is out of range [0, 49)") !=
         std::string::npos);
   std::ofstream(root + "/d/front_face.txt") << "1\nnose\n";
-  CHECK(prepare_error(root + "/d", root + "/p").find("front_face.txt: line 2 is not a vertex index") != std::string::npos);
+  CHECK(prepare_error(root + "/d", root + "/p").find("front_face.txt: line 2 is not a vertex index") !=
+        std::string::npos);
   std::ofstream(root + "/d/front_face.txt") << "1\n1\n2\n";
   CHECK(prepare_error(root + "/d", root + "/p").find("at least 3") != std::string::npos);
 

@@ -9,8 +9,7 @@
 
 using namespace mg;
 
-namespace {
-}
+namespace {}
 
 TEST_CASE("ICT model: 9409 vertices, 100 identity modes, 53 blendshapes, named, every recipe resolves") {
   auto m = data::load_ict_model(test::kIct);
@@ -43,7 +42,8 @@ TEST_CASE("ICT model: inconsistent files give errors naming the file") {
   for (auto f : {"neutral.obj", "identity.npy", "meta.json"}) test::fs::copy(test::kIct + "/" + f, dir + "/" + f);
   std::vector<float> few(2 * 9409 * 3, 0.f), short_v(53 * 100 * 3, 0.f);
   write_npy(dir + "/expression.npy", {2, 9409, 3}, few.data());
-  CHECK_THROWS_WITH_AS(data::load_ict_model(dir), doctest::Contains("meta.json: 'expression_names' has 53 names"), mg::Error);
+  CHECK_THROWS_WITH_AS(data::load_ict_model(dir), doctest::Contains("meta.json: 'expression_names' has 53 names"),
+                       mg::Error);
   write_npy(dir + "/expression.npy", {53, 100, 3}, short_v.data());
   CHECK_THROWS_WITH_AS(data::load_ict_model(dir), doctest::Contains("expression.npy"), mg::Error);
   CHECK_THROWS_WITH_AS(data::load_ict_model(dir + "/nope"), doctest::Contains("nope"), mg::Error);

@@ -58,7 +58,8 @@ TEST_CASE("loader: normalisation maps the training range to [-0.9, 0.9] and back
   REQUIRE(c.size() == s.size());
   n.normalise(p.G(p.train_meshes()[0]), x.data(), 1);
   n.denormalise(x.data(), back.data(), 1);
-  for (size_t d = 0; d < x.size(); ++d) REQUIRE(std::abs(x[d] * s[d] + c[d] - back[d]) <= 1e-5f * std::abs(back[d]) + 1e-6f);
+  for (size_t d = 0; d < x.size(); ++d)
+    REQUIRE(std::abs(x[d] * s[d] + c[d] - back[d]) <= 1e-5f * std::abs(back[d]) + 1e-6f);
 }
 
 TEST_CASE("loader: a damaged PREP is refused with the file and the key") {

@@ -19,7 +19,6 @@ using namespace mg;
 
 namespace {
 
-
 data::SynthOptions small_synth(const std::string& out, uint64_t seed = 7, int threads = 2) {
   data::SynthOptions o;
   o.out = out;

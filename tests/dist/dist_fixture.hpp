@@ -28,8 +28,18 @@ using namespace mg::test::fault;
 // (docs/reliability.md, "What runs where"). ASan and UBSan stay on; the single-process suites
 // leak-check the same training code.
 inline std::vector<std::string> mpirun(int np) {
-  std::vector<std::string> a = {MESHGRAD_MPIEXEC, "--allow-run-as-root", "--oversubscribe", "--mca", "btl", "self,vader",
-                                "--mca", "btl_vader_single_copy_mechanism", "none", "--mca", "mpi_yield_when_idle", "1"};
+  std::vector<std::string> a = {MESHGRAD_MPIEXEC,
+                                "--allow-run-as-root",
+                                "--oversubscribe",
+                                "--mca",
+                                "btl",
+                                "self,vader",
+                                "--mca",
+                                "btl_vader_single_copy_mechanism",
+                                "none",
+                                "--mca",
+                                "mpi_yield_when_idle",
+                                "1"};
   if (const char* asan = std::getenv("ASAN_OPTIONS"))
     a.insert(a.end(), {"-x", std::string("ASAN_OPTIONS=") + asan + ":detect_leaks=0"});
   a.insert(a.end(), {"-np", std::to_string(np)});
@@ -53,8 +63,8 @@ inline std::string steps_config(int epochs, int batch, int e2e_epochs = -1) {
     stage["epochs"] = name == "e2e" && e2e_epochs > 0 ? e2e_epochs : epochs;
     stage["batch"] = batch;
   }
-  const std::string path =
-      root() + "/steps-" + std::to_string(epochs) + "-" + std::to_string(batch) + "-" + std::to_string(e2e_epochs) + ".json";
+  const std::string path = root() + "/steps-" + std::to_string(epochs) + "-" + std::to_string(batch) + "-" +
+                           std::to_string(e2e_epochs) + ".json";
   std::ofstream(path) << j.dump(2);
   return path;
 }

@@ -46,7 +46,8 @@ TEST_CASE("dist: GradSync on 2 and 3 ranks gives the bits of a rank-order sum, a
   }
 }
 
-TEST_CASE("dist: 2 ranks train every stage as one process does, 10 steps a stage, replicas identical after every step") {
+TEST_CASE(
+    "dist: 2 ranks train every stage as one process does, 10 steps a stage, replicas identical after every step") {
   const std::string one = root() + "/ranks1";
   Run r = run_program(launch(0, train_args(tiny_prep(), ten_steps(), one, false)), "ranks1");
   REQUIRE_MESSAGE(r.code == 0, r.err);
@@ -66,7 +67,8 @@ TEST_CASE("dist: 2 ranks train every stage as one process does, 10 steps a stage
     CHECK(a.back()["steps"].get<int>() % 10 == 0);
     for (size_t e = 0; e < a.size(); ++e) {
       CAPTURE(e);
-      for (auto& [term, v] : a[e]["train"].items()) CHECK(relative(v.get<double>(), b[e]["train"][term].get<double>()) < 1e-5);
+      for (auto& [term, v] : a[e]["train"].items())
+        CHECK(relative(v.get<double>(), b[e]["train"][term].get<double>()) < 1e-5);
       CHECK(relative(a[e]["val"]["objective"].get<double>(), b[e]["val"]["objective"].get<double>()) < 1e-5);
     }
     // The parameters and Adam's state after the stage's 10 steps.
@@ -83,7 +85,8 @@ TEST_CASE("dist: 2 ranks train every stage as one process does, 10 steps a stage
   r = run_program(launch(3, args), "ranks3-sharded");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   for (const std::string& stage : kStages) {
-    const double d = relative_difference(one + "/" + stage + "/last.safetensors", three + "/" + stage + "/last.safetensors");
+    const double d =
+        relative_difference(one + "/" + stage + "/last.safetensors", three + "/" + stage + "/last.safetensors");
     MESSAGE(stage << ": 1 process vs 3 ranks (sharded), relative difference " << d);
     CHECK(d < 1e-5);
   }
@@ -113,7 +116,8 @@ TEST_CASE("dist: two 2-rank runs are bit-identical, and a sharded optimiser give
   CHECK(file_bytes(two_rank_run() + "/final.safetensors") == file_bytes(again + "/final.safetensors"));
 }
 
-TEST_CASE("dist: a rank killed with SIGKILL ends the job within seconds naming it, and --resume on 2 ranks or 1 finishes the run") {
+TEST_CASE(
+    "dist: a rank killed with SIGKILL ends the job within seconds naming it, and --resume on 2 ranks or 1 finishes the run") {
   // A long e2e stage gives the kill a wide window: it lands once e2e has written a checkpoint.
   const std::string cfg = steps_config(2, 3, 60), ref = root() + "/kill-ref";
   Run r = run_program(launch(2, train_args(tiny_prep(), cfg, ref, false)), "kill-ref");
@@ -123,7 +127,8 @@ TEST_CASE("dist: a rank killed with SIGKILL ends the job within seconds naming i
     const std::string run = root() + "/killed-" + std::to_string(resume_ranks);
     const pid_t launcher = spawn_program(launch(2, train_args(tiny_prep(), cfg, run, false)), run + ".log");
     const auto t0 = std::chrono::steady_clock::now();
-    while (!fs::exists(run + "/e2e/last.safetensors") && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120))
+    while (!fs::exists(run + "/e2e/last.safetensors") &&
+           std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120))
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     const pid_t victim = rank_pid(launcher, 1);
     REQUIRE(victim > 0);
@@ -182,7 +187,8 @@ TEST_CASE("dist: a file missing on one rank, or another config on it, stops the 
   const std::string cfg = steps_config(1, 3), run = root() + "/missing-run", missing = root() + "/no-such-prep";
   // mpirun's MPMD form: rank 0 gets the data, rank 1 a PREP path that does not exist.
   std::vector<std::string> all = mpirun(1);
-  const std::vector<std::string> good = train_args(tiny_prep(), cfg, run, false), bad = train_args(missing, cfg, run, false);
+  const std::vector<std::string> good = train_args(tiny_prep(), cfg, run, false),
+                                 bad = train_args(missing, cfg, run, false);
   all.push_back(MESHGRAD_CLI);
   all.insert(all.end(), good.begin(), good.end());
   all.insert(all.end(), {":", "-np", "1", MESHGRAD_CLI});
@@ -212,7 +218,8 @@ TEST_CASE("dist: a file missing on one rank, or another config on it, stops the 
 
 TEST_CASE("dist: a command other than train under mpirun is refused with exit 2, before it writes anything") {
   const std::string out = root() + "/synth-under-mpirun";
-  Run r = run_program(launch(2, {"synth", "--out", out, "--identities", "2", "--expressions", "1", "--quiet"}), "synth-mpirun");
+  Run r = run_program(launch(2, {"synth", "--out", out, "--identities", "2", "--expressions", "1", "--quiet"}),
+                      "synth-mpirun");
   CHECK(r.code == 2);
   CHECK_MESSAGE(r.err.find("meshgrad synth runs as one process: mpirun started 2") != std::string::npos, r.err);
   CHECK(!fs::exists(out));

@@ -11,8 +11,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     nlohmann::json j = mg::model::to_json(c);
     mg::model::Config d = mg::model::parse_config(j, "round-trip");
     if (mg::model::to_json(d) != j) __builtin_trap();
-  } catch (const mg::Error& e) {
-    fuzz::refused(e);
-  }
+  } catch (const mg::Error& e) { fuzz::refused(e); }
   return 0;
 }

@@ -7,9 +7,8 @@
 
 namespace {
 // A tetrahedron: closed, consistently oriented, 4 vertices, 4 faces.
-const char kNeutral[] =
-    "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
-    "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n";
+const char kNeutral[] = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
+                        "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n";
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -24,8 +23,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     o.threads = 1;
     mg::data::FaceDataset d = mg::data::read_fwh(root, o);
     if (d.items.size() != 2 || d.V.size() != 2 || d.V[1].rows() != 4) __builtin_trap();
-  } catch (const mg::Error& e) {
-    fuzz::refused(e);
-  }
+  } catch (const mg::Error& e) { fuzz::refused(e); }
   return 0;
 }

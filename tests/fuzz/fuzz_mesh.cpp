@@ -14,8 +14,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (m.F.rows() == 0 || !m.V.allFinite()) __builtin_trap();
     if (m.F.minCoeff() < 0 || m.F.maxCoeff() >= m.V.rows()) __builtin_trap();
     if (m.C.rows() != 0 && m.C.rows() != m.V.rows()) __builtin_trap();
-  } catch (const mg::Error& e) {
-    fuzz::refused(e);
-  }
+  } catch (const mg::Error& e) { fuzz::refused(e); }
   return 0;
 }

@@ -9,13 +9,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     auto a = mg::read_npy<float>(path);
     if (int64_t(a.data.size()) != a.size()) __builtin_trap();  // the reader's own invariant
-  } catch (const mg::Error& e) {
-    fuzz::refused(e);
-  }
+  } catch (const mg::Error& e) { fuzz::refused(e); }
   try {
     mg::read_npy<int64_t>(path, {-1, 3});
-  } catch (const mg::Error& e) {
-    fuzz::refused(e);
-  }
+  } catch (const mg::Error& e) { fuzz::refused(e); }
   return 0;
 }

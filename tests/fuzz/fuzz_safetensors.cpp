@@ -20,13 +20,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         wrong.push_back(1);
         r.read(name, e.dtype, wrong, buf.data());
         __builtin_trap();  // a shape mismatch must be refused
-      } catch (const mg::Error& e) {
-        fuzz::refused(e);
-      }
+      } catch (const mg::Error& e) { fuzz::refused(e); }
     }
     for (auto& [k, v] : r.metadata()) (void)r.metadata(k);
-  } catch (const mg::Error& e) {
-    fuzz::refused(e);
-  }
+  } catch (const mg::Error& e) { fuzz::refused(e); }
   return 0;
 }

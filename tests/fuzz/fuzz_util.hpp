@@ -23,7 +23,10 @@ inline const std::string& scratch() {
     std::string tmpl = std::string(t && *t ? t : "/tmp") + "/meshgrad-fuzz-XXXXXX";
     if (!::mkdtemp(tmpl.data())) std::abort();
     auto* d = new std::string(tmpl);
-    std::atexit([] { std::error_code ec; std::filesystem::remove_all(scratch(), ec); });
+    std::atexit([] {
+      std::error_code ec;
+      std::filesystem::remove_all(scratch(), ec);
+    });
     return d;
   }();
   return *dir;

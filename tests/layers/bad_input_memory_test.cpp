@@ -38,9 +38,7 @@ int64_t too_many_floats() { return int64_t(4 * machine_bytes() / 4 / 64) * 64; }
 std::string error_of(void (*f)(const std::string&), const std::string& path) {
   try {
     f(path);
-  } catch (const mg::Error& e) {
-    return e.what();
-  }
+  } catch (const mg::Error& e) { return e.what(); }
   return "";
 }
 

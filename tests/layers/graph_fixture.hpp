@@ -39,7 +39,8 @@ inline Csr<double> scaled_laplacian_from_triangles(int64_t V, const std::vector<
   for (int it = 0; it < 500; ++it) {
     for (int64_t r = 0; r < V; ++r) {
       double s = 0;
-      for (int64_t k = L.row_ptr[size_t(r)]; k < L.row_ptr[size_t(r + 1)]; ++k) s += L.val[size_t(k)] * x[size_t(L.col[size_t(k)])];
+      for (int64_t k = L.row_ptr[size_t(r)]; k < L.row_ptr[size_t(r + 1)]; ++k)
+        s += L.val[size_t(k)] * x[size_t(L.col[size_t(k)])];
       y[size_t(r)] = s;
     }
     double n = 0;

@@ -96,7 +96,8 @@ TEST_CASE("adam: step-decay schedule gives lr x gamma every N epochs (paper: 1e-
   CHECK(s.lr(30) == doctest::Approx(2.16e-5).epsilon(1e-14));
   CHECK(s.lr(49) == doctest::Approx(1e-4 * 0.6 * 0.6 * 0.6 * 0.6).epsilon(1e-14));
   nn::StepDecay t{0.01, 0.5, 3};
-  for (int64_t e = 0; e < 12; ++e) CHECK(t.lr(e) == doctest::Approx(0.01 * std::pow(0.5, double(e / 3))).epsilon(1e-15));
+  for (int64_t e = 0; e < 12; ++e)
+    CHECK(t.lr(e) == doctest::Approx(0.01 * std::pow(0.5, double(e / 3))).epsilon(1e-15));
   CHECK_THROWS_AS(s.lr(-1), mg::Error);
 }
 
@@ -133,6 +134,6 @@ TEST_CASE("adam: weight decay per parameter group decays only that group") {
   CHECK(store.var("id.w").value()[1] == doctest::Approx(-1.0 + 0.1 * 0.5 / (0.5 + 1e-8)).epsilon(1e-14));
   CHECK(store.var("exp.w").value()[0] == 1.0);
   CHECK(store.var("exp.w").value()[1] == -1.0);
-  CHECK_THROWS_WITH_AS(adam.set_weight_decay("fusion.", 1e-5), doctest::Contains("no parameter name starts with 'fusion.'"),
-                       mg::Error);
+  CHECK_THROWS_WITH_AS(adam.set_weight_decay("fusion.", 1e-5),
+                       doctest::Contains("no parameter name starts with 'fusion.'"), mg::Error);
 }

@@ -22,32 +22,35 @@ std::shared_ptr<const nn::ChebGraph<double>> small_graph() {
 TEST_CASE("cheb_conv: gradcheck in double, both evaluation orders, K = 1..4, batch 1 and 3, every bias form") {
   auto g = small_graph();
   const int64_t V = g->vertices();
-  struct Sizes { int64_t Fin, Fout; };
+  struct Sizes {
+    int64_t Fin, Fout;
+  };
   for (Sizes sz : {Sizes{2, 3}, Sizes{3, 3}, Sizes{4, 2}})
-  for (nn::ChebOrder order : {nn::ChebOrder::ExpandFirst, nn::ChebOrder::ThetaFirst})
-  for (int64_t K : {1, 2, 3, 4})
-    for (int64_t B : {1, 3})
-      for (nn::BiasKind kind : {nn::BiasKind::PerChannel, nn::BiasKind::PerVertex, nn::BiasKind::None}) {
-        const int64_t Fin = sz.Fin, Fout = sz.Fout;
-        CAPTURE(Fin);
-        CAPTURE(Fout);
-        CAPTURE(int(order));
-        CAPTURE(K);
-        CAPTURE(B);
-        CAPTURE(int(kind));
-        ag::Rng rng(uint64_t(1000 * Fin + 100 * K + 10 * B + int(kind)));
-        std::vector<Tensor<double>> inputs{ag::randn<double>({B, V, Fin}, rng), ag::randn<double>({K * Fin, Fout}, rng)};
-        if (kind == nn::BiasKind::PerChannel) inputs.push_back(ag::randn<double>({Fout}, rng));
-        if (kind == nn::BiasKind::PerVertex) inputs.push_back(ag::randn<double>({V, 1}, rng));
-        auto r = ag::gradcheck(
-            [&](const std::vector<Var<double>>& in) {
-              Var<double> y = nn::cheb_conv(g, in[0], in[1], in.size() > 2 ? in[2] : Var<double>(), kind, order);
-              return test::weighted_sum(y, 5);
-            },
-            inputs);
-        INFO(r.str());
-        CHECK(r.max_rel_error <= 1e-6);
-      }
+    for (nn::ChebOrder order : {nn::ChebOrder::ExpandFirst, nn::ChebOrder::ThetaFirst})
+      for (int64_t K : {1, 2, 3, 4})
+        for (int64_t B : {1, 3})
+          for (nn::BiasKind kind : {nn::BiasKind::PerChannel, nn::BiasKind::PerVertex, nn::BiasKind::None}) {
+            const int64_t Fin = sz.Fin, Fout = sz.Fout;
+            CAPTURE(Fin);
+            CAPTURE(Fout);
+            CAPTURE(int(order));
+            CAPTURE(K);
+            CAPTURE(B);
+            CAPTURE(int(kind));
+            ag::Rng rng(uint64_t(1000 * Fin + 100 * K + 10 * B + int(kind)));
+            std::vector<Tensor<double>> inputs{ag::randn<double>({B, V, Fin}, rng),
+                                               ag::randn<double>({K * Fin, Fout}, rng)};
+            if (kind == nn::BiasKind::PerChannel) inputs.push_back(ag::randn<double>({Fout}, rng));
+            if (kind == nn::BiasKind::PerVertex) inputs.push_back(ag::randn<double>({V, 1}, rng));
+            auto r = ag::gradcheck(
+                [&](const std::vector<Var<double>>& in) {
+                  Var<double> y = nn::cheb_conv(g, in[0], in[1], in.size() > 2 ? in[2] : Var<double>(), kind, order);
+                  return test::weighted_sum(y, 5);
+                },
+                inputs);
+            INFO(r.str());
+            CHECK(r.max_rel_error <= 1e-6);
+          }
 }
 
 TEST_CASE("cheb_conv: float layer in either order matches the dense reference (both bias forms, batch 1 and 4)") {
@@ -55,31 +58,34 @@ TEST_CASE("cheb_conv: float layer in either order matches the dense reference (b
   Csr<float> L = Ld.cast<float>();
   auto g = std::make_shared<const nn::ChebGraph<float>>(L);
   const int64_t V = 40;
-  struct Sizes { int64_t Fin, Fout, K; };
+  struct Sizes {
+    int64_t Fin, Fout, K;
+  };
   for (Sizes sz : {Sizes{5, 7, 3}, Sizes{7, 7, 3}, Sizes{9, 4, 3}, Sizes{9, 4, 5}})
-  for (nn::ChebOrder order : {nn::ChebOrder::Auto, nn::ChebOrder::ExpandFirst, nn::ChebOrder::ThetaFirst})
-  for (int64_t B : {1, 4})
-    for (bool per_vertex : {false, true}) {
-      const int64_t Fin = sz.Fin, Fout = sz.Fout, K = sz.K;
-      CAPTURE(Fin);
-      CAPTURE(Fout);
-      CAPTURE(K);
-      CAPTURE(int(order));
-      CAPTURE(B);
-      auto x = test::random_values<float>(size_t(B * V * Fin), 31);
-      auto th = test::random_values<float>(size_t(K * Fin * Fout), 32);
-      auto bias = test::random_values<float>(size_t(per_vertex ? V : Fout), 33);
-      Var<float> y = nn::cheb_conv(
-          g, ag::constant(Tensor<float>::from({B, V, Fin}, x)), ag::constant(Tensor<float>::from({K * Fin, Fout}, th)),
-          ag::constant(per_vertex ? Tensor<float>::from({V, 1}, bias) : Tensor<float>::from({Fout}, bias)),
-          per_vertex ? nn::BiasKind::PerVertex : nn::BiasKind::PerChannel, order);
-      auto ref = nn::reference::cheb_conv(L, x, B, K, Fin, th, Fout, bias, per_vertex);
-      REQUIRE(y.shape() == ag::Shape{B, V, Fout});
-      double worst = 0;
-      for (size_t i = 0; i < ref.size(); ++i)
-        worst = std::max(worst, std::abs(double(y.value()[int64_t(i)]) - ref[i]) / (1.0 + std::abs(ref[i])));
-      CHECK(worst < 1e-5);
-    }
+    for (nn::ChebOrder order : {nn::ChebOrder::Auto, nn::ChebOrder::ExpandFirst, nn::ChebOrder::ThetaFirst})
+      for (int64_t B : {1, 4})
+        for (bool per_vertex : {false, true}) {
+          const int64_t Fin = sz.Fin, Fout = sz.Fout, K = sz.K;
+          CAPTURE(Fin);
+          CAPTURE(Fout);
+          CAPTURE(K);
+          CAPTURE(int(order));
+          CAPTURE(B);
+          auto x = test::random_values<float>(size_t(B * V * Fin), 31);
+          auto th = test::random_values<float>(size_t(K * Fin * Fout), 32);
+          auto bias = test::random_values<float>(size_t(per_vertex ? V : Fout), 33);
+          Var<float> y = nn::cheb_conv(
+              g, ag::constant(Tensor<float>::from({B, V, Fin}, x)),
+              ag::constant(Tensor<float>::from({K * Fin, Fout}, th)),
+              ag::constant(per_vertex ? Tensor<float>::from({V, 1}, bias) : Tensor<float>::from({Fout}, bias)),
+              per_vertex ? nn::BiasKind::PerVertex : nn::BiasKind::PerChannel, order);
+          auto ref = nn::reference::cheb_conv(L, x, B, K, Fin, th, Fout, bias, per_vertex);
+          REQUIRE(y.shape() == ag::Shape{B, V, Fout});
+          double worst = 0;
+          for (size_t i = 0; i < ref.size(); ++i)
+            worst = std::max(worst, std::abs(double(y.value()[int64_t(i)]) - ref[i]) / (1.0 + std::abs(ref[i])));
+          CHECK(worst < 1e-5);
+        }
 }
 
 TEST_CASE("cheb_conv: the module registers theta [K*in, out] and its bias, and its gradients are right") {

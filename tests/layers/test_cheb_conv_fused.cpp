@@ -108,7 +108,8 @@ TEST_CASE("cheb_conv: a fused LeakyReLU passes the gradient check in double, and
       CHECK(r.max_rel_error <= 1e-6);
     }
   ag::Rng rng(3);
-  Var<double> x = ag::constant(ag::randn<double>({1, V, Fin}, rng)), th = ag::constant(ag::randn<double>({K * Fin, Fout}, rng));
+  Var<double> x = ag::constant(ag::randn<double>({1, V, Fin}, rng)),
+              th = ag::constant(ag::randn<double>({K * Fin, Fout}, rng));
   const double negative = -0.5;
   CHECK_THROWS_WITH_AS(nn::cheb_conv(g, x, th, Var<double>(), nn::BiasKind::None, nn::ChebOrder::Auto, &negative),
                        doctest::Contains("slope >= 0"), Error);

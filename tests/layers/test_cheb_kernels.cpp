@@ -112,8 +112,7 @@ TEST_CASE("cheb kernels: a batch split into chunks gives each mesh exactly its s
       CAPTURE(b);
       std::vector<float> xb(x.begin() + b * V * F, x.begin() + (b + 1) * V * F);
       std::vector<float> gb(size_t(V * K * F));
-      for (int64_t v = 0; v < V; ++v)
-        std::copy_n(grad.begin() + (v * B + b) * K * F, K * F, gb.begin() + v * K * F);
+      for (int64_t v = 0; v < V; ++v) std::copy_n(grad.begin() + (v * B + b) * K * F, K * F, gb.begin() + v * K * F);
       KernelRun one = run_kernels(g, xb, gb, 1, K, F, threads);
       bool same_t = true, same_dx = true;
       for (int64_t v = 0; v < V; ++v)
@@ -130,7 +129,8 @@ TEST_CASE("cheb kernels: a non-symmetric operator uses its explicit transpose in
   Csr<double> L = test::small_mesh_graph(23, 10, 5);
   // Make it non-symmetric by scaling each row differently (a random-walk-like operator).
   for (int64_t r = 0; r < L.rows; ++r)
-    for (int64_t k = L.row_ptr[size_t(r)]; k < L.row_ptr[size_t(r + 1)]; ++k) L.val[size_t(k)] *= 1.0 + 0.05 * double(r % 5);
+    for (int64_t k = L.row_ptr[size_t(r)]; k < L.row_ptr[size_t(r + 1)]; ++k)
+      L.val[size_t(k)] *= 1.0 + 0.05 * double(r % 5);
   nn::ChebGraph<double> g(L);
   CHECK_FALSE(g.symmetric);
   CHECK(g.transpose.get() != g.op.get());
@@ -149,7 +149,8 @@ TEST_CASE("cheb kernels: a non-symmetric operator uses its explicit transpose in
 TEST_CASE("csr: from_entries sorts, sums repeated entries in order, keeps zeros, refuses out-of-range") {
   using E = Csr<double>::Entry;
   // Unsorted, (1, 0) three times (0.1 + 0.2 + 0.3 in that order), an explicit zero at (0, 2).
-  Csr<double> A = Csr<double>::from_entries(2, 3, {{1, 2, 5.0}, {1, 0, 0.1}, {0, 2, 0.0}, {1, 0, 0.2}, {0, 1, 4.0}, {1, 0, 0.3}});
+  Csr<double> A =
+      Csr<double>::from_entries(2, 3, {{1, 2, 5.0}, {1, 0, 0.1}, {0, 2, 0.0}, {1, 0, 0.2}, {0, 1, 4.0}, {1, 0, 0.3}});
   A.validate();
   CHECK(A.row_ptr == std::vector<int64_t>{0, 2, 4});
   CHECK(A.col == std::vector<int32_t>{1, 2, 0, 2});
@@ -162,8 +163,8 @@ TEST_CASE("csr: from_entries sorts, sums repeated entries in order, keeps zeros,
   Csr<double> empty = Csr<double>::from_entries(3, 3, {});
   empty.validate();
   CHECK(empty.row_ptr == std::vector<int64_t>{0, 0, 0, 0});
-  CHECK_THROWS_WITH_AS(Csr<double>::from_entries(2, 3, {E{0, 3, 1.0}}, "op"), doctest::Contains("op: entry (0, 3) outside 2 x 3"),
-                       mg::Error);
+  CHECK_THROWS_WITH_AS(Csr<double>::from_entries(2, 3, {E{0, 3, 1.0}}, "op"),
+                       doctest::Contains("op: entry (0, 3) outside 2 x 3"), mg::Error);
   CHECK_THROWS_WITH_AS(Csr<double>::from_entries(2, 3, {E{2, 0, 1.0}}), doctest::Contains("outside"), mg::Error);
 }
 
@@ -206,7 +207,8 @@ TEST_CASE("cheb kernels: Clenshaw (theta first) and its transposed recurrence ma
   // A non-symmetric operator too, so that the transposed recurrence must use L^T.
   Csr<double> Ln = L;
   for (int64_t r = 0; r < Ln.rows; ++r)
-    for (int64_t k = Ln.row_ptr[size_t(r)]; k < Ln.row_ptr[size_t(r + 1)]; ++k) Ln.val[size_t(k)] *= 1.0 + 0.03 * double(r % 7);
+    for (int64_t k = Ln.row_ptr[size_t(r)]; k < Ln.row_ptr[size_t(r + 1)]; ++k)
+      Ln.val[size_t(k)] *= 1.0 + 0.03 * double(r % 7);
   const int64_t V = 301;
   for (const Csr<double>* op : {&L, &Ln}) {
     nn::ChebGraph<double> g(*op);
@@ -240,11 +242,14 @@ TEST_CASE("cheb kernels: Clenshaw (theta first) and its transposed recurrence ma
             for (int64_t r = 0; r < B * V; ++r)
               for (int64_t f = 0; f < F; ++f) {
                 CHECK(gi[size_t(r * K * F + f)] == g0[size_t(r * F + f)]);
-                for (int64_t k = 1; k < K; ++k) gs[size_t(((k - 1) * B * V + r) * F + f)] = gi[size_t((r * K + k) * F + f)];
+                for (int64_t k = 1; k < K; ++k)
+                  gs[size_t(((k - 1) * B * V + r) * F + f)] = gi[size_t((r * K + k) * F + f)];
               }
             double ey = 0, eg = 0;
-            for (size_t i = 0; i < y.size(); ++i) ey = std::max(ey, std::abs(y[i] - y_ref[i]) / (1 + std::abs(y_ref[i])));
-            for (size_t i = 0; i < gs.size(); ++i) eg = std::max(eg, std::abs(gs[i] - gs_ref[i]) / (1 + std::abs(gs_ref[i])));
+            for (size_t i = 0; i < y.size(); ++i)
+              ey = std::max(ey, std::abs(y[i] - y_ref[i]) / (1 + std::abs(y_ref[i])));
+            for (size_t i = 0; i < gs.size(); ++i)
+              eg = std::max(eg, std::abs(gs[i] - gs_ref[i]) / (1 + std::abs(gs_ref[i])));
             CHECK(ey < 1e-12);
             CHECK(eg < 1e-12);
             if (threads == 1) {

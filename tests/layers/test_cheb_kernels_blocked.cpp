@@ -55,7 +55,8 @@ void check_widths(const nn::ChebGraph<T>& g, std::initializer_list<int64_t> widt
           auto plain = run_all(g, B, K, F, true);
           auto fast = run_all(g, B, K, F, false);
           omp_set_num_threads(saved);
-          const std::string what[] = {"tcat forward", "tcat backward", "clenshaw slots", "clenshaw y", "transposed interleaved"};
+          const std::string what[] = {"tcat forward", "tcat backward", "clenshaw slots", "clenshaw y",
+                                      "transposed interleaved"};
           for (size_t i = 0; i < plain.size(); ++i) {
             CAPTURE(what[i]);
             CHECK(same_bits(plain[i], fast[i]));
@@ -81,7 +82,8 @@ TEST_CASE("cheb kernels: the register-blocked kernels agree bit for bit with the
   SUBCASE("a non-symmetric operator (the transposed recurrence reads L^T)") {
     Csr<double> Ln = L;
     for (int64_t r = 0; r < Ln.rows; ++r)
-      for (int64_t k = Ln.row_ptr[size_t(r)]; k < Ln.row_ptr[size_t(r + 1)]; ++k) Ln.val[size_t(k)] *= 1.0 + 0.03 * double(r % 7);
+      for (int64_t k = Ln.row_ptr[size_t(r)]; k < Ln.row_ptr[size_t(r + 1)]; ++k)
+        Ln.val[size_t(k)] *= 1.0 + 0.03 * double(r % 7);
     nn::ChebGraph<float> g(Ln.cast<float>());
     REQUIRE_FALSE(g.symmetric);
     check_widths(g, {64, 128});

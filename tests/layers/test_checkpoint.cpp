@@ -140,7 +140,8 @@ TEST_CASE("checkpoint: truncated file, wrong shape, missing and unexpected tenso
     std::ofstream out(path, std::ios::binary);
     out << bytes.substr(0, bytes.size() - 8);
   }
-  CHECK_THROWS_WITH_AS(nn::load_checkpoint<float>(path, m.store, nullptr), doctest::Contains("out of range"), mg::Error);
+  CHECK_THROWS_WITH_AS(nn::load_checkpoint<float>(path, m.store, nullptr), doctest::Contains("out of range"),
+                       mg::Error);
   CHECK_THROWS_WITH_AS(nn::load_checkpoint<float>(path, m.store, nullptr), doctest::Contains(path.c_str()), mg::Error);
 
   std::remove(path.c_str());

@@ -34,11 +34,13 @@ TEST_CASE("layers: Linear module gradients (2-D and 3-D input), with and without
   nn::ParamStore<double> store;
   ag::Rng rng(2);
   nn::Linear<double> lin(store, "dense", 5, 3, rng);
-  CHECK_THROWS_WITH_AS(lin(ag::constant(Tensor<double>({2, 4}))), doctest::Contains("does not end in 5 features"), mg::Error);
+  CHECK_THROWS_WITH_AS(lin(ag::constant(Tensor<double>({2, 4}))), doctest::Contains("does not end in 5 features"),
+                       mg::Error);
 }
 
 TEST_CASE("layers: every activation has correct gradients (inputs kept away from the LeakyReLU kink)") {
-  for (nn::Activation a : {nn::Activation::LeakyRelu, nn::Activation::Tanh, nn::Activation::Sigmoid, nn::Activation::None}) {
+  for (nn::Activation a :
+       {nn::Activation::LeakyRelu, nn::Activation::Tanh, nn::Activation::Sigmoid, nn::Activation::None}) {
     CAPTURE(int(a));
     ag::Rng rng(uint64_t(a) + 3);
     Tensor<double> x = ag::randn<double>({3, 4}, rng);
@@ -68,7 +70,8 @@ TEST_CASE("layers: L1 and the Gaussian KL: values and gradients") {
   double kl = 0;
   for (int64_t i = 0; i < mu.numel(); ++i) kl += -0.5 * (1 + logvar[i] - mu[i] * mu[i] - std::exp(logvar[i]));
   CHECK(nn::gaussian_kl(ag::constant(mu), ag::constant(logvar)).value()[0] == doctest::Approx(kl / 3.0).epsilon(1e-12));
-  auto r3 = ag::gradcheck([&](const std::vector<Var<double>>& in) { return nn::gaussian_kl(in[0], in[1]); }, {mu, logvar});
+  auto r3 =
+      ag::gradcheck([&](const std::vector<Var<double>>& in) { return nn::gaussian_kl(in[0], in[1]); }, {mu, logvar});
   CHECK(r3.max_rel_error <= 1e-6);
 }
 
@@ -99,6 +102,7 @@ TEST_CASE("layers: encoder-shaped stack ChebConv -> flatten -> Linear -> tanh ha
   Tensor<double> x = ag::randn<double>({3, 9, 3}, rng);
   CHECK(encoder(ag::constant(x)).shape() == ag::Shape{3, 4});
   CHECK(test::param_gradcheck(store, [&] { return test::weighted_sum(encoder(ag::constant(x)), 1); }) <= 1e-6);
-  auto r = ag::gradcheck([&](const std::vector<Var<double>>& in) { return test::weighted_sum(encoder(in[0]), 1); }, {x});
+  auto r =
+      ag::gradcheck([&](const std::vector<Var<double>>& in) { return test::weighted_sum(encoder(in[0]), 1); }, {x});
   CHECK(r.max_rel_error <= 1e-6);
 }

@@ -83,17 +83,20 @@ TEST_CASE("dist: Adam over two shards of the arena equals Adam over the whole, b
     whole.step();
     lo.step();
     hi.step();
-    CHECK(std::memcmp(whole_store.values(), shard_store.values(), size_t(whole_store.arena_size()) * sizeof(float)) == 0);
+    CHECK(std::memcmp(whole_store.values(), shard_store.values(), size_t(whole_store.arena_size()) * sizeof(float)) ==
+          0);
   }
   CHECK(std::memcmp(whole.m().data(), lo.m().data(), 64 * sizeof(float)) == 0);
   CHECK(std::memcmp(whole.v().data() + 64, hi.v().data(), size_t(hi.v().numel()) * sizeof(float)) == 0);
   CHECK(lo.steps() == whole.steps());
   CHECK(hi.steps() == whole.steps());
   CHECK(whole.steps()[2] == 0);  // frozen: not counted
-  CHECK_THROWS_WITH_AS(nn::Adam<float>(shard_store, cfg, 64, 32), doctest::Contains("is not inside the arena"), mg::Error);
+  CHECK_THROWS_WITH_AS(nn::Adam<float>(shard_store, cfg, 64, 32), doctest::Contains("is not inside the arena"),
+                       mg::Error);
   // A checkpoint holds the whole state: a shard is refused, not written in part.
   const std::string path = mg::test::tmp_path("dist_sharded.safetensors");
-  CHECK_THROWS_WITH_AS(nn::save_checkpoint(path, shard_store, &lo, {}), doctest::Contains("sharded optimiser"), mg::Error);
+  CHECK_THROWS_WITH_AS(nn::save_checkpoint(path, shard_store, &lo, {}), doctest::Contains("sharded optimiser"),
+                       mg::Error);
 }
 
 TEST_CASE("dist: GradSync on one rank sends each bucket once backward is past it and leaves the gradient exact") {

@@ -99,7 +99,8 @@ TEST_CASE("safetensors: wrong shape, wrong dtype and missing tensor name the ten
   std::vector<float> buf(16);
   CHECK_THROWS_WITH_AS(r.read("a.weight", {3, 2}, buf.data()),
                        doctest::Contains("tensor 'a.weight' has shape [2, 3], expected [3, 2]"), mg::Error);
-  CHECK_THROWS_WITH_AS(r.read("b", {2}, buf.data()), doctest::Contains("tensor 'b' has dtype F64, expected F32"), mg::Error);
+  CHECK_THROWS_WITH_AS(r.read("b", {2}, buf.data()), doctest::Contains("tensor 'b' has dtype F64, expected F32"),
+                       mg::Error);
   CHECK_THROWS_WITH_AS(r.read("c", {1}, buf.data()), doctest::Contains("tensor 'c' is missing"), mg::Error);
   CHECK_THROWS_WITH_AS(r.metadata("epoch"), doctest::Contains("metadata key 'epoch' is missing"), mg::Error);
   std::remove(path.c_str());
@@ -135,7 +136,8 @@ TEST_CASE("safetensors: damaged files give clear errors naming the file") {
   CHECK_THROWS_WITH_AS(nn::SafetensorsReader{bad}, doctest::Contains("unknown dtype"), mg::Error);
 
   // An absurd shape must be refused from the header alone, before anything is allocated.
-  spit(bad, make_file(R"({"t":{"dtype":"F64","shape":[4611686018427387904, 4],"data_offsets":[0,8]}})", std::string(8, '\0')));
+  spit(bad, make_file(R"({"t":{"dtype":"F64","shape":[4611686018427387904, 4],"data_offsets":[0,8]}})",
+                      std::string(8, '\0')));
   CHECK_THROWS_WITH_AS(nn::SafetensorsReader{bad}, doctest::Contains("tensor 't'"), mg::Error);
 
   spit(bad, make_file("{}", "", int64_t(1) << 40));  // length field far beyond the file

@@ -104,7 +104,8 @@ TEST_CASE("training: a ChebConv network learns a graph-signal task beyond any un
     auto apply = [&](const std::vector<float>& in, std::vector<float>& out) {
       for (int64_t r = 0; r < V; ++r) {
         float s = 0;
-        for (int64_t k = L.row_ptr[size_t(r)]; k < L.row_ptr[size_t(r + 1)]; ++k) s += L.val[size_t(k)] * in[size_t(L.col[size_t(k)])];
+        for (int64_t k = L.row_ptr[size_t(r)]; k < L.row_ptr[size_t(r + 1)]; ++k)
+          s += L.val[size_t(k)] * in[size_t(L.col[size_t(k)])];
         out[size_t(r)] = s;
       }
     };
@@ -114,7 +115,8 @@ TEST_CASE("training: a ChebConv network learns a graph-signal task beyond any un
     for (int64_t v = 0; v < V; ++v) y[b * V + v] = std::tanh(l0[size_t(v)]) + 0.5f * ll1[size_t(v)];
   }
   float best_untrained = 1e30f;
-  for (uint64_t seed = 1; seed <= 5; ++seed) best_untrained = std::min(best_untrained, eval_loss(ChebNet(g, seed), x, y));
+  for (uint64_t seed = 1; seed <= 5; ++seed)
+    best_untrained = std::min(best_untrained, eval_loss(ChebNet(g, seed), x, y));
   ChebNet net(g, 1);
   float trained = train(net, x, y, 300, 1e-2);
   INFO("untrained best " << best_untrained << ", trained " << trained);

@@ -14,7 +14,6 @@ using namespace mg::mesh;
 
 namespace {
 
-
 void check_reduced(const Mesh& full, const Decimation& d, int target) {
   const int n = static_cast<int>(d.kept.size());
   MESSAGE("target " << target << ": kept " << n << " vertices, " << d.F.rows() << " faces");
@@ -29,7 +28,7 @@ void check_reduced(const Mesh& full, const Decimation& d, int target) {
   REQUIRE(d.F.maxCoeff() < n);
   const Vertices V = apply_decimation(full.V, d);
   CHECK(V.row(n - 1) == full.V.row(d.kept[n - 1]));  // positions are copied, never moved
-  const auto defect = find_mesh_defect(V, d.F);  // zero-area faces, non-manifold edges, orientation
+  const auto defect = find_mesh_defect(V, d.F);      // zero-area faces, non-manifold edges, orientation
   CHECK_MESSAGE(!defect, (defect ? defect->message : ""));
   const TopologyReport full_report = topology_report(static_cast<int>(full.V.rows()), full.F);
   const TopologyReport r = topology_report(n, d.F);

@@ -15,7 +15,6 @@ using namespace mg::mesh;
 
 namespace {
 
-
 // neutral + a (K or E, V, 3) offset array's row k scaled by w.
 Vertices plus_offset(const Vertices& V, const mg::NpyArray<float>& offsets, int k, double w) {
   Vertices out = V;
@@ -78,7 +77,8 @@ TEST_CASE("deformation_transfer: source = target reproduces the source expressio
   // whatever was solved before.
   const Vertices person = ict.person();
   const DeformationTransfer dp(person, F);
-  const Vertices e1 = plus_offset(ict.neutral.V, ict.expression, 26, 1.0), e2 = plus_offset(ict.neutral.V, ict.expression, 45, 1.0);
+  const Vertices e1 = plus_offset(ict.neutral.V, ict.expression, 26, 1.0),
+                 e2 = plus_offset(ict.neutral.V, ict.expression, 45, 1.0);
   const Vertices a = dp.transfer(ict.neutral.V, e1);
   dp.transfer(ict.neutral.V, e2);
   const Vertices b = dp.transfer(source_gradients(ict.neutral.V, e1, F));

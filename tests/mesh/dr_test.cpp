@@ -21,7 +21,6 @@ using namespace mg::mesh;
 
 namespace {
 
-
 struct IctReference {
   Mesh neutral;
   DrReference ref;
@@ -207,7 +206,8 @@ TEST_CASE("dr: refined decode stops at the tolerance, keeps noisy fields stable,
   const auto& d = ict();
   const auto& set = ict_set();
   // An exact (rigid) field: the first step's update is ~1e-16, below the default tolerance.
-  Vertices M = transformed(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).toRotationMatrix(), Eigen::RowVector3d(1, 0, 0));
+  Vertices M =
+      transformed(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).toRotationMatrix(), Eigen::RowVector3d(1, 0, 0));
   DecodeReport rep;
   Vertices back = d.decoder.decode(dr_encode(d.ref, M), {}, &rep);
   CHECK(rep.iterations == 1);
@@ -229,7 +229,7 @@ TEST_CASE("dr: refined decode stops at the tolerance, keeps noisy fields stable,
   double e0 = avd_up_to_translation(d.decoder.decode(noisy, plain), set.mesh[26]) / d.diameter;
   double e4 = avd_up_to_translation(d.decoder.decode(noisy, many, &r4), set.mesh[26]) / d.diameter;
   MESSAGE("noisy field: E_avd / diameter plain " << e0 << ", 4 steps " << e4 << "; update " << r1.last_update << " -> "
-                                                  << r4.last_update);
+                                                 << r4.last_update);
   CHECK(r4.iterations == 4);
   CHECK(e4 < e0);
   CHECK(r4.last_update < 0.5 * r1.last_update);
@@ -243,7 +243,8 @@ TEST_CASE("dr: refined decode stops at the tolerance, keeps noisy fields stable,
   CHECK((p1.array() == p2.array()).all());
   DecodeOptions bad;
   bad.iterations = -1;
-  CHECK_THROWS_WITH_AS(d.decoder.decode(set.dr[0], bad), doctest::Contains("iterations is -1, expected >= 0"), mg::Error);
+  CHECK_THROWS_WITH_AS(d.decoder.decode(set.dr[0], bad), doctest::Contains("iterations is -1, expected >= 0"),
+                       mg::Error);
   bad.iterations = 1;
   bad.tolerance = std::nan("");
   CHECK_THROWS_WITH_AS(d.decoder.decode(set.dr[0], bad), doctest::Contains("tolerance is nan"), mg::Error);
@@ -260,8 +261,8 @@ TEST_CASE("dr: decode_batch gives each mesh exactly its single decode and names 
   REQUIRE(batch.size() == 3);
   for (size_t i = 0; i < feats.size(); ++i) CHECK((batch[i].array() == d.decoder.decode(feats[i]).array()).all());
   feats[1](5, 2) = std::nan("");
-  CHECK_THROWS_WITH_AS(d.decoder.decode_batch(feats), doctest::Contains("mesh 1: DrDecoder::decode: features contain NaN"),
-                       mg::Error);
+  CHECK_THROWS_WITH_AS(d.decoder.decode_batch(feats),
+                       doctest::Contains("mesh 1: DrDecoder::decode: features contain NaN"), mg::Error);
 }
 
 TEST_CASE("dr: encoding is deterministic and rejects a mesh of another size") {
@@ -271,7 +272,8 @@ TEST_CASE("dr: encoding is deterministic and rejects a mesh of another size") {
   Features a = dr_encode(d.ref, M), b = dr_encode(d.ref, M);
   CHECK((a.array() == b.array()).all());
   Vertices small = M.topRows(100);
-  CHECK_THROWS_WITH_AS(dr_encode(d.ref, small), doctest::Contains("mesh has 100 vertices, the reference 9409"), mg::Error);
+  CHECK_THROWS_WITH_AS(dr_encode(d.ref, small), doctest::Contains("mesh has 100 vertices, the reference 9409"),
+                       mg::Error);
   Features bad = Features::Zero(9409, 8);
   CHECK_THROWS_WITH_AS(d.decoder.decode(bad), doctest::Contains("expected 9409 x 9"), mg::Error);
   Vertices nan = M;

@@ -22,7 +22,8 @@ Mesh grid(int nx, int ny, double h, bool equilateral) {
   m.V.resize(nx * ny, 3);
   for (int y = 0; y < ny; ++y)
     for (int x = 0; x < nx; ++x)
-      m.V.row(y * nx + x) << h * (x + (equilateral && (y % 2) ? 0.5 : 0.0)), h * y * (equilateral ? std::sqrt(0.75) : 1), 0;
+      m.V.row(y * nx + x) << h * (x + (equilateral && (y % 2) ? 0.5 : 0.0)),
+          h * y * (equilateral ? std::sqrt(0.75) : 1), 0;
   std::vector<Eigen::RowVector3i> f;
   for (int y = 0; y + 1 < ny; ++y)
     for (int x = 0; x + 1 < nx; ++x) {
@@ -60,7 +61,8 @@ TEST_CASE("cotangent: right-isoceles grid weights match the closed form (1 axis 
       int dx = std::abs(j % nx - i % nx), dy = std::abs(j / nx - i / nx);
       double expect = 0;
       if (dx + dy == 1) {
-        bool boundary_edge = (dy == 0 && (i / nx == 0 || i / nx == ny - 1)) || (dx == 0 && (i % nx == 0 || i % nx == nx - 1));
+        bool boundary_edge =
+            (dy == 0 && (i / nx == 0 || i / nx == ny - 1)) || (dx == 0 && (i % nx == 0 || i % nx == nx - 1));
         expect = boundary_edge ? 0.5 : 1.0;
         ++checked;
       }

@@ -53,9 +53,7 @@ Outcome read_in_child(const std::string& path) {
     int code = 0;
     try {
       mg::mesh::read_mesh(path);
-    } catch (const mg::Error& e) {
-      m = e.what();
-    } catch (...) {
+    } catch (const mg::Error& e) { m = e.what(); } catch (...) {
       code = 3;
     }
     if (!m.empty() && ::write(fd[1], m.data(), m.size()) < 0) code = 4;
@@ -87,15 +85,15 @@ struct TmpFile {
 // fuzz_mesh timeout-eaac027e: a binary PLY whose "end_header" is damaged ("!nd_header"): OpenMesh's
 // PLY header parser never returns. The reader must stop at its own header check (an unknown keyword).
 TEST_CASE("mesh: io regression: a PLY header without end_header is refused, not an endless loop") {
-  TmpFile f("no-end-header.ply", from_hex(
-      "706c790a666f726d61742062696e6172795f6c6974746c655f656e6469616e20312e300a656c656d656e742076657274"
-      "657820340a70726f706572747920666c6f617420780a70726f706572747920666c6f617420790a70726f706572747920"
-      "666c6f6174207a0a70726f7065727479207563686172207265640a70726f706572747920756368617220677265656e0a"
-      "70726f706572747920756368617220626c75650a656c656d656e74206661636520340a70726f7065727479206c697374"
-      "20756368617220696e74207665727465785f696e64696365730a216e645f6865616465720a0000000000000000000000"
-      "00c864320000803f0000000000000000c86432000000000000803f00000000c8643200000000000000000000803fc864"
-      "320300000000020000000100000003000000000100000003000000030100000002000000030000000300000000030000"
-      "0002000000"));
+  TmpFile f("no-end-header.ply",
+            from_hex("706c790a666f726d61742062696e6172795f6c6974746c655f656e6469616e20312e300a656c656d656e742076657274"
+                     "657820340a70726f706572747920666c6f617420780a70726f706572747920666c6f617420790a70726f706572747920"
+                     "666c6f6174207a0a70726f7065727479207563686172207265640a70726f706572747920756368617220677265656e0a"
+                     "70726f706572747920756368617220626c75650a656c656d656e74206661636520340a70726f7065727479206c697374"
+                     "20756368617220696e74207665727465785f696e64696365730a216e645f6865616465720a0000000000000000000000"
+                     "00c864320000803f0000000000000000c86432000000000000803f00000000c8643200000000000000000000803fc864"
+                     "320300000000020000000100000003000000000100000003000000030100000002000000030000000300000000030000"
+                     "0002000000"));
   Outcome o = read_in_child(f.path);
   REQUIRE_MESSAGE(o.finished, "read_mesh hung or crashed on a PLY without end_header");
   CHECK(o.error.find(f.path) != std::string::npos);
@@ -105,15 +103,15 @@ TEST_CASE("mesh: io regression: a PLY header without end_header is refused, not 
 // fuzz_mesh timeout-140a7f89: the header ends with "end_header#": OpenMesh reads tokens and never sees
 // "end_header", so it loops as above; only the exact end_header line counts.
 TEST_CASE("mesh: io regression: a PLY header ending in 'end_header#' is refused, not an endless loop") {
-  TmpFile f("end-header-hash.ply", from_hex(
-      "706c790a666f726d61742062696e6172795f6c6974746c655f656e6469616e20312e300a656c656d656e742076657274"
-      "657820340a70726f706572747920666c6f617420780a70726f706572747920666c6f617420790a70726f706572747920"
-      "666c6f6174207a0a70726f7065727479207563686172207265640a70726f706572747920756368617220677265656e0a"
-      "70726f706572747920756368617220626c75650a656c656d656e74206661636520340a70726f7065727479206c697374"
-      "20756368617220696e74207665727465785f696e64696365730a656e645f686561646572230000000000000000000000"
-      "00c864320000803f0000000000000000c86432000000000000803f00000000c8643200000000000000000000803fc864"
-      "320300000000020001030000000000000000000100000003000000030100000002000000030000000300000000030000"
-      "0002000000"));
+  TmpFile f("end-header-hash.ply",
+            from_hex("706c790a666f726d61742062696e6172795f6c6974746c655f656e6469616e20312e300a656c656d656e742076657274"
+                     "657820340a70726f706572747920666c6f617420780a70726f706572747920666c6f617420790a70726f706572747920"
+                     "666c6f6174207a0a70726f7065727479207563686172207265640a70726f706572747920756368617220677265656e0a"
+                     "70726f706572747920756368617220626c75650a656c656d656e74206661636520340a70726f7065727479206c697374"
+                     "20756368617220696e74207665727465785f696e64696365730a656e645f686561646572230000000000000000000000"
+                     "00c864320000803f0000000000000000c86432000000000000803f00000000c8643200000000000000000000803fc864"
+                     "320300000000020001030000000000000000000100000003000000030100000002000000030000000300000000030000"
+                     "0002000000"));
   Outcome o = read_in_child(f.path);
   REQUIRE_MESSAGE(o.finished, "read_mesh hung or crashed on a PLY ending in 'end_header#'");
   CHECK(o.error.find(f.path) != std::string::npos);
@@ -133,7 +131,8 @@ TEST_CASE("mesh: io regression: PLY counts larger than the file can hold are ref
   TmpFile g("too-big-count.ply", "ply\nformat ascii 1.0\nelement vertex 4000000000\nproperty float x\nend_header\n");
   o = read_in_child(g.path);
   REQUIRE(o.finished);
-  CHECK(o.error.find("line 3: element vertex: count 4000000000 is not an integer in [0, 2147483647]") != std::string::npos);
+  CHECK(o.error.find("line 3: element vertex: count 4000000000 is not an integer in [0, 2147483647]") !=
+        std::string::npos);
 }
 
 // fuzz_mesh oom-c5b6939b, kept as tests/data/bad/fuzz_oom_header.ply (written by make_bad.py):
@@ -158,10 +157,12 @@ TEST_CASE("mesh: io regression: the PLY header check names the line and what was
   const std::pair<std::string, std::string> cases[] = {
       {fmt + vtx + face + data, ""},  // the valid file the others damage
       {fmt + vtx + "element vertex 3\n" + face + data, "line 7: element 'vertex' declared twice (first on line 3)"},
-      {fmt + vtx + "property float end_header\n" + face + data, "line 7: property name 'end_header' is not a plain name"},
+      {fmt + vtx + "property float end_header\n" + face + data,
+       "line 7: property name 'end_header' is not a plain name"},
       {fmt + vtx + "propertx float w\n" + face + data, "line 7: unknown keyword 'propertx'"},
       {fmt + vtx + "element face 1 2\n" + data, "line 7: expected 'element NAME COUNT'"},
-      {"ply\nformat ascii 2.0\n" + vtx + face + data, "line 2: expected 'format ascii|binary_little_endian|binary_big_endian 1.0'"},
+      {"ply\nformat ascii 2.0\n" + vtx + face + data,
+       "line 2: expected 'format ascii|binary_little_endian|binary_big_endian 1.0'"},
       {fmt + vtx + "property short4 q\n" + face + data, "line 7: property q: unknown type 'short4'"},
       {fmt + "element vertex 3\nproperty float x\nproperty float y\n" + face + "end_header\n0 0\n1 0\n0 1\n3 0 1 2\n",
        "element vertex (line 3) has no scalar property z"},
@@ -198,9 +199,8 @@ TEST_CASE("mesh: io regression: OFF counts that are not integers in int range ar
         std::string::npos);
   const std::string tail = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
   const std::pair<std::string, bool> cases[] = {
-      {"OFF\n3 1 0\n" + tail, true},           {"OFF\nnan 1 0\n" + tail, false},
-      {"OFF\n3 inf 0\n" + tail, false},        {"OFF\n2.5 1 0\n" + tail, false},
-      {"OFF\n2147483648 1 0\n" + tail, false}, {"OFF\n-1 1 0\n" + tail, false}};
+      {"OFF\n3 1 0\n" + tail, true},    {"OFF\nnan 1 0\n" + tail, false},        {"OFF\n3 inf 0\n" + tail, false},
+      {"OFF\n2.5 1 0\n" + tail, false}, {"OFF\n2147483648 1 0\n" + tail, false}, {"OFF\n-1 1 0\n" + tail, false}};
   int k = 0;
   for (auto& [text, ok] : cases) {
     CAPTURE(text);
@@ -210,7 +210,8 @@ TEST_CASE("mesh: io regression: OFF counts that are not integers in int range ar
     if (ok) {
       CHECK(r.error == "");
     } else {
-      CHECK_MESSAGE(r.error.find("line 2: expected 'vertex_count face_count edge_count'") != std::string::npos, r.error);
+      CHECK_MESSAGE(r.error.find("line 2: expected 'vertex_count face_count edge_count'") != std::string::npos,
+                    r.error);
     }
   }
 }

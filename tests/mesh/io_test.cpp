@@ -17,7 +17,6 @@ using namespace mg::mesh;
 
 namespace {
 
-
 std::string tmp(const std::string& name) { return "/tmp/meshgrad-io-" + std::to_string(::getpid()) + "-" + name; }
 
 std::string write_text(const std::string& name, const std::string& text) {
@@ -29,9 +28,7 @@ std::string write_text(const std::string& name, const std::string& text) {
 std::string read_error(const std::string& path) {
   try {
     read_mesh(path);
-  } catch (const mg::Error& e) {
-    return e.what();
-  }
+  } catch (const mg::Error& e) { return e.what(); }
   return "(no error)";
 }
 

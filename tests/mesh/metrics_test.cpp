@@ -33,7 +33,7 @@ TEST_CASE("metrics: E_avd and E_sed on two triangles match the hand computation"
   // (σ = 0). Vertex 1 has edges 0-1 (l = 1, ed 0), 1-2 (l = √2, ed 0), 1-3 (l = 1, ed a);
   // vertex 2 is its mirror image.
   const double r2 = std::sqrt(2.0), a = r2 - 1.0, w = 2.0 + r2;
-  const double m = a / w;                                                   // ēd(v_1)
+  const double m = a / w;                                                     // ēd(v_1)
   const double s1 = std::sqrt(((1.0 + r2) * m * m + (a - m) * (a - m)) / w);  // σ(v_1) ≈ 0.188504
   const SpatialEdgeDifference sed = spatial_edge_difference(V, W, F);
   CHECK(sed.sigma(0) == doctest::Approx(0.0));
@@ -107,9 +107,9 @@ TEST_CASE("metrics: mean and median of a set") {
 
 TEST_CASE("metrics: E_avd over a vertex subset counts only those vertices") {
   Vertices A = Vertices::Zero(4, 3), B = Vertices::Zero(4, 3);
-  B(0, 0) = 1.0;  // vertex 0 moves by 1
-  B(3, 1) = 3.0;  // vertex 3 by 3
-  CHECK(average_vertex_distance(A, B, {}) == doctest::Approx(1.0));           // empty: all vertices
+  B(0, 0) = 1.0;                                                     // vertex 0 moves by 1
+  B(3, 1) = 3.0;                                                     // vertex 3 by 3
+  CHECK(average_vertex_distance(A, B, {}) == doctest::Approx(1.0));  // empty: all vertices
   CHECK(average_vertex_distance(A, B, {0, 1}) == doctest::Approx(0.5));
   CHECK(average_vertex_distance(A, B, {1, 2}) == 0.0);
   CHECK(average_vertex_distance(A, B, {0, 3}) == doctest::Approx(2.0));

@@ -16,9 +16,7 @@ std::string tmp_path(const std::string& name) {
   return "/tmp/meshgrad-test-npy-" + std::to_string(::getpid()) + "-" + name;
 }
 
-void write_raw(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary) << bytes;
-}
+void write_raw(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
 
 // A hand-made .npy: preamble of version `major`, header text, then `data` bytes.
 std::string npy_bytes(const std::string& header, const std::string& data, int major = 1) {
@@ -36,9 +34,7 @@ std::string npy_bytes(const std::string& header, const std::string& data, int ma
 std::string error_of(const std::string& path) {
   try {
     mg::read_npy<double>(path);
-  } catch (const mg::Error& e) {
-    return e.what();
-  }
+  } catch (const mg::Error& e) { return e.what(); }
   return "";
 }
 

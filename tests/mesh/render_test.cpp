@@ -36,11 +36,12 @@ namespace {
 // Unit icosphere: icosahedron, each triangle split in four `levels` times, vertices pushed to r = 1.
 Mesh icosphere(int levels) {
   const double t = (1 + std::sqrt(5.0)) / 2;
-  std::vector<Eigen::RowVector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                                       {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  std::vector<Eigen::RowVector3i> f = {{0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-                                       {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
-                                       {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+  std::vector<Eigen::RowVector3d> v = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
+                                       {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<Eigen::RowVector3i> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                                       {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                                       {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                                       {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
   for (auto& p : v) p.normalize();
   for (int l = 0; l < levels; ++l) {
     std::map<std::pair<int, int>, int> mid;
@@ -95,7 +96,8 @@ TEST_CASE("render: a unit sphere covers pi r^2 of the image (orthographic, 320x2
   Image img = render_mesh(s.V, s.F, o);
   // The framing maps the projected bounding box (x/y extent of the vertices) to the height minus
   // the margins; the sphere's outline is a circle of that diameter in pixels.
-  double extent = std::max(s.V.col(0).maxCoeff() - s.V.col(0).minCoeff(), s.V.col(1).maxCoeff() - s.V.col(1).minCoeff());
+  double extent =
+      std::max(s.V.col(0).maxCoeff() - s.V.col(0).minCoeff(), s.V.col(1).maxCoeff() - s.V.col(1).minCoeff());
   double r_px = (1 - 2 * o.margin) * o.height / extent;  // radius: half the diameter (extent ~ 2)
   double expected = 3.14159265358979323846 * r_px * r_px;
   double got = count_not(img, o.background);
@@ -178,7 +180,8 @@ TEST_CASE("render: heat map colours at the field's min and max are the colour ba
     CHECK(L.view.x1 <= L.bar.x0);
     int cy = (L.view.y0 + L.view.y1) / 2;
     Rgb lo = img.at(L.view.x0 + L.view.width() / 4, cy), hi = img.at(L.view.x0 + 3 * L.view.width() / 4, cy);
-    Rgb bar_top = img.at((L.bar.x0 + L.bar.x1) / 2, L.bar.y0), bar_bottom = img.at((L.bar.x0 + L.bar.x1) / 2, L.bar.y1 - 1);
+    Rgb bar_top = img.at((L.bar.x0 + L.bar.x1) / 2, L.bar.y0),
+        bar_bottom = img.at((L.bar.x0 + L.bar.x1) / 2, L.bar.y1 - 1);
     CHECK(lo == bar_bottom);
     CHECK(hi == bar_top);
     CHECK(lo == colormap(map, 0));
@@ -212,7 +215,8 @@ TEST_CASE("render: the PNG decodes to the rendered pixels and size, output is de
   Image img = render_mesh(s.V, s.F, s.V.col(2).eval(), o);
   std::string png = encode_png(img);
   int w = 0, h = 0, c = 0;
-  unsigned char* px = stbi_load_from_memory(reinterpret_cast<const unsigned char*>(png.data()), int(png.size()), &w, &h, &c, 3);
+  unsigned char* px =
+      stbi_load_from_memory(reinterpret_cast<const unsigned char*>(png.data()), int(png.size()), &w, &h, &c, 3);
   REQUIRE(px != nullptr);
   CHECK(w == 97);
   CHECK(h == 61);
@@ -229,7 +233,8 @@ TEST_CASE("render: the PNG decodes to the rendered pixels and size, output is de
   CHECK(std::equal(img.rgb.begin(), img.rgb.end(), file_px));
   stbi_image_free(file_px);
   std::remove(path.c_str());
-  CHECK_THROWS_WITH_AS(write_png("/nonexistent-dir/x.png", img), doctest::Contains("/nonexistent-dir/x.png"), mg::Error);
+  CHECK_THROWS_WITH_AS(write_png("/nonexistent-dir/x.png", img), doctest::Contains("/nonexistent-dir/x.png"),
+                       mg::Error);
 }
 
 TEST_CASE("render: bad input throws naming the element") {
@@ -238,7 +243,8 @@ TEST_CASE("render: bad input throws naming the element") {
   s.F(3, 1) = 99;
   CHECK_THROWS_WITH_AS(render_mesh(s.V, s.F, o), doctest::Contains("face 3"), mg::Error);
   s = icosphere(0);
-  CHECK_THROWS_WITH_AS(render_mesh(s.V, s.F, Eigen::VectorXd::Zero(5), o), doctest::Contains("expected one per vertex"), mg::Error);
+  CHECK_THROWS_WITH_AS(render_mesh(s.V, s.F, Eigen::VectorXd::Zero(5), o), doctest::Contains("expected one per vertex"),
+                       mg::Error);
   s.V(2, 0) = std::nan("");
   CHECK_THROWS_WITH_AS(render_mesh(s.V, s.F, o), doctest::Contains("vertex 2"), mg::Error);
   CHECK_THROWS_AS(parse_view("top"), mg::UsageError);

@@ -113,7 +113,7 @@ TEST_CASE("rigid_align: random proper rotations and translations at face scale, 
     Vertices Y = apply_rigid(truth, X);
     std::vector<int> front;
     for (int i = 0; i < 200; ++i)
-      if (X(i, 2) > 0) front.push_back(i);  // the half in front
+      if (X(i, 2) > 0) front.push_back(i);                          // the half in front
       else Y.row(i) += Eigen::RowVector3d(g(rng), g(rng), g(rng));  // the rest moves on its own
     const RigidTransform T = rigid_align(X, Y, front);
     CHECK((T.R - truth.R).cwiseAbs().maxCoeff() < 1e-9);

@@ -37,7 +37,8 @@ struct BilinearTruth {
     W_exp.col(0).setOnes();
     meshes.resize(D, n_id * n_exp);
     for (int i = 0; i < n_id; ++i)
-      for (int j = 0; j < n_exp; ++j) meshes.col(i * n_exp + j) = mesh(W_id.row(i).transpose(), W_exp.row(j).transpose());
+      for (int j = 0; j < n_exp; ++j)
+        meshes.col(i * n_exp + j) = mesh(W_id.row(i).transpose(), W_exp.row(j).transpose());
   }
   Eigen::VectorXd mesh(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const {
     Eigen::VectorXd x(r_id * r_exp);
@@ -120,8 +121,10 @@ TEST_CASE("baselines: bilinear rejects bad shapes with a clear message") {
   bad.rank_id = 0;
   CHECK_THROWS_WITH_AS(fit_bilinear(t.meshes, 8, 6, bad), doctest::Contains("ranks 0"), mg::Error);
   BilinearModel m = fit_bilinear(t.meshes, 8, 6);
-  CHECK_THROWS_WITH_AS(fit_bilinear_mesh(m, Eigen::VectorXd::Zero(59)), doctest::Contains("expected 3V = 60"), mg::Error);
-  CHECK_THROWS_WITH_AS(bilinear_identity_mesh(m, Eigen::VectorXd::Zero(3)), doctest::Contains("expected r_id = 8"), mg::Error);
+  CHECK_THROWS_WITH_AS(fit_bilinear_mesh(m, Eigen::VectorXd::Zero(59)), doctest::Contains("expected 3V = 60"),
+                       mg::Error);
+  CHECK_THROWS_WITH_AS(bilinear_identity_mesh(m, Eigen::VectorXd::Zero(3)), doctest::Contains("expected r_id = 8"),
+                       mg::Error);
 }
 
 TEST_CASE("baselines: the linear composite fits a purely linear dataset exactly") {
@@ -175,8 +178,8 @@ TEST_CASE("baselines: linear composite ranks clamp and bad shapes throw") {
   CHECK_THROWS_WITH_AS(fit_linear(meshes, 3, 3), doctest::Contains("expected N_id * N_exp"), mg::Error);
   CHECK_THROWS_WITH_AS(fit_linear(meshes.topRows(29), 4, 3), doctest::Contains("expected 3V"), mg::Error);
   CHECK_THROWS_WITH_AS(fit_linear_mesh(m, Eigen::VectorXd::Zero(3)), doctest::Contains("expected 3V = 30"), mg::Error);
-  CHECK_THROWS_WITH_AS(linear_reconstruct(m, Eigen::VectorXd::Zero(1), Eigen::VectorXd::Zero(8)), doctest::Contains("expected 3 and 8"),
-                       mg::Error);
+  CHECK_THROWS_WITH_AS(linear_reconstruct(m, Eigen::VectorXd::Zero(1), Eigen::VectorXd::Zero(8)),
+                       doctest::Contains("expected 3 and 8"), mg::Error);
 }
 
 TEST_CASE("baselines: the additive fit a_i + b_j is exact on additive data, and not on bilinear data") {
@@ -225,7 +228,8 @@ TEST_CASE("baselines: the HOSVD projection residual is 0 at full rank and grows 
   double sq = 0;
   for (int i = 0; i < t.n_id; ++i)
     for (int j = 0; j < t.n_exp; ++j)
-      sq += (t.meshes.col(i * t.n_exp + j) - bilinear_reconstruct(m, m.U_id.row(i).transpose(), m.U_exp.row(j).transpose()))
+      sq += (t.meshes.col(i * t.n_exp + j) -
+             bilinear_reconstruct(m, m.U_id.row(i).transpose(), m.U_exp.row(j).transpose()))
                 .squaredNorm();
   CHECK(std::sqrt(sq) == doctest::Approx(r22).epsilon(1e-9));
 }
@@ -239,7 +243,8 @@ TEST_CASE("baselines: descending_eigen orders a symmetric matrix's eigenpairs la
   REQUIRE(es.vectors.rows() == 5);
   REQUIRE(es.vectors.cols() == 5);
   for (int c = 0; c + 1 < 5; ++c) CHECK(es.values(c) >= es.values(c + 1));
-  for (int c = 0; c < 5; ++c) CHECK((G * es.vectors.col(c) - es.values(c) * es.vectors.col(c)).norm() < 1e-10 * es.values(0));
+  for (int c = 0; c < 5; ++c)
+    CHECK((G * es.vectors.col(c) - es.values(c) * es.vectors.col(c)).norm() < 1e-10 * es.values(0));
   CHECK((es.vectors.transpose() * es.vectors - Eigen::MatrixXd::Identity(5, 5)).norm() < 1e-12);
   CHECK(std::abs(es.values.sum() - G.trace()) < 1e-10 * G.trace());
 }
@@ -258,8 +263,8 @@ TEST_CASE("baselines: LeastSquares gives the minimum-norm solution of a rank-def
   // A copy shares the decomposition and gives the same bits.
   const LeastSquares copy = ls;
   CHECK(copy.solve(b) == x);
-  CHECK_THROWS_WITH_AS(ls.solve(Eigen::VectorXd::Ones(2)), "LeastSquares::solve: right-hand side of length 2, expected 3",
-                       mg::Error);
+  CHECK_THROWS_WITH_AS(ls.solve(Eigen::VectorXd::Ones(2)),
+                       "LeastSquares::solve: right-hand side of length 2, expected 3", mg::Error);
   CHECK_THROWS_WITH_AS(LeastSquares().solve(b), "LeastSquares::solve: no matrix was decomposed", mg::Error);
   CHECK(LeastSquares().rows() == 0);
 }

@@ -65,8 +65,8 @@ double check_model(const ModelConfig& cfg, Stage stage, int B, bool raw_units = 
   size_t checked = 0;
   for (size_t i = 0; i < store.entries().size(); ++i) {
     const auto& e = store.entries()[i];
-    const bool trained = DrNet<double>::trainable_prefix(stage).empty() ||
-                         e.name.rfind(DrNet<double>::trainable_prefix(stage), 0) == 0;
+    const bool trained =
+        DrNet<double>::trainable_prefix(stage).empty() || e.name.rfind(DrNet<double>::trainable_prefix(stage), 0) == 0;
     if (!trained) continue;
     for (int64_t j = 0; j < e.numel; ++j) {
       double& x = p[e.offset + j];
@@ -118,9 +118,9 @@ TEST_CASE("models: parameters are named and laid out in one arena") {
   CHECK_NOTHROW(s.index("id.enc.cheb0.theta"));
   CHECK_NOTHROW(s.index("exp.enc.logvar.weight"));
   CHECK_NOTHROW(s.index("exp.dec.dense1.bias"));
-  CHECK(s.var("fusion.cheb0.bias").shape() == ag::Shape{16, 1});  // per-vertex bias in the fusion net
-  CHECK(s.var("id.enc.cheb0.bias").shape() == ag::Shape{3});      // per-channel elsewhere
-  CHECK(s.var("id.enc.cheb0.theta").shape() == ag::Shape{27, 3});  // K = 3 blocks of 9 inputs
+  CHECK(s.var("fusion.cheb0.bias").shape() == ag::Shape{16, 1});     // per-vertex bias in the fusion net
+  CHECK(s.var("id.enc.cheb0.bias").shape() == ag::Shape{3});         // per-channel elsewhere
+  CHECK(s.var("id.enc.cheb0.theta").shape() == ag::Shape{27, 3});    // K = 3 blocks of 9 inputs
   CHECK(s.var("exp.enc.dense.weight").shape() == ag::Shape{16, 5});  // flatten V x 1 for the expression branch
   CHECK(s.arena_size() >= s.num_parameters());
 }

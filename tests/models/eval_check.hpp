@@ -111,7 +111,8 @@ inline std::vector<std::string> check_table_against_metrics(const std::string& r
   for (auto& row : table_rows(report, "### Per test identity")) {
     const nlohmann::json* m = method_by_label(metrics, row[0]);
     REQUIRE_MESSAGE(m != nullptr, row[0]);
-    const nlohmann::json& v = row[1] == "E_avd" ? (*m)["authors"]["E_avd"]["per_identity"] : (*m)["authors"]["E_id"]["values"];
+    const nlohmann::json& v =
+        row[1] == "E_avd" ? (*m)["authors"]["E_avd"]["per_identity"] : (*m)["authors"]["E_id"]["values"];
     REQUIRE(row.size() == v.size() + 2);
     for (size_t i = 0; i < v.size(); ++i) check_cell(row[2 + i], v[i], row[0] + " per identity " + row[1]);
   }

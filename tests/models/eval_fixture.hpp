@@ -9,15 +9,23 @@ namespace mg::test {
 
 inline nlohmann::json tiny_meshae_config(int epochs) {
   nlohmann::json stage = {{"epochs", epochs}, {"lr", 2e-3}, {"gamma", 0.8}, {"every", 4}, {"batch", 4}};
-  return {{"model", {{"variant", "meshae"}, {"fusion", false}, {"latent_ae", 8}, {"enc_channels", {16, 16}}, {"hidden", 32},
-                     {"fusion_pre", {16, 16}}, {"fusion_residual", 1}, {"fusion_post", {16}}}},
+  return {{"model",
+           {{"variant", "meshae"},
+            {"fusion", false},
+            {"latent_ae", 8},
+            {"enc_channels", {16, 16}},
+            {"hidden", 32},
+            {"fusion_pre", {16, 16}},
+            {"fusion_residual", 1},
+            {"fusion_post", {16}}}},
           {"train", {{"seed", 5}, {"validation_fraction", 0.1}, {"stages", {{"ae", stage}}}}}};
 }
 
 inline std::string train_tiny(const nlohmann::json& cfg, const std::string& name) {
   const std::string out = models_tmp() + "/" + name;
   const std::string c = write_config(cfg, name + ".json");
-  REQUIRE_MESSAGE(run_cli("train --prep " + tiny_prep() + " --config " + c + " --out " + out + " --quiet") == 0, cli_log());
+  REQUIRE_MESSAGE(run_cli("train --prep " + tiny_prep() + " --config " + c + " --out " + out + " --quiet") == 0,
+                  cli_log());
   return out;
 }
 

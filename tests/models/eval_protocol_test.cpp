@@ -28,7 +28,8 @@ const std::string& front_face_prep() {
     for (long v = ref.rows() - 1; v >= 0; --v)
       if (ref(v, 2) > z0) f << v << "\r\n";
     f.close();
-    REQUIRE(test::run_cli("prepare --data " + data + " --layout fwh --out " + root + "/prep-ff --test-identities 2 --augment 8 --quiet") == 0);
+    REQUIRE(test::run_cli("prepare --data " + data + " --layout fwh --out " + root +
+                          "/prep-ff --test-identities 2 --augment 8 --quiet") == 0);
     return root + "/prep-ff";
   }();
   return prep;
@@ -83,7 +84,8 @@ TEST_CASE("eval protocols: Kabsch over the front face charges a rigidly moved re
   CHECK(d["authors"]["E_avd"].get<std::string>().find("front-face vertices") != std::string::npos);
   const auto none = eval::protocol_description(data::PreparedData::open(test::tiny_prep()), {});
   if (data::PreparedData::open(test::tiny_prep()).front_face().empty())
-    CHECK(none["authors"]["E_avd"].get<std::string>().find("every vertex (PREP has no front_face.npy)") != std::string::npos);
+    CHECK(none["authors"]["E_avd"].get<std::string>().find("every vertex (PREP has no front_face.npy)") !=
+          std::string::npos);
 }
 
 TEST_CASE("eval bootstrap: a constant sample gives exactly that constant, and draws are deterministic") {
@@ -109,7 +111,8 @@ TEST_CASE("eval bootstrap: a constant sample gives exactly that constant, and dr
   // Identical meshes in every expression group: the spread interval is 0 (up to rounding).
   const mesh::Vertices V = mesh::Vertices::Random(5, 3);
   const std::vector<mesh::Vertices> parts(6, V);
-  const auto e = eval::expression_spread_interval(parts, {{{0, 0}, {1, 1}, {2, 2}}, {{0, 3}, {1, 4}, {2, 5}}}, draws, 0.95);
+  const auto e =
+      eval::expression_spread_interval(parts, {{{0, 0}, {1, 1}, {2, 2}}, {{0, 3}, {1, 4}, {2, 5}}}, draws, 0.95);
   CHECK(std::abs(e[0]) < 1e-12);
   CHECK(std::abs(e[1]) < 1e-12);
 }
@@ -119,8 +122,8 @@ TEST_CASE("eval baselines: fitted on the network's identities, ranks clamped to 
   const auto ids = eval::baseline_identities(prep, 0.1);  // 12 training identities, 2 validate
   CHECK(ids == std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7, 8, 9});
   const auto b = eval::bilinear_outputs(prep, ids, 50, 25);
-  CHECK(b.config["rank_id"] == 10);   // clamped to the 10 identities
-  CHECK(b.config["rank_exp"] == 5);   // and the 5 expressions
+  CHECK(b.config["rank_id"] == 10);  // clamped to the 10 identities
+  CHECK(b.config["rank_exp"] == 5);  // and the 5 expressions
   CHECK(b.config["requested_rank_id"] == 50);
   CHECK(b.label == "Bilinear (10 x 5)");
   const auto l = eval::linear_outputs(prep, ids, 50, 25);

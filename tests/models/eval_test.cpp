@@ -70,7 +70,8 @@ TEST_CASE("eval: metrics.json, Table 1 from it, baselines, MeshAE dashes, figure
       CHECK(x["E_exp"]["median"].get<double>() == doctest::Approx(mesh::median_of(v)));
     }
   CHECK(metrics["protocols"]["bootstrap"]["resamples"] == 2000);
-  CHECK(metrics["protocols"]["authors"]["front_face"].is_null() == data::PreparedData::open(o.prep).front_face().empty());
+  CHECK(metrics["protocols"]["authors"]["front_face"].is_null() ==
+        data::PreparedData::open(o.prep).front_face().empty());
 
   const auto labels = test::check_table_against_metrics(report, metrics);
   for (const char* l : {"Ours", "MeshAE", "Bilinear (8 x 4)", "Linear composite (8 x 4)", "FLAME"})
@@ -121,33 +122,68 @@ TEST_CASE("eval: metrics.json, Table 1 from it, baselines, MeshAE dashes, figure
 TEST_CASE("eval: report verdict follows the numbers in metrics.json, with the intervals") {
   // A hand-made metrics object: the report must state plainly when ours is not lower.
   auto stat = [](double mean, double lo, double hi) {
-    return nlohmann::json{{"mean", mean}, {"median", mean}, {"ci95", {lo, hi}}, {"values", {mean}}, {"per_identity", {mean}}};
+    return nlohmann::json{
+        {"mean", mean}, {"median", mean}, {"ci95", {lo, hi}}, {"values", {mean}}, {"per_identity", {mean}}};
   };
   const auto good = stat(0.5, 0.4, 0.6), worse = stat(0.9, 0.7, 1.1), near = stat(0.55, 0.45, 0.65);
-  nlohmann::json net_cfg = {{"model", {{"variant", "disentangled"}, {"features", "dr"}, {"fusion", true},
-                                       {"latent_id", 8}, {"latent_exp", 4}, {"latent_ae", 75}, {"cheb_order", 3}}},
+  nlohmann::json net_cfg = {{"model",
+                             {{"variant", "disentangled"},
+                              {"features", "dr"},
+                              {"fusion", true},
+                              {"latent_id", 8},
+                              {"latent_exp", 4},
+                              {"latent_ae", 75},
+                              {"cheb_order", 3}}},
                             {"train", {{"stages", {{"id", {{"epochs", 1}, {"lr", 1e-3}, {"batch", 1}}}}}}}};
   nlohmann::json proto_ours = {{"E_avd", near}, {"E_sed", good}, {"E_id", worse}, {"E_exp", good}};
   nlohmann::json proto_bil = {{"E_avd", good}, {"E_sed", good}, {"E_id", good}, {"E_exp", worse}};
   nlohmann::json describe = {{"E_avd", "a"}, {"E_sed", "b"}, {"E_id_E_exp", "c"}};
-  nlohmann::json m = {
-      {"data", {{"prep", "P"}, {"layout", "fwh"}, {"identities", 3}, {"expressions", 2}, {"meshes", 6},
-                {"train_identities", {"a", "b"}}, {"test_identities", {"c"}}, {"test_meshes", 2},
-                {"augmented_identities", 0}, {"vertices", 10}, {"faces", 12}, {"units", "mm"}, {"alignment", "two"}}},
-      {"protocols", {{"authors", describe}, {"centroid", describe},
-                     {"bootstrap", {{"resamples", 2000}, {"seed", 2019}, {"statistics", "s"}}}}},
-      {"methods",
-       {{{"label", "Ours"}, {"kind", "network"}, {"source", "R"}, {"config", net_cfg}, {"authors", proto_ours},
-         {"centroid", proto_ours}},
-        {{"label", "Bilinear (2 x 2)"}, {"kind", "bilinear"}, {"source", "B"},
-         {"config", {{"rank_id", 2}, {"rank_exp", 2}, {"requested_rank_id", 8}, {"requested_rank_exp", 4},
-                     {"identities", 2}, {"expressions", 2}}},
-         {"authors", proto_bil}, {"centroid", proto_bil}}}},
-      {"baselines", {{"identities", {"a", "b"}}, {"requested_rank_id", 8}, {"requested_rank_exp", 4}, {"rule", "r"},
-                     {"validation_fraction", 0.1}}},
-      {"flame", "not available"},
-      {"runs", nlohmann::json::array()},
-      {"figures", {{"files", nlohmann::json::object()}, {"transfer", nlohmann::json::array()}}}};
+  nlohmann::json m = {{"data",
+                       {{"prep", "P"},
+                        {"layout", "fwh"},
+                        {"identities", 3},
+                        {"expressions", 2},
+                        {"meshes", 6},
+                        {"train_identities", {"a", "b"}},
+                        {"test_identities", {"c"}},
+                        {"test_meshes", 2},
+                        {"augmented_identities", 0},
+                        {"vertices", 10},
+                        {"faces", 12},
+                        {"units", "mm"},
+                        {"alignment", "two"}}},
+                      {"protocols",
+                       {{"authors", describe},
+                        {"centroid", describe},
+                        {"bootstrap", {{"resamples", 2000}, {"seed", 2019}, {"statistics", "s"}}}}},
+                      {"methods",
+                       {{{"label", "Ours"},
+                         {"kind", "network"},
+                         {"source", "R"},
+                         {"config", net_cfg},
+                         {"authors", proto_ours},
+                         {"centroid", proto_ours}},
+                        {{"label", "Bilinear (2 x 2)"},
+                         {"kind", "bilinear"},
+                         {"source", "B"},
+                         {"config",
+                          {{"rank_id", 2},
+                           {"rank_exp", 2},
+                           {"requested_rank_id", 8},
+                           {"requested_rank_exp", 4},
+                           {"identities", 2},
+                           {"expressions", 2}}},
+                         {"authors", proto_bil},
+                         {"centroid", proto_bil}}}},
+                      {"baselines",
+                       {{"identities", {"a", "b"}},
+                        {"requested_rank_id", 8},
+                        {"requested_rank_exp", 4},
+                        {"rule", "r"},
+                        {"validation_fraction", 0.1}}},
+                      {"flame", "not available"},
+                      {"runs", nlohmann::json::array()},
+                      {"figures", {{"files", nlohmann::json::object()}, {"transfer", nlohmann::json::array()}}}};
   m["protocols"]["authors"]["front_face"] = nullptr;
   const std::string r = eval::render_report(m);
   CHECK(r.find("E_id: Ours 0.9 [0.7, 1.1] vs bilinear 0.5 [0.4, 0.6] — **ours is NOT lower") != std::string::npos);

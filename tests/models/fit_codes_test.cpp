@@ -58,7 +58,7 @@ TEST_CASE("models: codes fitted to the vertices lower the decoded mesh's squared
   const model::Codes ff = m.fit(V, 40, 0.02, model::FitLoss::Features);
   const double e0 = sq_error(enc), ev = sq_error(fv), ef = sq_error(ff);
   MESSAGE("mean squared vertex error: encoder " << e0 << ", fitted to the features " << ef << ", to the vertices "
-                                                 << ev);
+                                                << ev);
   CHECK(ev < e0);
   CHECK(ev < ef);  // each fit is best at its own objective
   CHECK(fv.z_id != ff.z_id);

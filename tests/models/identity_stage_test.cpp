@@ -113,7 +113,8 @@ TEST_CASE("models: weight decay, augmented stages and loss units are configured,
   CHECK(c.train.stages.at("e2e").weight_decay.at("id") == 3e-5);
   CHECK(c.train.stages.at("e2e").weight_decay.at("fusion") == 1e-5);
   CHECK(c.train.stages.at("id").weight_decay.empty());
-  CHECK(parse_config(to_json(c), "again.json").train.stages.at("e2e").weight_decay == c.train.stages.at("e2e").weight_decay);
+  CHECK(parse_config(to_json(c), "again.json").train.stages.at("e2e").weight_decay ==
+        c.train.stages.at("e2e").weight_decay);
   CHECK(c.train.augmented_expressions);
   j["train"]["augmented_expressions"] = false;
   CHECK_FALSE(parse_config(j, "wd.json").train.augmented_expressions);

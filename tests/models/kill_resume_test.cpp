@@ -28,8 +28,8 @@ namespace fs = std::filesystem;
 namespace {
 
 pid_t spawn_train(const std::string& cfg, const std::string& run, bool resume) {
-  std::vector<std::string> args = {MESHGRAD_CLI, "train",  "--prep", mg::test::tiny_prep(), "--config", cfg,
-                                   "--out",      run,      "--quiet", "--threads", "2"};
+  std::vector<std::string> args = {MESHGRAD_CLI, "train", "--prep",  mg::test::tiny_prep(), "--config", cfg,
+                                   "--out",      run,     "--quiet", "--threads",           "2"};
   if (resume) args.push_back("--resume");
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
@@ -160,7 +160,8 @@ TEST_CASE("models: a run killed with SIGKILL mid-checkpoint and resumed ends bit
   // Checkpoint writes per epoch: last and sometimes best; kill on several of them and in between.
   std::mt19937 gen(9);
   std::vector<Kill> plan = {{1, 0, 0}, {2, 0, 0}, {1, 300, 0}, {3, 0, 0}, {2, 2000, 0}, {1, 0, 0}};
-  for (int i = 0; i < 4; ++i) plan.push_back({0, 0, std::uniform_real_distribution<double>(0.05, 0.6 * ref_seconds)(gen)});
+  for (int i = 0; i < 4; ++i)
+    plan.push_back({0, 0, std::uniform_real_distribution<double>(0.05, 0.6 * ref_seconds)(gen)});
   int kills = 0, mid_write = 0, rounds = 0;
   std::map<std::string, int64_t> before;
   bool done = false;

@@ -37,8 +37,10 @@ inline std::string cli_log() {
 inline const std::string& tiny_prep() {
   static const std::string prep = [] {
     const std::string root = models_tmp();
-    REQUIRE(run_cli("synth --out " + root + "/synth --identities 14 --expressions 5 --vertices 300 --seed 3 --quiet") == 0);
-    REQUIRE(run_cli("prepare --data " + root + "/synth --layout fwh --out " + root + "/prep --test-identities 2 --augment 8 --quiet") == 0);
+    REQUIRE(run_cli("synth --out " + root + "/synth --identities 14 --expressions 5 --vertices 300 --seed 3 --quiet") ==
+            0);
+    REQUIRE(run_cli("prepare --data " + root + "/synth --layout fwh --out " + root +
+                    "/prep --test-identities 2 --augment 8 --quiet") == 0);
     return root + "/prep";
   }();
   return prep;
@@ -50,8 +52,14 @@ inline nlohmann::json tiny_config(int epochs, const std::string& features = "dr"
   nlohmann::json stages = {{"id", stage}, {"exp", stage}, {"e2e", stage}};
   if (fusion) stages["fusion"] = stage;
   return {{"model",
-           {{"features", features}, {"fusion", fusion}, {"latent_id", 8}, {"latent_exp", 4},
-            {"enc_channels", {16, 16}}, {"hidden", 32}, {"fusion_pre", {16, 16}}, {"fusion_residual", 1},
+           {{"features", features},
+            {"fusion", fusion},
+            {"latent_id", 8},
+            {"latent_exp", 4},
+            {"enc_channels", {16, 16}},
+            {"hidden", 32},
+            {"fusion_pre", {16, 16}},
+            {"fusion_residual", 1},
             {"fusion_post", {16}}}},
           {"train", {{"seed", 5}, {"validation_fraction", 0.1}, {"stages", stages}}}};
 }

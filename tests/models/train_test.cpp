@@ -61,9 +61,10 @@ TEST_CASE("models: all four stages train and every loss term falls and the run d
   // run.json records the prepared data, so eval needs no --prep.
   CHECK(fs::equivalent(eval::recorded_prep(run), test::tiny_prep()));
   // The term each stage trains, first epoch vs last (training mean over the epoch).
-  const std::vector<std::pair<std::string, std::vector<std::string>>> falls = {
-      {"id", {"L_id", "L_total"}}, {"exp", {"L_exp", "L_total"}}, {"fusion", {"L_rec"}},
-      {"e2e", {"L_rec", "L_dis", "L_total"}}};
+  const std::vector<std::pair<std::string, std::vector<std::string>>> falls = {{"id", {"L_id", "L_total"}},
+                                                                               {"exp", {"L_exp", "L_total"}},
+                                                                               {"fusion", {"L_rec"}},
+                                                                               {"e2e", {"L_rec", "L_dis", "L_total"}}};
   for (auto& [stage, terms] : falls) {
     CHECK(fs::exists(run + "/" + stage + "/last.safetensors"));
     CHECK(fs::exists(run + "/" + stage + "/best.safetensors"));
@@ -81,7 +82,8 @@ TEST_CASE("models: all four stages train and every loss term falls and the run d
   }
   // e2e logs every term of eq. (6) separately.
   auto e2e = log_json(run + "/e2e/log.jsonl").back()["train"];
-  for (const char* t : {"L_id", "L_id_kld", "L_exp", "L_exp_kld", "L_rec", "L_dis", "L_total"}) CHECK_MESSAGE(e2e.contains(t), t);
+  for (const char* t : {"L_id", "L_id_kld", "L_exp", "L_exp_kld", "L_rec", "L_dis", "L_total"})
+    CHECK_MESSAGE(e2e.contains(t), t);
   auto val = log_json(run + "/e2e/log.jsonl").back()["val"];
   CHECK(val.contains("L_rec_units"));
 }
@@ -185,10 +187,12 @@ TEST_CASE("models: config errors name the key") {
   CHECK(parse_config(to_json(parse_config(test::tiny_config(3), "x")), "y").train.stages.at("e2e").epochs == 3);
 }
 
-TEST_CASE("models: transfer and interpolate and encode and decode keep the reference topology and self-transfer returns the mesh") {
+TEST_CASE(
+    "models: transfer and interpolate and encode and decode keep the reference topology and self-transfer returns the mesh") {
   const std::string run = trained_run(), root = test::models_tmp();
   auto model = TrainedModel::open(run);
-  const std::string A = root + "/synth/Tester_13/Blendshape/shape_2.obj", B = root + "/synth/Tester_14/Blendshape/shape_0.obj";
+  const std::string A = root + "/synth/Tester_13/Blendshape/shape_2.obj",
+                    B = root + "/synth/Tester_14/Blendshape/shape_0.obj";
   const mesh::Mesh a = mesh::read_mesh(A);
   const mesh::Vertices rec = model.reconstruct(a.V);
   // transfer/interpolate encode source and target as one batch of 2, reconstruct() a batch of 1: the
@@ -197,22 +201,26 @@ TEST_CASE("models: transfer and interpolate and encode and decode keep the refer
   const double same = 1e-6 * (rec.colwise().maxCoeff() - rec.colwise().minCoeff()).norm();
 
   // A's own expression on A's own identity is A's reconstruction: close to A, closer than the mean face.
-  REQUIRE(test::run_cli("transfer --run " + run + " --source " + A + " --target " + A + " --out " + root + "/self.obj") == 0);
+  REQUIRE(test::run_cli("transfer --run " + run + " --source " + A + " --target " + A + " --out " + root +
+                        "/self.obj") == 0);
   const mesh::Mesh self = mesh::read_mesh(root + "/self.obj");
   CHECK(self.F == model.faces());
   CHECK(mesh::average_vertex_distance(self.V, rec) < same);
   CHECK(avd(self.V, a.V) < avd(model.reference(), a.V));
 
-  REQUIRE(test::run_cli("transfer --run " + run + " --source " + A + " --target " + B + " --out " + root + "/ab.obj") == 0);
+  REQUIRE(test::run_cli("transfer --run " + run + " --source " + A + " --target " + B + " --out " + root + "/ab.obj") ==
+          0);
   const mesh::Mesh ab = mesh::read_mesh(root + "/ab.obj");
   CHECK(ab.F == model.faces());
   CHECK(avd(ab.V, self.V) > 0);  // another identity
 
-  REQUIRE(test::run_cli("interpolate --run " + run + " --a " + A + " --b " + B + " --out " + root + "/interp --steps 0.5") == 0);
+  REQUIRE(test::run_cli("interpolate --run " + run + " --a " + A + " --b " + B + " --out " + root +
+                        "/interp --steps 0.5") == 0);
   std::ifstream idx(root + "/interp/index.json");
   auto index = nlohmann::json::parse(idx);
   REQUIRE(index["cells"].size() == 9);
-  for (auto& c : index["cells"]) CHECK(mesh::read_mesh(root + "/interp/" + c["file"].get<std::string>()).F == model.faces());
+  for (auto& c : index["cells"])
+    CHECK(mesh::read_mesh(root + "/interp/" + c["file"].get<std::string>()).F == model.faces());
   CHECK(mesh::average_vertex_distance(mesh::read_mesh(root + "/interp/id0_exp0.obj").V, rec) < same);
   // Identity from B, expression from A: the transfer.
   CHECK(mesh::average_vertex_distance(mesh::read_mesh(root + "/interp/id2_exp0.obj").V, ab.V) < 1e-6);
@@ -223,7 +231,8 @@ TEST_CASE("models: transfer and interpolate and encode and decode keep the refer
 
   // A mesh of another topology: a clear error naming both files.
   const std::string other = std::string(MESHGRAD_SOURCE_DIR) + "/data/ict-face/neutral.obj";
-  CHECK(test::run_cli("transfer --run " + run + " --source " + other + " --target " + B + " --out " + root + "/x.obj") != 0);
+  CHECK(test::run_cli("transfer --run " + run + " --source " + other + " --target " + B + " --out " + root +
+                      "/x.obj") != 0);
   const std::string log = test::cli_log();
   CHECK_MESSAGE(log.find("neutral.obj") != std::string::npos, log);
   CHECK_MESSAGE(log.find("reference.obj") != std::string::npos, log);

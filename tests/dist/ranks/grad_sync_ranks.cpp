@@ -33,7 +33,8 @@ ag::Var<float> loss_of(nn::ParamStore<float>& s, int r) {
   ag::Var<float> total;
   for (int i : {4, 1, 3, 0, 2}) {
     ag::Var<float> p = s.var("p" + std::to_string(i));
-    ag::Var<float> term = ag::sum(ag::square(ag::add_scalar(ag::scale(p, 1.0f + 0.25f * float(r)), 0.1f * float(r + i))));
+    ag::Var<float> term =
+        ag::sum(ag::square(ag::add_scalar(ag::scale(p, 1.0f + 0.25f * float(r)), 0.1f * float(r + i))));
     total = total.defined() ? ag::add(total, term) : term;
   }
   return total;
