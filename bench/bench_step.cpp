@@ -124,6 +124,19 @@ int64_t tape_activation_bytes() {
   return bytes;
 }
 
+// The fields every timing case reports: what ran, on what, and its step times.
+json timing_json(const Options& o, const Graph& g, const std::string& kase, const std::vector<double>& t) {
+  return {{"impl", "meshgrad"},
+          {"case", kase},
+          {"V", g.V},
+          {"B", o.batch},
+          {"threads", o.threads},
+          {"warmup", o.warmup},
+          {"steps", o.steps},
+          {"median_s", bench::median(t)},
+          {"times", t}};
+}
+
 json run_stage(const Options& o, const Graph& g) {
   const model::Stage stage = bench::stage_of(o.kase, "bench_step");
   Setup s(g, o.batch);
@@ -161,15 +174,7 @@ json run_stage(const Options& o, const Graph& g) {
                  o.kase.c_str(), (long long)g.V, (long long)o.batch, t_zero, t_adam, cache1.hits - cache0.hits,
                  cache1.misses - cache0.misses, double(cache1.mapped_bytes) / 1e6, ag::OpProfile::table().c_str());
   }
-  json j{{"impl", "meshgrad"},
-         {"case", o.kase},
-         {"V", g.V},
-         {"B", o.batch},
-         {"threads", o.threads},
-         {"warmup", o.warmup},
-         {"steps", o.steps},
-         {"median_s", bench::median(t)},
-         {"times", t}};
+  json j = timing_json(o, g, o.kase, t);
   if (o.memory) {
     const int64_t P = store.num_parameters(), f = int64_t(sizeof(float));
     const int64_t inputs = 4 * s.batch.G.numel() * f;
@@ -204,15 +209,7 @@ std::vector<double> time_cheb(const Options& o, const Graph& g, int64_t fin, int
 // ChebConv 128 -> 128 alone.
 json run_cheb(const Options& o, const Graph& g) {
   auto t = time_cheb(o, g, 128, 128);
-  return {{"impl", "meshgrad"},
-          {"case", "cheb"},
-          {"V", g.V},
-          {"B", o.batch},
-          {"threads", o.threads},
-          {"warmup", o.warmup},
-          {"steps", o.steps},
-          {"median_s", bench::median(t)},
-          {"times", t}};
+  return timing_json(o, g, "cheb", t);
 }
 
 // Every ChebConv shape of the network (docs/model.md) alone, with its GEMM FLOPs: which layers sit far
