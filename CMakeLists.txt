@@ -66,7 +66,6 @@ add_subdirectory(autograd)
 add_subdirectory(layers)
 add_subdirectory(mesh)
 add_subdirectory(models)
-meshgrad_precompile(meshgrad_cli)
 include(MeshgradPython)  # python/: the module meshgrad (pybind11), when found
 
 # The umbrella target other projects link: find_package(meshgrad) + meshgrad::meshgrad.

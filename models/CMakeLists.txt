@@ -19,3 +19,8 @@ target_compile_definitions(meshgrad_cli PRIVATE MESHGRAD_VERSION="${PROJECT_VERS
 # report.html's page template and three.js, compiled into the binary (cmake/ThreeJs.cmake).
 include(ThreeJs)
 target_sources(meshgrad_cli PRIVATE ${MESHGRAD_REPORT_ASSETS_CPP})
+# The CLI's files parse options and call the libraries, so they compile as one unity file (each
+# command in a namespace of its own): the headers are parsed once instead of seventeen times
+# (bench/README.md, "Build time"). The generated assets file stays apart, as it changes on its own.
+set_target_properties(meshgrad_cli PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+set_source_files_properties(${MESHGRAD_REPORT_ASSETS_CPP} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

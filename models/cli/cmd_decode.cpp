@@ -4,6 +4,8 @@
 #include "models/cli/model_io.hpp"
 #include "models/infer/latent_ops.hpp"
 
+// A namespace of its own: the CLI is compiled as one unity file (models/CMakeLists.txt).
+namespace cmd_decode {
 namespace {
 
 const char* kUsage = "usage: meshgrad decode --run RUN --codes codes.json --out M.obj\n";
@@ -22,3 +24,4 @@ int run(int argc, char** argv) {
 mg::cli::Command reg{"decode", "identity and expression codes (JSON) -> mesh with a trained run", run};
 
 }  // namespace
+}  // namespace cmd_decode

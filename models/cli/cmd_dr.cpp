@@ -10,6 +10,8 @@
 #include "mesh/topology.hpp"
 #include "models/cli/args.hpp"
 
+// A namespace of its own: the CLI is compiled as one unity file (models/CMakeLists.txt).
+namespace cmd_dr {
 namespace {
 
 const char* kUsage =
@@ -59,3 +61,4 @@ int run(int argc, char** argv) {
 mg::cli::Command reg{"dr", "deformation representation: encode a mesh to V x 9 .npy, decode back", run};
 
 }  // namespace
+}  // namespace cmd_dr

@@ -4,6 +4,8 @@
 #include "models/cli/model_io.hpp"
 #include "models/infer/latent_ops.hpp"
 
+// A namespace of its own: the CLI is compiled as one unity file (models/CMakeLists.txt).
+namespace cmd_encode {
 namespace {
 
 const char* kUsage = "usage: meshgrad encode --run RUN --mesh M.obj --out codes.json\n";
@@ -23,3 +25,4 @@ int run(int argc, char** argv) {
 mg::cli::Command reg{"encode", "mesh -> identity and expression codes (JSON) with a trained run", run};
 
 }  // namespace
+}  // namespace cmd_encode

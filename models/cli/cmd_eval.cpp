@@ -8,6 +8,8 @@
 #include "models/cli/report_assets.hpp"
 #include "models/eval/evaluate.hpp"
 
+// A namespace of its own: the CLI is compiled as one unity file (models/CMakeLists.txt).
+namespace cmd_eval {
 namespace {
 
 const char* kUsage =
@@ -62,3 +64,4 @@ int run(int argc, char** argv) {
 mg::cli::Command reg{"eval", "Table 1 metrics, baselines and report figures for trained runs", run};
 
 }  // namespace
+}  // namespace cmd_eval

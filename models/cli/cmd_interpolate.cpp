@@ -7,6 +7,8 @@
 #include "models/cli/model_io.hpp"
 #include "models/infer/latent_ops.hpp"
 
+// A namespace of its own: the CLI is compiled as one unity file (models/CMakeLists.txt).
+namespace cmd_interpolate {
 namespace {
 
 const char* kUsage =
@@ -39,3 +41,4 @@ int run(int argc, char** argv) {
 mg::cli::Command reg{"interpolate", "grid of meshes between two faces, identity and expression separately", run};
 
 }  // namespace
+}  // namespace cmd_interpolate

@@ -8,6 +8,8 @@
 #include "mesh/topology.hpp"
 #include "models/cli/args.hpp"
 
+// A namespace of its own: the CLI is compiled as one unity file (models/CMakeLists.txt).
+namespace cmd_mesh {
 namespace {
 
 const char* kUsage =
@@ -67,3 +69,4 @@ int run(int argc, char** argv) {
 mg::cli::Command reg{"mesh", "inspect a mesh file: mesh info FILE", run};
 
 }  // namespace
+}  // namespace cmd_mesh

@@ -5,6 +5,8 @@
 #include "models/cli/args.hpp"
 #include "models/data/prepare.hpp"
 
+// A namespace of its own: the CLI is compiled as one unity file (models/CMakeLists.txt).
+namespace cmd_prepare {
 namespace {
 
 const char* kUsage =
@@ -55,3 +57,4 @@ int run(int argc, char** argv) {
 mg::cli::Command reg{"prepare", "turn a fwh/coma dataset into DR features, split, targets and statistics", run};
 
 }  // namespace
+}  // namespace cmd_prepare

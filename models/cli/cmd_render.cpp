@@ -11,6 +11,8 @@
 #include "mesh/render/render_mesh.hpp"
 #include "models/cli/args.hpp"
 
+// A namespace of its own: the CLI is compiled as one unity file (models/CMakeLists.txt).
+namespace cmd_render {
 namespace {
 
 const char* kUsage =
@@ -90,3 +92,4 @@ int run(int argc, char** argv) {
 mg::cli::Command reg{"render", "draw a mesh (optionally a per-vertex field as a heat map) to a PNG", run};
 
 }  // namespace
+}  // namespace cmd_render

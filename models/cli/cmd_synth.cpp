@@ -5,6 +5,8 @@
 #include "models/cli/args.hpp"
 #include "models/data/synth.hpp"
 
+// A namespace of its own: the CLI is compiled as one unity file (models/CMakeLists.txt).
+namespace cmd_synth {
 namespace {
 
 const char* kUsage =
@@ -58,3 +60,4 @@ int run(int argc, char** argv) {
 mg::cli::Command reg{"synth", "write a FaceWareHouse-layout dataset from the embedded ICT face model", run};
 
 }  // namespace
+}  // namespace cmd_synth

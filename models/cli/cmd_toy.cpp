@@ -10,6 +10,8 @@
 #include "models/cli/args.hpp"
 #include "models/train/toy_regression.hpp"
 
+// A namespace of its own: the CLI is compiled as one unity file (models/CMakeLists.txt).
+namespace cmd_toy {
 namespace {
 
 const char* kUsage = "usage: meshgrad toy [--out DIR] [--steps N] [--seed S] [--quiet]\n"
@@ -78,3 +80,4 @@ int run(int argc, char** argv) {
 mg::cli::Command reg{"toy", "train a small MLP on a toy regression through the autograd engine", run};
 
 }  // namespace
+}  // namespace cmd_toy

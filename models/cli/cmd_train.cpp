@@ -7,6 +7,8 @@
 #include "models/train/run_files.hpp"
 #include "models/train/train.hpp"
 
+// A namespace of its own: the CLI is compiled as one unity file (models/CMakeLists.txt).
+namespace cmd_train {
 namespace {
 
 const char* kUsage =
@@ -58,3 +60,4 @@ int run(int argc, char** argv) {
 mg::cli::Command reg{"train", "train the disentangling model stage by stage (id, exp, fusion, e2e)", run};
 
 }  // namespace
+}  // namespace cmd_train

@@ -5,6 +5,8 @@
 #include "models/cli/model_io.hpp"
 #include "models/infer/latent_ops.hpp"
 
+// A namespace of its own: the CLI is compiled as one unity file (models/CMakeLists.txt).
+namespace cmd_transfer {
 namespace {
 
 const char* kUsage = "usage: meshgrad transfer --run RUN --source A.obj --target B.obj --out C.obj\n"
@@ -26,3 +28,4 @@ int run(int argc, char** argv) {
 mg::cli::Command reg{"transfer", "expression of one mesh onto the identity of another (trained run)", run};
 
 }  // namespace
+}  // namespace cmd_transfer
