@@ -6,7 +6,8 @@
 # time"); MESHGRAD_PCH=OFF turns it off everywhere. Only third-party and standard headers go in, so
 # no file sees a declaration of ours that it does not include itself. SHARED (the libraries, which
 # are compiled with the same flags and definitions) builds the header once, in the first such
-# target, and every later one reuses it: each copy is the same 160 MB and about 10 s to build.
+# target, and every later one reuses it, since each copy would be the same file (bench/README.md,
+# "The CLI-only build").
 option(MESHGRAD_PCH "Precompile the common third-party headers of each target of eight or more files" ON)
 
 set(MESHGRAD_PCH_HEADERS
