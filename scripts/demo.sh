@@ -32,10 +32,11 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
 # The embedded ICT face model at reduced resolution, with synth's performer variation (its
 # defaults: all 100 identity modes, intensity jitter 0.3, jaw hinge 15 degrees; docs/data.md):
 # 60 identities x 20 expressions, the last 10 identities for test, 2000 augmented identities
-# (docs/model.md: sizing of the demo).
+# (docs/model.md: sizing of the demo), each coefficient with a random sign (docs/data.md, "Signed
+# augmentation": the augmented identities fill the training identities' span, not one cone of it).
 t0=$(date +%s)
 "$mg" synth --out "$out/synth" --identities 60 --expressions 20 --vertices 1000 --seed "$seed" --quiet
-"$mg" prepare --data "$out/synth" --layout fwh --out "$out/prep" --test-identities 10 --augment 2000 --seed "$seed" --quiet
+"$mg" prepare --data "$out/synth" --layout fwh --out "$out/prep" --test-identities 10 --augment 2000 --augment-signs random --seed "$seed" --quiet
 t1=$(date +%s)
 "$mg" train --prep "$out/prep" --config configs/demo.json --out "$out/run" --seed "$seed"
 t2=$(date +%s)
@@ -60,8 +61,9 @@ for ab in wo_fusion wo_dr wo_both meshae; do
 done
 
 if "$mg" eval --help >/dev/null 2>&1; then
-  # --fit-codes 50: also our model with its codes fitted to each test mesh, as the baselines fit theirs.
-  "$mg" eval "${runs[@]}" --prep "$out/prep" --baselines bilinear,linear --fit-codes 50 --out "$out/report"
+  # --fit-codes 50 --fit-lr 0.4: also our model with its codes fitted to each test mesh, as the
+  # baselines fit theirs, with the authors' fitting step (docs/evaluation.md, "Fitted codes").
+  "$mg" eval "${runs[@]}" --prep "$out/prep" --baselines bilinear,linear --fit-codes 50 --fit-lr 0.4 --out "$out/report"
   echo "demo: report at $out/report/report.md"
 else
   echo "demo: (meshgrad eval is not built yet; final validation losses per stage are in $out/run/<stage>/log.jsonl)"

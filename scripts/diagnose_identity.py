@@ -8,6 +8,9 @@ it measures E_avd in the authors' protocol (Kabsch over PREP's front face, mean 
   - linear floors: the neutral projected onto the rank-r PCA of the neutrals of the identities
     the network trained on (training minus validation, as eval's baselines), r = the run's
     latent_id and r = all of them; and the mean face;
+  - the same projection in DR coordinates: the neutral's DR projected onto the rank-r PCA of the
+    training neutrals' DR and decoded, the best rank-r model that is linear in DR space, so how
+    far DR as a coordinate system sits from these identities;
   - the network's identity mesh D_id(E_id(neutral)) (its encoder);
   - the identity decoder's best: z_id fitted to the neutral itself (Adam on central differences of
     the mean squared vertex distance, from the encoder's code), so what D_id can represent at all;
@@ -55,17 +58,22 @@ def main():
     mu = X.mean(0)
     _, _, Vt = np.linalg.svd(X - mu, full_matrices=False)
     tests = [neutral(i) for i in split["test"]]
+    ref = mg.DrReference(model.reference, model.faces)
+    G = np.stack([ref.encode(neutral(i)).ravel() for i in fit_ids])
+    g_mu = G.mean(0)
+    _, _, G_Vt = np.linalg.svd(G - g_mu, full_matrices=False)
     ranks = sorted({model.latent_id, len(fit_ids)})
     print(f"{len(tests)} test identities, linear fits on {len(fit_ids)} training identities")
     for r in ranks:
-        B = Vt[:r]
+        B, C = Vt[:r], G_Vt[:r]
         e = [e_avd((mu + (V.ravel() - mu) @ B.T @ B).reshape(-1, 3), V) for V in tests]
         print(f"  PCA rank {r:3d} projection of the neutral: {np.mean(e):.3f} mm")
+        e_dr = [e_avd(ref.decode((g_mu + (ref.encode(V).ravel() - g_mu) @ C.T @ C).reshape(-1, 9)), V) for V in tests]
+        print(f"  the same in DR coordinates, decoded:  {np.mean(e_dr):.3f} mm")
     print(f"  mean face:                          {np.mean([e_avd(mu.reshape(-1, 3), V) for V in tests]):.3f} mm")
 
     lo, hi = np.load(a.run + "/norm_min.npy"), np.load(a.run + "/norm_max.npy")
     h = np.where(0.5 * (hi - lo) < 0.5e-12, 1.0, 0.5 * (hi - lo))
-    ref = mg.DrReference(model.reference, model.faces)
     enc, fit, outside = [], [], []
     for V in tests:
         outside.append(np.mean(np.abs((ref.encode(V) - 0.5 * (hi + lo)) / h * 0.9) > 1))

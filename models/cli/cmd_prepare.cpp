@@ -11,7 +11,8 @@ namespace {
 
 const char* kUsage =
     "usage: meshgrad prepare --data DIR --layout fwh|coma --out PREP [--test-identities K] [--augment N]\n"
-    "                        [--vertices T] [--seed S] [--threads T] [--quiet]\n"
+    "                        [--augment-m M] [--augment-signs positive|random] [--vertices T] [--seed S]\n"
+    "                        [--threads T] [--quiet]\n"
     "                        [--coma-neutral SUBJECT=SEQUENCE/FRAME ...] [--coma-frame-step S]\n"
     "Reads every mesh (one topology), splits identities (the last 10 %, at least 2, are test), builds\n"
     "the reference (mean training neutral), the triplets (M, M_id, M_exp), the DR of every mesh, the\n"
@@ -19,6 +20,9 @@ const char* kUsage =
     "(manifest.json + .npy arrays; docs/data.md). Nothing is written under PREP if a step fails.\n"
     "  --layout fwh   ROOT/Tester_i/Blendshape/shape_j.obj      --layout coma  ROOT/subject/sequence/frame.ply\n"
     "  --test-identities K   the last K identities are test     --augment N    augmented identities (default 0)\n"
+    "  --augment-m M  training identities per augmented identity (default 5, paper 3.4; at most all)\n"
+    "  --augment-signs positive|random   positive: every coefficient >= 0 (paper 3.4, default); random: a\n"
+    "                 random sign per coefficient, so augmented identities fill the training span\n"
     "  --vertices T   decimate the first mesh to <= T vertices and apply the same subset to all\n"
     "  --seed S       augmentation draws (default 1)            --threads T    OpenMP threads\n"
     "  --coma-neutral S=Q/F  subject S's identity mesh (default: first frame of its first sequence)\n";
@@ -33,6 +37,8 @@ int run(int argc, char** argv) {
   o.out = a.required("--out");
   o.test_identities = a.get_int32("--test-identities", -1, 1);  // -1: the layout's default split
   o.augment = a.get_int32("--augment", 0);
+  o.augment_m = a.get_int32("--augment-m", 5, 1);
+  o.augment_signed = a.get_choice("--augment-signs", "positive", {"positive", "random"}) == "random";
   o.vertices = a.get_int32("--vertices", 0);
   o.seed = a.get_seed("--seed", 1);
   o.threads = a.get_int32("--threads", 0);

@@ -29,7 +29,7 @@ std::vector<double> polar_to_cartesian(double r, const std::vector<double>& thet
   return a;
 }
 
-AugmentDraw draw_augmentation(uint64_t seed, uint64_t n, const std::vector<int>& candidates, int m) {
+AugmentDraw draw_augmentation(uint64_t seed, uint64_t n, const std::vector<int>& candidates, int m, bool signed_) {
   if (m < 1 || m > int(candidates.size()))
     throw Error(msg("augmentation: m = ", m, " identities requested from ", candidates.size(), " candidates"));
   auto rng = DataRng::stream(seed, Stream::Augment, n);
@@ -44,6 +44,11 @@ AugmentDraw draw_augmentation(uint64_t seed, uint64_t n, const std::vector<int>&
   std::vector<double> theta(size_t(m - 1));
   for (auto& t : theta) t = rng.uniform(0.0, M_PI / 2);
   d.coefficients = polar_to_cartesian(d.r, theta);
+  // With every a_k ≥ 0 the draws fill the positive cone of m identities' deviations from the mean;
+  // a random sign per a_k fills the whole span around the mean, where unseen identities lie.
+  if (signed_)
+    for (auto& a : d.coefficients)
+      if (rng.below(2) == 1) a = -a;
   return d;
 }
 

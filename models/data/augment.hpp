@@ -23,8 +23,11 @@ struct AugmentDraw {
 };
 
 // Draw n of a run seeded with seed: m distinct candidates (uniform, without replacement),
-// r ~ U(0.5, 1.2), θ ~ U(0, π/2). Depends only on (seed, n, candidates, m), not on other draws.
-AugmentDraw draw_augmentation(uint64_t seed, uint64_t n, const std::vector<int>& candidates, int m);
+// r ~ U(0.5, 1.2), θ ~ U(0, π/2). Depends only on (seed, n, candidates, m, signed_), not on other draws.
+// signed_ (docs/data.md, "Signed augmentation") then gives each a_k a random sign, drawn after θ,
+// so that the unsigned draws stay the paper's, bit for bit.
+AugmentDraw draw_augmentation(uint64_t seed, uint64_t n, const std::vector<int>& candidates, int m,
+                              bool signed_ = false);
 
 // Refuses (mg::UsageError) an augmentation whose arrays would not fit in physical memory, before
 // they are allocated: count × (V × 9 float32 features + m sources and coefficients); the message

@@ -114,7 +114,7 @@ void check_options(const PrepareOptions& o) {
   if (o.layout != "fwh" && o.layout != "coma")
     throw UsageError(msg("prepare: --layout must be fwh or coma, got '", printable(o.layout), "'"));
   if (o.augment < 0) throw UsageError(msg("prepare: --augment must be >= 0, got ", o.augment));
-  if (o.augment_m < 1) throw UsageError(msg("prepare: the augmentation m must be >= 1, got ", o.augment_m));
+  if (o.augment_m < 1) throw UsageError(msg("prepare: --augment-m must be >= 1, got ", o.augment_m));
   if (o.vertices < 0 || (o.vertices > 0 && o.vertices < 100))
     throw UsageError(msg("prepare: --vertices must be 0 (full) or >= 100, got ", o.vertices));
   if (o.threads < 0) throw UsageError(msg("prepare: --threads must be >= 0, got ", o.threads));
@@ -204,7 +204,7 @@ void augment(PrepArrays& a, const PrepareOptions& o, const mesh::DrReference& re
   a.aug_sources.resize(size_t(o.augment) * a.aug_m);
   a.aug_coefficients.resize(size_t(o.augment) * a.aug_m);
   for_each_item(o.augment, o.threads, progress, "augment", [&](int n) {
-    AugmentDraw draw = draw_augmentation(o.seed, uint64_t(n), a.train_ids, a.aug_m);
+    AugmentDraw draw = draw_augmentation(o.seed, uint64_t(n), a.train_ids, a.aug_m, o.augment_signed);
     store(a.dr_aug, size_t(n), augment_identity(draw, neutral_dr, ref, decoder));
     std::copy(draw.sources.begin(), draw.sources.end(), a.aug_sources.begin() + size_t(n) * a.aug_m);
     std::copy(draw.coefficients.begin(), draw.coefficients.end(), a.aug_coefficients.begin() + size_t(n) * a.aug_m);

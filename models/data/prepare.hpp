@@ -13,15 +13,16 @@
 namespace mg::data {
 
 struct PrepareOptions {
-  std::string data;            // dataset root
-  std::string layout = "fwh";  // "fwh" or "coma"
-  std::string out;             // PREP
-  int test_identities = -1;    // K; −1: docs/data.md's default max(2, ⌊N/10⌋)
-  int augment = 0;             // number of augmented identities (paper: 10000)
-  int augment_m = 5;           // identities per augmented sample (docs/data.md: m = 5)
-  int vertices = 0;            // 0: full resolution; else decimate the first mesh, apply to all
-  int threads = 0;             // OpenMP threads (0: default); the output does not depend on it
-  uint64_t seed = 1;           // augmentation draws
+  std::string data;             // dataset root
+  std::string layout = "fwh";   // "fwh" or "coma"
+  std::string out;              // PREP
+  int test_identities = -1;     // K; −1: docs/data.md's default max(2, ⌊N/10⌋)
+  int augment = 0;              // number of augmented identities (paper: 10000)
+  int augment_m = 5;            // identities per augmented sample (docs/data.md: m = 5)
+  bool augment_signed = false;  // random sign per coefficient (docs/data.md, "Signed augmentation")
+  int vertices = 0;             // 0: full resolution; else decimate the first mesh, apply to all
+  int threads = 0;              // OpenMP threads (0: default); the output does not depend on it
+  uint64_t seed = 1;            // augmentation draws
   bool quiet = false;
   std::map<std::string, std::string> coma_neutral;  // coma: subject -> "sequence/frame"
   int coma_frame_step = 1;                          // coma: keep every n-th frame

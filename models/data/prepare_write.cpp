@@ -124,6 +124,7 @@ void write_prep(const std::string& dir, const PrepArrays& a, const PrepareOption
         {"seed", o.seed},
         {"r", {0.5, 1.2}},
         {"theta", {0.0, 1.5707963267948966}},
+        {"signs", o.augment_signed ? "random" : "positive"},
         {"definition",
          "paper §3.4 (docs/data.md, Augmentation): sum_k a_k G(M_id of aug_sources[k]), decoded and re-encoded"}}},
       {"decimation",

@@ -51,6 +51,17 @@ TEST_CASE("data CLI: synth and prepare exit 0 on success and write their outputs
           0);
   CHECK(fs::exists(prep + "/manifest.json"));
   CHECK(fs::exists(prep + "/dr.npy"));
+  // The manifest records the augmentation's sign rule and m.
+  auto manifest = [](const std::string& p) {
+    std::ifstream in(p + "/manifest.json");
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  };
+  CHECK(manifest(prep).find("\"signs\": \"positive\"") != std::string::npos);
+  auto signed_prep = scratch("prep-signed");
+  REQUIRE(exit_code_of("prepare --data " + d + " --layout fwh --out " + signed_prep +
+                       " --augment 2 --augment-m 2 --augment-signs random --quiet") == 0);
+  CHECK(manifest(signed_prep).find("\"signs\": \"random\"") != std::string::npos);
+  CHECK(manifest(signed_prep).find("\"m\": 2") != std::string::npos);
 }
 
 TEST_CASE("data CLI: usage errors exit 2, runtime errors exit 1") {
@@ -60,7 +71,9 @@ TEST_CASE("data CLI: usage errors exit 2, runtime errors exit 1") {
   CHECK(exit_code_of("synth --out " + out + " --bogus 1") == 2);       // unknown option
   CHECK(exit_code_of("synth --out " + out + " --seed x") == 2);        // not an integer
   CHECK(exit_code_of("prepare --data " + out + " --layout xyz --out " + out + "p") == 2);
-  CHECK(exit_code_of("prepare --layout fwh --out " + out + "p") == 2);                          // --data missing
+  CHECK(exit_code_of("prepare --layout fwh --out " + out + "p") == 2);  // --data missing
+  CHECK(exit_code_of("prepare --data " + out + " --layout fwh --out " + out + "p --augment-signs up") == 2);
+  CHECK(exit_code_of("prepare --data " + out + " --layout fwh --out " + out + "p --augment-m 0") == 2);
   CHECK(exit_code_of("prepare --data " + out + "/none --layout fwh --out " + out + "p") == 1);  // no such folder
   CHECK(exit_code_of("synth --out " + out + " --model " + out + "/no-model") == 1);
   CHECK(!fs::exists(out + "p"));

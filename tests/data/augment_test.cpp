@@ -53,6 +53,26 @@ TEST_CASE("augmentation coefficients: m distinct training identities, a_k >= 0, 
   CHECK(std::abs(em[0]) < 1e-15);
 }
 
+TEST_CASE("signed augmentation: the paper's draw with a random sign per coefficient, every sign pattern") {
+  std::vector<int> train = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9};
+  std::set<int> patterns;
+  for (int n = 0; n < 2000; ++n) {
+    auto plain = data::draw_augmentation(42, uint64_t(n), train, 5);
+    auto s = data::draw_augmentation(42, uint64_t(n), train, 5, true);
+    REQUIRE(s.sources == plain.sources);
+    REQUIRE(s.r == plain.r);
+    int pattern = 0;
+    for (size_t k = 0; k < 5; ++k) {
+      REQUIRE(std::abs(s.coefficients[k]) == plain.coefficients[k]);
+      if (s.coefficients[k] < 0) pattern |= 1 << k;
+    }
+    patterns.insert(pattern);
+    auto again = data::draw_augmentation(42, uint64_t(n), train, 5, true);
+    REQUIRE(again.coefficients == s.coefficients);
+  }
+  CHECK(patterns.size() == 32);  // all 2^5 sign patterns occur in 2000 draws
+}
+
 TEST_CASE("every augmented identity decodes to a valid mesh of the same topology") {
   auto root = test::scratch_dir("augment");
   test::write_grid_fwh(root + "/d", 7, 2, 9);
