@@ -12,6 +12,7 @@ namespace {
 const char* kUsage =
     "usage: meshgrad synth --out DIR [--identities N] [--expressions E] [--seed S] [--vertices T]\n"
     "                      [--identity-modes K] [--intensity-jitter J] [--jaw-hinge DEG]\n"
+    "                      [--identity-space positions|dr]\n"
     "                      [--model ICT_DIR] [--threads T] [--quiet]\n"
     "Writes DIR/Tester_{i}/Blendshape/shape_{j}.obj (i = 1..N, j = 0..E-1, shape_0 neutral) in\n"
     "millimetres, DIR/meta.json and DIR/front_face.txt (the vertices in front of the ears, without\n"
@@ -31,6 +32,9 @@ const char* kUsage =
     "                        region also turns by f_ij * w * DEG degrees about the identity's own\n"
     "                        left-right hinge axis in front of the ears (chin and lower lip rigidly,\n"
     "                        smooth falloff to the cheeks); 0 = off\n"
+    "  --identity-space positions|dr  default positions: identity = neutral + sum_k w_k mode_k; dr: the\n"
+    "                        same modes and weights summed in DR coordinates and decoded, so the\n"
+    "                        identities are linear in DR instead of positions (a control; docs/data.md)\n"
     "  --model DIR      the ICT model folder (default: data/ict-face next to the binary's source tree)\n"
     "  --threads T      OpenMP threads (does not change the output)\n";
 
@@ -46,6 +50,7 @@ int run(int argc, char** argv) {
   o.identity_modes = a.get_int32("--identity-modes", o.identity_modes);
   o.intensity_jitter = a.get_double("--intensity-jitter", o.intensity_jitter);
   o.jaw_hinge_deg = a.get_double("--jaw-hinge", o.jaw_hinge_deg);
+  o.identity_space = a.get_choice("--identity-space", o.identity_space, {"positions", "dr"});
   o.model_dir = a.get("--model", "");
   o.threads = a.get_int32("--threads", 0);
   o.quiet = a.flag("--quiet");

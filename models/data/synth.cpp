@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 
@@ -10,6 +11,8 @@
 #include "autograd/base/progress.hpp"
 #include "mesh/decimate.hpp"
 #include "mesh/deformation_transfer.hpp"
+#include "mesh/dr_decode.hpp"
+#include "mesh/dr_encode.hpp"
 #include "mesh/io.hpp"
 #include "models/data/data_rng.hpp"
 #include "models/data/expression_recipes.hpp"
@@ -162,6 +165,8 @@ SynthResult synthesize(const SynthOptions& o) {
     throw UsageError(msg("synth: --intensity-jitter must be in [0, 1), got ", o.intensity_jitter));
   if (!(o.jaw_hinge_deg >= 0.0 && o.jaw_hinge_deg <= kMaxJawHingeDeg))
     throw UsageError(msg("synth: --jaw-hinge must be in [0, ", kMaxJawHingeDeg, "] degrees, got ", o.jaw_hinge_deg));
+  if (o.identity_space != "positions" && o.identity_space != "dr")
+    throw UsageError(msg("synth: --identity-space must be positions or dr, got '", o.identity_space, "'"));
 
   Progress progress("synth", o.quiet);
   nlohmann::json decimation;
@@ -197,10 +202,29 @@ SynthResult synthesize(const SynthOptions& o) {
     for (int k = 0; k < K; ++k) hinges[size_t(i)] += weights[size_t(i)][size_t(k)] * geo.hinge.mode_shift[size_t(k)];
   }
 
+  // identity_space "dr": each mode's DR relative to the generic neutral; identity i is the decode
+  // of their weighted sum, so its DR (not its positions) is linear in the weights.
+  const bool dr_space = o.identity_space == "dr";
+  std::unique_ptr<mesh::DrReference> dr_ref;
+  std::unique_ptr<mesh::DrDecoder> dr_decoder;
+  std::vector<mesh::Features> mode_dr;
+  if (dr_space) {
+    dr_ref = std::make_unique<mesh::DrReference>(mesh::make_dr_reference(generic, F));
+    dr_decoder = std::make_unique<mesh::DrDecoder>(*dr_ref);
+    for (int k = 0; k < K; ++k) mode_dr.push_back(mesh::dr_encode(*dr_ref, generic + model.identity[size_t(k)]));
+  }
+
   StagingDir out(o.out, "meta.json");
   for_each_item(N, o.threads, progress, "identity", [&](int i) {
     mesh::Mesh m{generic, F, {}};
-    for (int k = 0; k < K; ++k) m.V += weights[size_t(i)][size_t(k)] * model.identity[size_t(k)];
+    if (dr_space) {
+      mesh::Features g = mesh::Features::Zero(generic.rows(), mesh::kDrDims);
+      for (int k = 0; k < K; ++k) g += weights[size_t(i)][size_t(k)] * mode_dr[size_t(k)];
+      m.V = dr_decoder->decode(g);
+      if (!m.V.allFinite()) throw Error(msg("synth: identity ", i + 1, " decoded from DR to non-finite positions"));
+    } else {
+      for (int k = 0; k < K; ++k) m.V += weights[size_t(i)][size_t(k)] * model.identity[size_t(k)];
+    }
     std::string dir = identity_dir(out.path(), i);
     std::filesystem::create_directories(dir);
     mesh::write_mesh(dir + "/shape_0.obj", m);
@@ -240,10 +264,15 @@ SynthResult synthesize(const SynthOptions& o) {
                        {"identity_modes", K},
                        {"intensity_jitter", o.intensity_jitter},
                        {"jaw_hinge_deg", o.jaw_hinge_deg}};
+  if (dr_space) meta["arguments"]["identity_space"] = "dr";  // absent: "positions", as before the flag
   meta["decimation"] = decimation;
   meta["identity_weights"] = {
       {"distribution", msg("N(0, 1) per mode, the first ", K, " of ", K_all, " modes (all ", K_all, " drawn)")},
       {"rng", "mg::ag::Rng(seed).split(1).split(i), Box-Muller normals"}};
+  meta["identity_weights"]["space"] =
+      dr_space
+          ? "dr: identity i = DR decode of sum_k w_ik DR(neutral + identity[k]), DR relative to the generic neutral"
+          : "positions: identity i = neutral + sum_k w_ik identity[k]";
   nlohmann::json variation = geometry_meta(geo);
   variation["intensity"] = msg(
       "f_ij ~ U(1 - J, 1 + J), J = ", o.intensity_jitter,

@@ -5,7 +5,7 @@
 //                                              per-(identity, expression) intensity and jaw angle
 //   DIR/front_face.txt                         the front-face vertices (0-based, ascending, one a line)
 // Identity i: neutral + Σ_{k<K} w_ik identity[k], w_ik ~ N(0, 1) (the modes are pre-scaled by
-// their σ). Expression j ≥ 1: recipe j−1 (expression_recipes.hpp) with every weight times the
+// their σ), or the same sum taken in DR coordinates (identity_space "dr"). Expression j ≥ 1: recipe j−1 (expression_recipes.hpp) with every weight times the
 // performer's intensity f_ij on the generic face, carried to identity i by deformation transfer
 // (one factorisation per identity); then, for recipes with jawOpen weight w, the jaw region turns
 // by f_ij · w · jaw_hinge_deg about identity i's own hinge (models/data/face_regions.hpp).
@@ -40,6 +40,10 @@ struct SynthOptions {
   int identity_modes = 100;       // K ∈ [1, 100]: identities use the first K ICT identity modes
   double intensity_jitter = 0.3;  // J ∈ [0, 1): f_ij ~ U(1 − J, 1 + J) per (identity, expression)
   double jaw_hinge_deg = 15.0;    // DEG ∈ [0, 60]: jaw rotation at jawOpen weight 1 and f = 1 (0: off)
+  // Where the identity weights combine the modes (docs/data.md, "Identity space"): "positions",
+  // neutral + Σ w_ik identity[k]; "dr", the DR decode of Σ w_ik DR(neutral + identity[k]) relative to
+  // the neutral, the same modes and weights made linear in DR coordinates instead (a control).
+  std::string identity_space = "positions";
 };
 
 // The model and face regions at synthesis resolution, in millimetres (what synthesize() uses):

@@ -10,6 +10,8 @@
 
 #include "data_test_util.hpp"
 #include "mesh/deformation_transfer.hpp"
+#include "mesh/dr_encode.hpp"
+#include "mesh/io.hpp"
 #include "models/data/data_rng.hpp"
 #include "models/data/expression_recipes.hpp"
 #include "models/data/synth.hpp"
@@ -219,4 +221,47 @@ TEST_CASE("synth variation: front_face.txt is the documented front-face mask") {
   }
   // The nose tip is in.
   CHECK(std::binary_search(full.front_face.begin(), full.front_face.end(), full.landmarks.nose_tip_vertex));
+}
+
+TEST_CASE("synth --identity-space dr: with one mode the identities' DR, not their positions, are collinear") {
+  auto root = test::scratch_dir("variation-identity-space");
+  auto p = opts(root + "/p", 0.0, 0, 3, 1), d = opts(root + "/d", 0.0, 0, 3, 1);
+  p.identity_modes = d.identity_modes = 1;
+  d.identity_space = "dr";
+  data::synthesize(p);
+  data::synthesize(d);
+  data::SynthesisGeometry geo = data::synthesis_geometry(test::kIct, kVertices);
+  const mesh::Vertices& n = geo.model.neutral.V;
+  mesh::DrReference ref = mesh::make_dr_reference(n, geo.model.neutral.F);
+  // |cos| of the angle between identities 0 and i's deviations from the neutral, in positions
+  // (centroids removed: the DR decode keeps the reference centroid) and in DR.
+  auto cosines = [&](const std::string& dir) {
+    std::vector<Eigen::VectorXd> pos, dr;
+    for (int i = 0; i < 3; ++i) {
+      mesh::Vertices v = mesh::read_mesh(shape(dir, i, 0)).V;
+      mesh::Vertices dv = v.rowwise() - v.colwise().mean();
+      dv -= n.rowwise() - n.colwise().mean();
+      pos.push_back(Eigen::Map<const Eigen::VectorXd>(dv.data(), dv.size()));
+      mesh::Features g = mesh::dr_encode(ref, v);
+      dr.push_back(Eigen::Map<const Eigen::VectorXd>(g.data(), g.size()));
+    }
+    auto c = [](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+      return std::abs(a.dot(b)) / (a.norm() * b.norm());
+    };
+    return std::pair<double, double>{std::min(c(pos[0], pos[1]), c(pos[0], pos[2])),
+                                     std::min(c(dr[0], dr[1]), c(dr[0], dr[2]))};
+  };
+  auto [p_pos, p_dr] = cosines(root + "/p");
+  auto [d_pos, d_dr] = cosines(root + "/d");
+  MESSAGE("positions: cos pos " << p_pos << " dr " << p_dr << "; dr: cos pos " << d_pos << " dr " << d_dr);
+  CHECK(p_pos > 1 - 1e-9);  // positions: exactly w_i * mode
+  // dr: w_i * DR(mode), up to the decode's least-squares fit of a sum that is not exactly integrable;
+  // far more collinear in DR than the position identities' DR (1 - cos 1.9e-4 against 1.7e-3 here).
+  CHECK(1 - d_dr < 0.25 * (1 - p_dr));
+  CHECK(1 - d_pos > 1e-6);
+  CHECK(meta(root + "/d")["arguments"]["identity_space"] == "dr");
+  CHECK(!meta(root + "/p")["arguments"].contains("identity_space"));
+  auto bad = opts(root + "/bad", 0.0, 0, 1, 1);
+  bad.identity_space = "vertices";
+  CHECK_THROWS_AS(data::synthesize(bad), UsageError);
 }
