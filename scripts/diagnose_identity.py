@@ -59,6 +59,7 @@ def main():
     _, _, Vt = np.linalg.svd(X - mu, full_matrices=False)
     tests = [neutral(i) for i in split["test"]]
     ref = mg.DrReference(model.reference, model.faces)
+    test_dr = [ref.encode(V) for V in tests]  # each test neutral's DR, used by every row below
     G = np.stack([ref.encode(neutral(i)).ravel() for i in fit_ids])
     g_mu = G.mean(0)
     _, _, G_Vt = np.linalg.svd(G - g_mu, full_matrices=False)
@@ -68,15 +69,15 @@ def main():
         B, C = Vt[:r], G_Vt[:r]
         e = [e_avd((mu + (V.ravel() - mu) @ B.T @ B).reshape(-1, 3), V) for V in tests]
         print(f"  PCA rank {r:3d} projection of the neutral: {np.mean(e):.3f} mm")
-        e_dr = [e_avd(ref.decode((g_mu + (ref.encode(V).ravel() - g_mu) @ C.T @ C).reshape(-1, 9)), V) for V in tests]
+        e_dr = [e_avd(ref.decode((g_mu + (g.ravel() - g_mu) @ C.T @ C).reshape(-1, 9)), V) for g, V in zip(test_dr, tests)]
         print(f"  the same in DR coordinates, decoded:  {np.mean(e_dr):.3f} mm")
     print(f"  mean face:                          {np.mean([e_avd(mu.reshape(-1, 3), V) for V in tests]):.3f} mm")
 
     lo, hi = np.load(a.run + "/norm_min.npy"), np.load(a.run + "/norm_max.npy")
     h = np.where(0.5 * (hi - lo) < 0.5e-12, 1.0, 0.5 * (hi - lo))
     enc, fit, outside = [], [], []
-    for V in tests:
-        outside.append(np.mean(np.abs((ref.encode(V) - 0.5 * (hi + lo)) / h * 0.9) > 1))
+    for V, g in zip(tests, test_dr):
+        outside.append(np.mean(np.abs((g - 0.5 * (hi + lo)) / h * 0.9) > 1))
         z_id, z_exp = model.encode(V)
         z = z_id.astype(np.float64)
         target = V - V.mean(0)

@@ -205,13 +205,12 @@ SynthResult synthesize(const SynthOptions& o) {
   // identity_space "dr": each mode's DR relative to the generic neutral; identity i is the decode
   // of their weighted sum, so its DR (not its positions) is linear in the weights.
   const bool dr_space = o.identity_space == "dr";
-  std::unique_ptr<mesh::DrReference> dr_ref;
-  std::unique_ptr<mesh::DrDecoder> dr_decoder;
+  std::unique_ptr<mesh::DrDecoder> dr_decoder;  // keeps its own copy of the reference
   std::vector<mesh::Features> mode_dr;
   if (dr_space) {
-    dr_ref = std::make_unique<mesh::DrReference>(mesh::make_dr_reference(generic, F));
-    dr_decoder = std::make_unique<mesh::DrDecoder>(*dr_ref);
-    for (int k = 0; k < K; ++k) mode_dr.push_back(mesh::dr_encode(*dr_ref, generic + model.identity[size_t(k)]));
+    const mesh::DrReference ref = mesh::make_dr_reference(generic, F);
+    dr_decoder = std::make_unique<mesh::DrDecoder>(ref);
+    for (int k = 0; k < K; ++k) mode_dr.push_back(mesh::dr_encode(ref, generic + model.identity[size_t(k)]));
   }
 
   StagingDir out(o.out, "meta.json");

@@ -5,8 +5,9 @@
 //                                              per-(identity, expression) intensity and jaw angle
 //   DIR/front_face.txt                         the front-face vertices (0-based, ascending, one a line)
 // Identity i: neutral + Σ_{k<K} w_ik identity[k], w_ik ~ N(0, 1) (the modes are pre-scaled by
-// their σ), or the same sum taken in DR coordinates (identity_space "dr"). Expression j ≥ 1: recipe j−1 (expression_recipes.hpp) with every weight times the
-// performer's intensity f_ij on the generic face, carried to identity i by deformation transfer
+// their σ), or the same sum taken in DR coordinates (identity_space "dr"). Expression j ≥ 1:
+// recipe j−1 (expression_recipes.hpp) with every weight times the performer's intensity f_ij on
+// the generic face, carried to identity i by deformation transfer
 // (one factorisation per identity); then, for recipes with jawOpen weight w, the jaw region turns
 // by f_ij · w · jaw_hinge_deg about identity i's own hinge (models/data/face_regions.hpp).
 // Deterministic: the same options (threads excepted) give byte-identical files.
