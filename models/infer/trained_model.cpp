@@ -4,7 +4,6 @@
 
 #include "autograd/base/npy.hpp"
 #include "layers/checkpoint.hpp"
-#include "mesh/dr_decode_op.hpp"
 #include "mesh/io.hpp"
 #include "models/net/cheb_graph.hpp"
 #include "models/train/feature_source.hpp"
@@ -100,23 +99,16 @@ Codes TrainedModel::fit(const mesh::Vertices& V, int steps, double lr, FitLoss l
   if (loss == FitLoss::Features) {
     z = net_->fit_codes(ag::Tensor<float>::from({1, n, d}, features(V)), z_id0, z_exp0, mean, steps, lr);
   } else {
-    // Ĝ in the features' own units: the inverse of the min-max map, Ĝ h / 0.9 + c.
-    const std::vector<float> offset = norm_.centre();
-    auto scale = ag::constant(ag::Tensor<float>::from({1, n, d}, norm_.scale()));
-    auto shift = ag::constant(ag::Tensor<float>::from({1, n, d}, offset));
     // The decode is centred on the reference centroid, so the target is V moved there; Euclidean
     // features are the positions themselves.
     const bool dr = cfg_.model.features == FeatureKind::DR;
+    const DecodedPositions<float> positions(dr ? dr_dec_ : nullptr, norm_.scale(), norm_.centre());
     const Eigen::RowVector3d t =
         dr ? Eigen::RowVector3d(ref_V_.colwise().mean() - V.colwise().mean()) : Eigen::RowVector3d::Zero();
     std::vector<float> target(size_t(n * 3));
     Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(target.data(), n, 3) =
         (V.rowwise() + t).cast<float>();
     auto target_var = ag::constant(ag::Tensor<float>::from({1, n, 3}, target));
-    auto positions = [&](const ag::Var<float>& G_hat) {
-      auto raw = ag::add(ag::mul(G_hat, scale), shift);
-      return dr ? mesh::dr_decode_positions<float>(dr_dec_, raw) : raw;
-    };
     z = net_->fit_codes(z_id0, z_exp0, mean, steps, lr, [&](const ag::Var<float>& G_hat) {
       return ag::mean(ag::square(ag::sub(positions(G_hat), target_var)));
     });

@@ -7,6 +7,7 @@
 // exactly n = n_id + n_exp − n̄ in normalised units, which is what reconstruct() computes. With
 // fusion the same composite is the fusion net's skip term, F(G_cat) = tanh(...) + Ĝ_id + Ĝ_exp − Ḡ.
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <utility>
@@ -14,6 +15,7 @@
 #include "layers/adam.hpp"
 #include "layers/losses.hpp"
 #include "models/net/branch.hpp"
+#include "models/net/decoded_positions.hpp"
 #include "models/net/fusion.hpp"
 #include "models/net/model_config.hpp"
 
@@ -27,9 +29,10 @@ struct Batch {
 };
 
 // Every term of eq. (3)-(6) a stage uses (the others undefined), and L_total, the stage objective.
+// L_vertices: the stage's vertex term (docs/model.md "Vertex loss"), defined when its weight is > 0.
 template <typename T>
 struct Losses {
-  Var<T> L_id, L_id_kld, L_exp, L_exp_kld, L_rec, L_dis, L_total;
+  Var<T> L_id, L_id_kld, L_exp, L_exp_kld, L_rec, L_dis, L_vertices, L_total;
 };
 
 template <typename T>
@@ -38,6 +41,8 @@ class DrNet {
   // graph: the scaled Laplacian of the reference; V its vertex count.
   DrNet(const ModelConfig& cfg, std::shared_ptr<const nn::ChebGraph<T>> graph, const TrainConfig& train = {})
       : cfg_(cfg), alpha_id_(train.alpha_id_kld), alpha_exp_(train.alpha_exp_kld) {
+    for (const auto& [name, sc] : train.stages)
+      if (sc.vertex_loss > 0) vertex_weight_[stage_from_name(name)] = sc.vertex_loss;
     ag::Rng rng(cfg.init_seed);
     const int64_t V = graph->vertices(), d = cfg.feature_dim();
     BranchShape s;
@@ -74,6 +79,16 @@ class DrNet {
   }
   bool loss_scaled() const { return loss_scale_.numel() != 0; }
 
+  // The map to vertex positions that the stages' vertex terms decode through (a stage with
+  // "vertex_loss" > 0 needs it; TrainConfig gives the weights).
+  void set_positions(std::shared_ptr<const DecodedPositions<T>> p) { positions_ = std::move(p); }
+  const DecodedPositions<T>* positions() const { return positions_.get(); }
+  double vertex_weight(Stage s) const {
+    auto it = vertex_weight_.find(s);
+    return it == vertex_weight_.end() ? 0.0 : it->second;
+  }
+  bool vertex_loss() const { return !vertex_weight_.empty(); }
+
   nn::ParamStore<T>& store() { return store_; }
   const ModelConfig& config() const { return cfg_; }
   bool is_meshae() const { return cfg_.variant == Variant::MeshAE; }
@@ -99,23 +114,29 @@ class DrNet {
       case Stage::AE: {  // MeshAE: L_rec = ||D(E(G)) - G||_1 + alpha KL
         if (!is_meshae()) throw Error("stage ae belongs to the meshae variant");
         auto e = id_.encode(G);
-        L.L_rec = l1(id_.decode(z_of(e, b.eps_id)), G);
+        auto G_hat = id_.decode(z_of(e, b.eps_id));
+        L.L_rec = l1(G_hat, G);
         L.L_id_kld = nn::gaussian_kl(e.mu, e.logvar);
         L.L_total = ag::add(L.L_rec, ag::scale(L.L_id_kld, T(alpha_id_)));
+        add_vertices(stage, L, {{G_hat, &b.G}});
         return L;
       }
       case Stage::Id: {  // eq. (3): L_id + alpha_id L_id_kld
         auto e = id_.encode(G);
-        L.L_id = l1(id_.decode(z_of(e, b.eps_id)), ag::constant(b.G_id));
+        auto G_id_hat = id_.decode(z_of(e, b.eps_id));
+        L.L_id = l1(G_id_hat, ag::constant(b.G_id));
         L.L_id_kld = nn::gaussian_kl(e.mu, e.logvar);
         L.L_total = ag::add(L.L_id, ag::scale(L.L_id_kld, T(alpha_id_)));
+        add_vertices(stage, L, {{G_id_hat, &b.G_id}});
         return L;
       }
       case Stage::Exp: {
         auto e = exp_.encode(G);
-        L.L_exp = l1(exp_.decode(z_of(e, b.eps_exp)), ag::constant(b.G_exp));
+        auto G_exp_hat = exp_.decode(z_of(e, b.eps_exp));
+        L.L_exp = l1(G_exp_hat, ag::constant(b.G_exp));
         L.L_exp_kld = nn::gaussian_kl(e.mu, e.logvar);
         L.L_total = ag::add(L.L_exp, ag::scale(L.L_exp_kld, T(alpha_exp_)));
+        add_vertices(stage, L, {{G_exp_hat, &b.G_exp}});
         return L;
       }
       case Stage::Fusion: {  // eq. (4) on the frozen branches' outputs (decoded from mu)
@@ -126,8 +147,10 @@ class DrNet {
           id_hat = id_.decode(id_.encode(G).mu).value().clone();
           exp_hat = exp_.decode(exp_.encode(G).mu).value().clone();
         }
-        L.L_rec = l1(fusion_(ag::constant(id_hat), ag::constant(exp_hat), mean_face), G);
+        auto G_hat = fusion_(ag::constant(id_hat), ag::constant(exp_hat), mean_face);
+        L.L_rec = l1(G_hat, G);
         L.L_total = L.L_rec;
+        add_vertices(stage, L, {{G_hat, &b.G}});
         return L;
       }
       case Stage::E2E: {  // eq. (6)
@@ -138,13 +161,15 @@ class DrNet {
         L.L_exp = l1(G_exp_hat, ag::constant(b.G_exp));
         L.L_id_kld = nn::gaussian_kl(e_id.mu, e_id.logvar);
         L.L_exp_kld = nn::gaussian_kl(e_exp.mu, e_exp.logvar);
-        L.L_rec = l1(reconstruct(G_id_hat, G_exp_hat, mean_face), G);
+        auto G_hat = reconstruct(G_id_hat, G_exp_hat, mean_face);
+        L.L_rec = l1(G_hat, G);
         // eq. (5): the expression branch sees no expression in Ĝ_id, the identity branch no identity in Ĝ_exp.
         auto Gbar = ag::constant(mean_face);
         L.L_dis =
             ag::add(l1(exp_.decode(exp_.encode(G_id_hat).mu), Gbar), l1(id_.decode(id_.encode(G_exp_hat).mu), Gbar));
         L.L_total = ag::add(ag::add(ag::add(L.L_rec, L.L_dis), ag::add(L.L_id, L.L_exp)),
                             ag::add(ag::scale(L.L_id_kld, T(alpha_id_)), ag::scale(L.L_exp_kld, T(alpha_exp_))));
+        add_vertices(stage, L, {{G_id_hat, &b.G_id}, {G_exp_hat, &b.G_exp}, {G_hat, &b.G}});
         return L;
       }
     }
@@ -236,6 +261,22 @@ class DrNet {
   }
 
  private:
+  // The vertex twin of a stage's reconstruction terms (docs/model.md "Vertex loss"): L_vertices =
+  // Σ over (prediction, target) of mean |p(Ĝ) − p(G)| on the decoded positions (mm for mm data),
+  // and L_total += vertex_loss · L_vertices. Nothing when the stage's weight is 0.
+  void add_vertices(Stage stage, Losses<T>& L, std::initializer_list<std::pair<Var<T>, const Tensor<T>*>> terms) const {
+    const double w = vertex_weight(stage);
+    if (w == 0) return;
+    if (!positions_)
+      throw Error(msg("stage ", stage_name(stage), ": train.stages.", stage_name(stage),
+                      ".vertex_loss needs the map to vertex positions (DrNet::set_positions)"));
+    for (const auto& [pred, target] : terms) {
+      auto term = positions_->l1(pred, *target);
+      L.L_vertices = L.L_vertices.defined() ? ag::add(L.L_vertices, term) : term;
+    }
+    L.L_total = ag::add(L.L_total, ag::scale(L.L_vertices, T(w)));
+  }
+
   // l1_loss scales the last dim, so a mesh's V x d features become one row of the scaled L1.
   Var<T> l1(const Var<T>& pred, const Var<T>& target) const {
     if (!loss_scaled()) return nn::l1(pred, target);
@@ -244,6 +285,8 @@ class DrNet {
   }
 
   ModelConfig cfg_;
+  std::map<Stage, double> vertex_weight_;  // stages with "vertex_loss" > 0
+  std::shared_ptr<const DecodedPositions<T>> positions_;
   Tensor<T> loss_scale_;  // [V * d], or empty for the L1 in normalised units
   double alpha_id_, alpha_exp_;
   nn::ParamStore<T> store_;

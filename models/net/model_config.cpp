@@ -81,8 +81,8 @@ ModelConfig parse_model(JsonFields f) {
 }
 
 // modules: the parameter-name prefixes of the variant ("id", "exp", "fusion" or "ae"), the keys
-// weight_decay may have.
-StageConfig parse_stage(JsonFields f, const StageConfig& d, const std::vector<std::string>& modules) {
+// weight_decay may have. dr: the model's features are DR (vertex_loss decodes them).
+StageConfig parse_stage(JsonFields f, const StageConfig& d, const std::vector<std::string>& modules, bool dr) {
   StageConfig s;
   s.epochs = f.get("epochs", d.epochs);
   f.check(s.epochs >= 0 && s.epochs <= kMaxEpochs, "epochs", msg("an integer in [0, ", kMaxEpochs, "]"));
@@ -101,6 +101,10 @@ StageConfig parse_stage(JsonFields f, const StageConfig& d, const std::vector<st
     }
     w.finish();
   }
+  s.vertex_loss = f.get("vertex_loss", 0.0);
+  f.check(s.vertex_loss >= 0 && s.vertex_loss <= 1e6, "vertex_loss", "a weight in [0, 1e6]");
+  f.check(s.vertex_loss == 0 || dr, "vertex_loss",
+          "0 with model.features \"euclidean\" (its L1 terms are on the vertices already)");
   f.finish();
   return s;
 }
@@ -151,7 +155,7 @@ TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
   std::vector<std::string> modules;  // every stage but e2e trains a module of its own name
   for (Stage s : stages(m))
     if (s != Stage::E2E) modules.push_back(stage_name(s));
-  for (auto& n : names) t.stages[n] = parse_stage(st.section(n), defaults, modules);
+  for (auto& n : names) t.stages[n] = parse_stage(st.section(n), defaults, modules, m.features == FeatureKind::DR);
   // A stage of another variant is a mistake worth naming (e.g. "fusion" with fusion off).
   st.finish();
   f.finish();
@@ -197,6 +201,7 @@ nlohmann::json to_json(const Config& c) {
   for (auto& [name, s] : t.stages) {
     stages[name] = {{"epochs", s.epochs}, {"lr", s.lr}, {"gamma", s.gamma}, {"every", s.every}, {"batch", s.batch}};
     if (!s.weight_decay.empty()) stages[name]["weight_decay"] = s.weight_decay;
+    if (s.vertex_loss > 0) stages[name]["vertex_loss"] = s.vertex_loss;
   }
   nlohmann::json train = {{"seed", t.seed},
                           {"validation_fraction", t.validation_fraction},

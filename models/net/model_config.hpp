@@ -16,7 +16,8 @@
 //                "augmented_expressions": true, "loss_units": "normalised" | "raw",
 //                "adam": { "beta1": 0.9, "beta2": 0.999, "eps": 1e-8 },
 //                "stages": { "id": {"epochs": 50, "lr": 1e-4, "gamma": 0.6, "every": 10, "batch": 1,
-//                                   "weight_decay": {"id": 0}}, "exp": ..., "fusion": ..., "e2e": ..., "ae": ... } }
+//                                   "weight_decay": {"id": 0}, "vertex_loss": 0}, "exp": ..., "fusion": ...,
+//                                   "e2e": ..., "ae": ... } }
 //   }
 #include <cstdint>
 #include <map>
@@ -84,6 +85,10 @@ struct StageConfig {
   // "fusion": Adam's gradient becomes g + wd·p (torch.optim.Adam's convention; the authors' Keras
   // term λ Σ w² is wd = 2λ). Absent modules get 0. docs/model.md "Weight decay".
   std::map<std::string, double> weight_decay;
+  // Weight of the stage's vertex term: each of its L1 terms (L_id, L_exp, L_rec) also on the
+  // decoded vertex positions, mean |p(Ĝ) − p(G)| in the data's units (mm). 0, the paper's
+  // losses, leaves it out; DR features only. docs/model.md "Vertex loss".
+  double vertex_loss = 0;
 };
 
 struct TrainConfig {

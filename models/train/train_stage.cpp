@@ -104,6 +104,13 @@ std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage st
       {"L_id", stage == Stage::Id || stage == Stage::E2E},
       {"L_rec", stage == Stage::AE || stage == Stage::Fusion || stage == Stage::E2E}};
   std::map<std::string, L1Sum> sums;
+  // The vertex term (docs/model.md "Vertex loss"): Σ over the stage's terms of their mean |Δp|.
+  const double vertex_w = net.vertex_weight(stage);
+  double vertex_sum = 0, vertex_count = 0;
+  auto add_vertices = [&](const ag::Tensor<float>& pred, const ag::Tensor<float>& target) {
+    const ag::Tensor<float> a = (*net.positions())(pred), b = (*net.positions())(target);
+    for (int64_t i = 0; i < a.numel(); ++i) vertex_sum += std::abs(double(a[i]) - double(b[i]));
+  };
   const Part part = rank_part(samples.size(), comm.rank(), comm.size());
   std::vector<size_t> order(samples.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
@@ -122,11 +129,18 @@ std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage st
       sums["L_dis"].add(p.dis_exp, mean, scale);  // both halves of eq. (5), each a mean over elements
       sums["L_dis"].add(p.dis_id, mean, scale);
     }
+    if (vertex_w > 0) {
+      if (stage == Stage::AE || stage == Stage::Fusion || stage == Stage::E2E) add_vertices(p.G_hat, b.G);
+      if (stage == Stage::Id || stage == Stage::E2E) add_vertices(p.G_id_hat, b.G_id);
+      if (stage == Stage::Exp || stage == Stage::E2E) add_vertices(p.G_exp_hat, b.G_exp);
+      vertex_count += double(n) * double(src.vertices()) * 3.0;
+    }
     count += double(b.G.numel());
   }
   // Every rank's sums, added in rank order (on one process: this rank's, unchanged).
   std::vector<double> mine;
   for (auto& [name, on] : used) mine.insert(mine.end(), {sums[name].plain, sums[name].units});
+  mine.insert(mine.end(), {vertex_sum, vertex_count});
   mine.push_back(count);
   const std::vector<double> all = comm.allgather(mine);
   std::vector<double> total(mine.size(), 0.0);
@@ -142,6 +156,11 @@ std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage st
     out[name] = plain / count;
     out[name + "_units"] = units / count;
     objective += (net.loss_scaled() ? units : plain) / count;
+  }
+  const size_t v = 2 * used.size();
+  if (vertex_w > 0 && total[v + 1] > 0) {
+    out["L_vertices"] = total[v] / total[v + 1];
+    objective += vertex_w * out["L_vertices"];
   }
   out["objective"] = objective;
   return out;

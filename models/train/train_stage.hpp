@@ -51,7 +51,8 @@ ag::Tensor<float> mean_face_batch(const FeatureSource& src, int64_t n);
 // The stage's terms on samples, decoded from mu (no sampling, no KL): "L_id", "L_exp", "L_rec",
 // "L_dis" as the stage uses them, each also as "<term>_units" (mean |difference| × per-feature scale,
 // i.e. in DR units or millimetres), and "objective" (the sum the stage selects "best" on: of the
-// plain terms, or of the _units terms when the net's losses are in raw units).
+// plain terms, or of the _units terms when the net's losses are in raw units). With the stage's
+// vertex_loss > 0 also "L_vertices" (the training term, mm), added to the objective with its weight.
 // With several ranks each takes its contiguous part of samples and the sums are added in rank order.
 std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage stage, const FeatureSource& src,
                                                const std::vector<Sample>& samples, int batch,

@@ -10,6 +10,7 @@
 #include "autograd/base/json_file.hpp"
 #include "autograd/base/npy.hpp"
 #include "autograd/base/read_file.hpp"
+#include "mesh/dr_decode.hpp"
 #include "mesh/io.hpp"
 #include "models/net/cheb_graph.hpp"
 #include "models/train/run_files.hpp"
@@ -60,8 +61,8 @@ std::string nonfinite_gradient(const nn::ParamStore<float>& store) {
 // Every loss term by name, L_total last.
 using Terms = std::pair<const char*, const Var<float>*>;
 std::vector<Terms> loss_terms(const Losses<float>& L) {
-  return {{"L_id", &L.L_id},   {"L_id_kld", &L.L_id_kld}, {"L_exp", &L.L_exp},    {"L_exp_kld", &L.L_exp_kld},
-          {"L_rec", &L.L_rec}, {"L_dis", &L.L_dis},       {"L_total", &L.L_total}};
+  return {{"L_id", &L.L_id},   {"L_id_kld", &L.L_id_kld}, {"L_exp", &L.L_exp},           {"L_exp_kld", &L.L_exp_kld},
+          {"L_rec", &L.L_rec}, {"L_dis", &L.L_dis},       {"L_vertices", &L.L_vertices}, {"L_total", &L.L_total}};
 }
 
 // The run's fixed assets: config, reference mesh, normalisation, the record of the prepared data.
@@ -112,6 +113,11 @@ Trainer::Trainer(const data::PreparedData& prep, const Config& cfg, std::string 
   if (cfg.train.raw_loss) {
     const std::vector<float> s = src_.normalisation().scale();
     net_.set_loss_scale(ag::Tensor<float>::from({int64_t(s.size())}, s));
+  }
+  if (net_.vertex_loss()) {  // the decode of the run's reference, as TrainedModel decodes
+    auto decoder = std::make_shared<const mesh::DrDecoder>(mesh::make_dr_reference(prep.reference(), prep.faces()));
+    net_.set_positions(std::make_shared<const DecodedPositions<float>>(decoder, src_.normalisation().scale(),
+                                                                       src_.normalisation().centre()));
   }
   if (writer()) write_run_assets(run_, resolved_, src_);
   check_same_run(comm_, resolved_.dump(), net_.store().arena_size(), prep.meshes(), prep.vertices(), prep.augmented());

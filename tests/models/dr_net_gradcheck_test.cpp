@@ -1,11 +1,13 @@
 // The full model's L_total (eq. 6, every term: L_rec through the fusion net, L_dis through both
 // branches twice, L_id, L_exp, both KL terms with a fixed eps) against central finite differences,
-// in double on a 16-vertex grid with small channel counts, for every parameter of the store.
+// in double on a 16-vertex grid with small channel counts, for every parameter of the store; the
+// same with each stage's vertex term (L_vertices through the differentiable DR decode).
 #include <doctest/doctest.h>
 
 #include <algorithm>
 #include <cmath>
 
+#include "mesh/dr_encode.hpp"
 #include "models/net/cheb_graph.hpp"
 #include "models/net/dr_net.hpp"
 #include "tests/models/grid_fixture.hpp"
@@ -34,16 +36,27 @@ ModelConfig tiny_config(bool fusion, FeatureKind kind) {
 ag::Tensor<double> rand_features(ag::Shape s, ag::Rng& rng) { return ag::rand_uniform<double>(s, -0.8, 0.8, rng); }
 
 // max over parameters of |analytic - numeric| / max(1, |a|, |n|) (the gradcheck.hpp formula).
-double check_model(const ModelConfig& cfg, Stage stage, int B, bool raw_units = false) {
+// vertex_w > 0: the stage's "vertex_loss", decoding through the grid's DR decoder with a random
+// normalisation (DR within about ±0.2 of the reference).
+double check_model(const ModelConfig& cfg, Stage stage, int B, bool raw_units = false, double vertex_w = 0) {
   auto g = test::grid_mesh(4, 4);
   auto graph = make_cheb_graph<double>(int(g.V.rows()), g.F);
   TrainConfig tc;
   tc.alpha_id_kld = 0.3;  // large, so that a wrong KL gradient cannot hide behind alpha = 1e-5
   tc.alpha_exp_kld = 0.2;
+  if (vertex_w > 0) tc.stages[stage_name(stage)].vertex_loss = vertex_w;
   DrNet<double> net(cfg, graph, tc);
   const int64_t V = 16, d = cfg.feature_dim();
   ag::Rng rng(7);
   if (raw_units) net.set_loss_scale(ag::rand_uniform<double>({V * d}, 0.05, 2.0, rng));  // "loss_units": "raw"
+  if (vertex_w > 0) {
+    const auto scale = ag::rand_uniform<double>({V * d}, 0.02, 0.15, rng);
+    const auto centre = ag::rand_uniform<double>({V * d}, -0.05, 0.05, rng);
+    auto decoder = std::make_shared<const mesh::DrDecoder>(mesh::make_dr_reference(g.V, g.F));
+    net.set_positions(std::make_shared<const DecodedPositions<double>>(
+        decoder, std::vector<double>(scale.data(), scale.data() + V * d),
+        std::vector<double>(centre.data(), centre.data() + V * d)));
+  }
   Batch<double> b;
   b.G = rand_features({B, V, d}, rng);
   b.G_id = rand_features({B, V, d}, rng);
@@ -55,6 +68,7 @@ double check_model(const ModelConfig& cfg, Stage stage, int B, bool raw_units = 
   auto& store = net.store();
   store.zero_grad();
   auto L = net.losses(stage, b, mean_face);
+  CHECK(L.L_vertices.defined() == (vertex_w > 0));
   ag::backward(L.L_total);
   std::vector<double> analytic(store.grads(), store.grads() + store.arena_size());
 
@@ -109,6 +123,13 @@ TEST_CASE("models: gradient check of L_total without fusion on Euclidean feature
 TEST_CASE("models: gradient check of L_total with every L1 term in raw feature units") {
   CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::E2E, 2, true) < 1e-6);
   CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::Id, 2, true) < 1e-6);
+}
+
+TEST_CASE("models: gradient check of every stage's loss with its vertex term through the DR decode") {
+  CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::Id, 2, false, 0.7) < 1e-6);
+  CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::Exp, 2, false, 0.7) < 1e-6);
+  CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::Fusion, 2, false, 0.7) < 1e-6);
+  CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::E2E, 2, true, 0.7) < 1e-6);
 }
 
 TEST_CASE("models: parameters are named and laid out in one arena") {
