@@ -15,7 +15,7 @@ namespace {
 const char* kUsage =
     "usage: meshgrad eval --run RUN [--run RUN2 ...] [--prep PREP] [--baselines bilinear,linear]\n"
     "                     [--out DIR] [--figure-meshes N] [--fit-codes N]\n"
-    "                     [--fit-loss vertices|features] [--fit-lr LR] [--identities test|train]\n"
+    "                     [--fit-loss features|vertices|both] [--fit-lr LR] [--identities test|train]\n"
     "                     [--quiet]\n"
     "Evaluates every run (the first is the trained model, the others ablations, each labelled from its\n"
     "config) and the baselines (fitted on the identities the first run trains on, its latent sizes as\n"
@@ -27,7 +27,8 @@ const char* kUsage =
     "each test mesh's codes refined by N Adam steps (learning rate --fit-lr, default 0.02) on its\n"
     "reconstruction, as ALS fits the bilinear weights to each mesh (a row of its own): on the training\n"
     "losses' L1 to the mesh's features (--fit-loss features, the default) or on the mean squared\n"
-    "vertex distance of the decoded mesh (--fit-loss vertices, ALS's objective; docs/evaluation.md).\n"
+    "vertex distance of the decoded mesh (--fit-loss vertices, ALS's objective; both: a row each;\n"
+    "docs/evaluation.md).\n"
     "--identities train evaluates on the identities the network trained on instead of the test ones\n"
     "(the baselines are fitted on the same): a diagnostic of fit against generalisation.\n";
 
@@ -41,14 +42,17 @@ int run(int argc, char** argv) {
   o.out = a.get("--out", "");
   o.figure_meshes = a.get_int32("--figure-meshes", 4, 1, 16);
   o.fit_codes = a.get_int32("--fit-codes", 0, 0, 10000);
-  const std::string fit_loss = a.get_choice("--fit-loss", "features", {"features", "vertices"});
+  const std::string fit_loss = a.get_choice("--fit-loss", "features", {"features", "vertices", "both"});
   o.fit_lr = a.get_double("--fit-lr", 0.02);
   o.on_training = a.get_choice("--identities", "test", {"test", "train"}) == "train";
   o.quiet = a.flag("--quiet");
   o.html = mg::cli::report_assets();
   a.finish();
   if (o.runs.empty()) throw mg::UsageError("meshgrad eval: --run RUN is required");
-  o.fit_loss = fit_loss == "vertices" ? mg::model::FitLoss::Vertices : mg::model::FitLoss::Features;
+  using mg::model::FitLoss;
+  o.fit_losses = fit_loss == "both"       ? std::vector<FitLoss>{FitLoss::Features, FitLoss::Vertices}
+                 : fit_loss == "vertices" ? std::vector<FitLoss>{FitLoss::Vertices}
+                                          : std::vector<FitLoss>{FitLoss::Features};
   if (!(o.fit_lr > 0) || !(o.fit_lr <= 10)) throw mg::UsageError("meshgrad eval: --fit-lr must be in (0, 10]");
   if (b != "none") {
     std::stringstream ss(b);

@@ -45,9 +45,10 @@ struct EvalOptions {
   std::string out;                     // empty: RUN/eval of the first run
   int figure_meshes = 4;               // test meshes shown in the decomposition / error figures
   int fit_codes = 0;                   // > 0: also the first run with codes fitted per test mesh (Adam steps)
-  model::FitLoss fit_loss = model::FitLoss::Features;  // what the fit minimises (TrainedModel::fit)
-  double fit_lr = 0.02;                                // its Adam learning rate
-  bool on_training = false;                            // evaluate on the identities the network trained on (diagnostic)
+  // What the fit minimises (TrainedModel::fit), a row each: the features' L1, the vertices' MSE.
+  std::vector<model::FitLoss> fit_losses{model::FitLoss::Features};
+  double fit_lr = 0.02;      // its Adam learning rate
+  bool on_training = false;  // evaluate on the identities the network trained on (diagnostic)
   bool quiet = false;
   // report.html's resources; null: eval writes everything else and says on stderr (unless quiet)
   // that report.html was skipped.

@@ -78,10 +78,11 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   }
   // After the runs, so that methods[i] is still run i: the first run with its codes fitted to each
   // test mesh, the analysis-by-synthesis counterpart of the baselines' per-mesh fits.
-  if (opt.fit_codes > 0 && methods[0].decomposes) {
-    progress.update(0.5, msg("run ", opt.runs[0], ", codes fitted"));
-    methods.push_back(network_outputs(opt.runs[0], prep, opt.fit_codes, opt.fit_loss, opt.fit_lr));
-  }
+  if (opt.fit_codes > 0 && methods[0].decomposes)
+    for (model::FitLoss loss : opt.fit_losses) {
+      progress.update(0.5, msg("run ", opt.runs[0], ", codes fitted"));
+      methods.push_back(network_outputs(opt.runs[0], prep, opt.fit_codes, loss, opt.fit_lr));
+    }
   // Baselines on equal terms: the first run's latent sizes as ranks (Table 1: 50 / 25 for all
   // methods) and exactly the identities its gradient steps saw (training minus validation).
   const int rid = c0.model.variant == model::Variant::MeshAE ? 50 : c0.model.latent_id;

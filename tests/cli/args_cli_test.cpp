@@ -51,7 +51,7 @@ TEST_CASE("cli args: a choice outside its list, and a missing or unknown subcomm
   usage_error({"prepare", "--data", out, "--layout", "xyz", "--out", out + "p"},
               "meshgrad prepare: --layout is 'xyz', expected fwh or coma");
   usage_error({"eval", "--run", out, "--fit-loss", "l2"},
-              "meshgrad eval: --fit-loss is 'l2', expected features or vertices");
+              "meshgrad eval: --fit-loss is 'l2', expected features, vertices or both");
   usage_error({"eval", "--run", out, "--identities", "all"},
               "meshgrad eval: --identities is 'all', expected test or train");
   usage_error({"dr"}, "meshgrad dr: expected 'encode' or 'decode'");

@@ -53,3 +53,20 @@ TEST_CASE("cli: eval --identities train measures the training identities, with t
   CHECK(metrics["data"]["test_identities"] == metrics["baselines"]["identities"]);
   CHECK(mg::test::slurp(out + "/report.md").find("Evaluated on the training identities") != std::string::npos);
 }
+
+TEST_CASE("cli: eval --fit-codes N --fit-loss both adds a fitted row for each objective") {
+  const std::string out = mg::test::models_tmp() + "/eval-cli-fit-both";
+  REQUIRE_MESSAGE(mg::test::run_cli("eval --run " + mg::test::tiny_run() + " --prep " + mg::test::tiny_prep() +
+                                    " --baselines none --fit-codes 5 --fit-loss both --fit-lr 0.1 --out " + out +
+                                    " --figure-meshes 1 --quiet") == 0,
+                  mg::test::cli_log());
+  const auto metrics = nlohmann::json::parse(mg::test::slurp(out + "/metrics.json"));
+  const auto labels = mg::test::check_table_against_metrics(mg::test::slurp(out + "/report.md"), metrics);
+  REQUIRE(metrics["methods"].size() == 3);
+  CHECK(metrics["methods"][1]["label"].get<std::string>().find("codes fitted to the features, 5 steps") !=
+        std::string::npos);
+  CHECK(metrics["methods"][2]["label"].get<std::string>().find("codes fitted to the vertices, 5 steps") !=
+        std::string::npos);
+  // Two objectives, two fits: the rows differ.
+  CHECK(metrics["methods"][1]["authors"]["E_avd"]["mean"] != metrics["methods"][2]["authors"]["E_avd"]["mean"]);
+}
