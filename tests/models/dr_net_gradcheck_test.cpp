@@ -17,21 +17,7 @@ using namespace mg::model;
 
 namespace {
 
-ModelConfig tiny_config(bool fusion, FeatureKind kind) {
-  ModelConfig c;
-  c.features = kind;
-  c.fusion = fusion;
-  c.latent_id = 3;
-  c.latent_exp = 2;
-  c.enc_channels = {3};
-  c.id_bottleneck = 2;
-  c.exp_bottleneck = 1;
-  c.hidden = 5;
-  c.fusion_pre = {4};
-  c.fusion_residual = 1;
-  c.fusion_post = {3};
-  return c;
-}
+ModelConfig tiny_config(bool fusion, FeatureKind kind) { return test::tiny_grid_model(fusion, kind); }
 
 ag::Tensor<double> rand_features(ag::Shape s, ag::Rng& rng) { return ag::rand_uniform<double>(s, -0.8, 0.8, rng); }
 

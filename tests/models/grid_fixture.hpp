@@ -1,8 +1,10 @@
 #pragma once
-// A tiny triangulated n x m grid (z = a smooth bump), for network tests that need a real mesh graph.
+// A tiny triangulated n x m grid (z = a smooth bump), for network tests that need a real mesh graph,
+// and the small-channel model those tests build on it.
 #include <cmath>
 
 #include "mesh/types.hpp"
+#include "models/net/model_config.hpp"
 
 namespace mg::test {
 
@@ -20,6 +22,23 @@ inline mesh::Mesh grid_mesh(int n, int m) {
       g.F.row(f++) << b, c, d;
     }
   return g;
+}
+
+// The paper's topology with 2-5 channels: fast enough to gradient-check every parameter.
+inline model::ModelConfig tiny_grid_model(bool fusion = true, model::FeatureKind kind = model::FeatureKind::DR) {
+  model::ModelConfig c;
+  c.features = kind;
+  c.fusion = fusion;
+  c.latent_id = 3;
+  c.latent_exp = 2;
+  c.enc_channels = {3};
+  c.id_bottleneck = 2;
+  c.exp_bottleneck = 1;
+  c.hidden = 5;
+  c.fusion_pre = {4};
+  c.fusion_residual = 1;
+  c.fusion_post = {3};
+  return c;
 }
 
 }  // namespace mg::test

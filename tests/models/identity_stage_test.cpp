@@ -17,15 +17,7 @@ using namespace mg;
 using namespace mg::model;
 
 TEST_CASE("models: with a zero fusion residual the fusion output is exactly the w/o-fusion composite") {
-  ModelConfig c;
-  c.latent_id = 3;
-  c.latent_exp = 2;
-  c.enc_channels = {3};
-  c.id_bottleneck = 2;
-  c.hidden = 5;
-  c.fusion_pre = {4};
-  c.fusion_residual = 1;
-  c.fusion_post = {3};
+  ModelConfig c = test::tiny_grid_model();
   auto g = test::grid_mesh(4, 4);
   auto graph = make_cheb_graph<double>(16, g.F);
   DrNet<double> with(c, graph);

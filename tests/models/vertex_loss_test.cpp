@@ -21,19 +21,6 @@ using namespace mg::model;
 
 namespace {
 
-ModelConfig vertex_test_model() {
-  ModelConfig c;
-  c.latent_id = 3;
-  c.latent_exp = 2;
-  c.enc_channels = {3};
-  c.id_bottleneck = 2;
-  c.hidden = 5;
-  c.fusion_pre = {4};
-  c.fusion_residual = 1;
-  c.fusion_post = {3};
-  return c;
-}
-
 // The plain reference: mean over meshes, vertices and coordinates of |decode(a·s + c) − decode(b·s + c)|.
 double reference_vertex_l1(const mesh::DrDecoder& dec, const ag::Tensor<double>& a, const ag::Tensor<double>& b,
                            const std::vector<double>& s, const std::vector<double>& c) {
@@ -69,11 +56,11 @@ TEST_CASE("vertex loss: L_vertices is the mean decoded-vertex distance and adds 
   const auto mean = ag::rand_uniform<double>({3, V, d}, -0.8, 0.8, rng);
   auto graph = make_cheb_graph<double>(int(V), g.F);
 
-  DrNet<double> plain(vertex_test_model(), graph);
+  DrNet<double> plain(test::tiny_grid_model(), graph);
   TrainConfig tc;
   const double w = 0.4;
   for (const char* st : {"id", "exp", "fusion", "e2e"}) tc.stages[st].vertex_loss = w;
-  DrNet<double> net(vertex_test_model(), graph, tc);
+  DrNet<double> net(test::tiny_grid_model(), graph, tc);
   CHECK(net.vertex_loss());
   CHECK(net.vertex_weight(Stage::Id) == w);
   CHECK_FALSE(plain.vertex_loss());
