@@ -46,7 +46,7 @@ echo "demo: data $((t1 - t0)) s, training $((t2 - t1)) s"
 # each is trained only if its estimated time (main training time x its share of the epochs) still
 # leaves ${eval_reserve}s for eval inside the 15-minute budget; skipped ones are named here and are
 # absent from the report's table.
-budget=${DEMO_BUDGET_SECONDS:-900} eval_reserve=120
+budget=${DEMO_BUDGET_SECONDS:-900} eval_reserve=180
 runs=(--run "$out/run")
 for ab in wo_fusion wo_dr wo_both meshae; do
   est=$(( (t2 - t1) * 32 / 100 ))
@@ -61,9 +61,11 @@ for ab in wo_fusion wo_dr wo_both meshae; do
 done
 
 if "$mg" eval --help >/dev/null 2>&1; then
-  # --fit-codes 50 --fit-lr 0.4: also our model with its codes fitted to each test mesh, as the
-  # baselines fit theirs, with the authors' fitting step (docs/evaluation.md, "Fitted codes").
-  "$mg" eval "${runs[@]}" --prep "$out/prep" --baselines bilinear,linear --fit-codes 50 --fit-lr 0.4 --out "$out/report"
+  # --fit-codes 50 --fit-lr 0.4 --fit-loss both: also our model with its codes fitted to each test
+  # mesh, as the baselines fit theirs, with the authors' fitting step: once on the features (the
+  # authors' objective), once on the vertices (ALS's) (docs/evaluation.md, "Fitted codes").
+  "$mg" eval "${runs[@]}" --prep "$out/prep" --baselines bilinear,linear --fit-codes 50 --fit-lr 0.4 \
+    --fit-loss both --out "$out/report"
   echo "demo: report at $out/report/report.md"
 else
   echo "demo: (meshgrad eval is not built yet; final validation losses per stage are in $out/run/<stage>/log.jsonl)"
