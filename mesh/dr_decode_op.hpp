@@ -2,7 +2,13 @@
 // The plain DR decode as a differentiable op: features [B, V, 9] (un-normalised DR, as dr_encode
 // returns) -> positions [B, V, 3] (centred on the reference centroid), each batch element decoded
 // by DrDecoder::decode with 0 refinement steps; backward is DrDecoder::plain_decode_vjp. Computes
-// in double whatever T is. For losses on the decoded mesh (fitting codes to a mesh's vertices).
+// in double whatever T is. For losses on the decoded mesh (fitting codes to a mesh's vertices, the
+// training stages' vertex loss). A batch element with a NaN or Inf feature decodes to NaN positions
+// (and a NaN gradient), as every other op propagates them, so that a loss through it is non-finite
+// and the trainer's on_nonfinite rule applies instead of the decoder's own error.
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <memory>
 
 #include "autograd/tape.hpp"
@@ -26,14 +32,29 @@ ag::Var<T> dr_decode_positions(std::shared_ptr<const DrDecoder> dec, const ag::V
   ag::Tensor<T> out({B, V, 3});
   DecodeOptions plain;
   plain.iterations = 0;
+  auto finite = [V](const T* p) {
+    for (int64_t i = 0; i < V * kDrDims; ++i)
+      if (!std::isfinite(p[i])) return false;
+    return true;
+  };
   for (int64_t b = 0; b < B; ++b) {
-    const Vertices P = dec->decode(row_block(features.value().data() + b * V * kDrDims), plain);
+    const T* x = features.value().data() + b * V * kDrDims;
+    if (!finite(x)) {
+      std::fill(out.data() + b * V * 3, out.data() + (b + 1) * V * 3, std::numeric_limits<T>::quiet_NaN());
+      continue;
+    }
+    const Vertices P = dec->decode(row_block(x), plain);
     Eigen::Map<Rows3>(out.data() + b * V * 3, V, 3) = P.cast<T>();
   }
-  ag::BackwardFn<T> backward = [dec, x = features.value(), V, B, row_block](
+  ag::BackwardFn<T> backward = [dec, x = features.value(), V, B, row_block, finite](
                                    const ag::Tensor<T>& g, const std::vector<ag::Tensor<T>*>& grad_in) {
     if (!grad_in[0]) return;
     for (int64_t b = 0; b < B; ++b) {
+      if (!finite(x.data() + b * V * kDrDims)) {
+        T* d = grad_in[0]->data() + b * V * kDrDims;
+        std::fill(d, d + V * kDrDims, std::numeric_limits<T>::quiet_NaN());
+        continue;
+      }
       const Vertices dP = Eigen::Map<const Rows3>(g.data() + b * V * 3, V, 3).template cast<double>();
       const Features d = dec->plain_decode_vjp(row_block(x.data() + b * V * kDrDims), dP);
       Eigen::Map<Rows9>(grad_in[0]->data() + b * V * kDrDims, V, kDrDims) += d.cast<T>();

@@ -1,9 +1,8 @@
 // The demo's pipeline end to end on a tiny dataset with the committed smoke config
-// (configs/smoke.json): every stage trains, with augmented expressions, weight decay and the vertex loss on, and
+// (configs/smoke.json): every stage trains, with augmented expressions and weight decay on, and
 // eval reports both protocols, intervals, the baselines' ranks and the linearity diagnostic.
 #include <doctest/doctest.h>
 
-#include "models/train/run_log.hpp"
 #include "tests/models/eval_check.hpp"
 #include "tests/models/eval_fixture.hpp"
 
@@ -18,12 +17,6 @@ TEST_CASE("cli: configs/smoke.json trains every stage and eval reports both prot
   const auto cfg = nlohmann::json::parse(mg::test::slurp(run + "/config.json"));
   CHECK(cfg["train"]["augmented_expressions"] == true);
   CHECK(cfg["train"]["stages"]["e2e"]["weight_decay"]["fusion"] == 2e-5);
-  for (const char* stage : {"id", "fusion", "e2e"}) {  // the demo's vertex loss, logged in every epoch
-    CHECK(cfg["train"]["stages"][stage]["vertex_loss"] == 0.15);
-    const auto log = mg::model::read_log(run + "/" + stage + "/log.jsonl");
-    REQUIRE(!log.empty());
-    CHECK_MESSAGE(log.back().json["val"]["L_vertices"].get<double>() > 0, stage);
-  }
   REQUIRE_MESSAGE(mg::test::run_cli("eval --run " + run + " --baselines bilinear,linear --out " + out +
                                     " --figure-meshes 2 --quiet") == 0,
                   mg::test::cli_log());

@@ -111,3 +111,28 @@ TEST_CASE("dr grad: bad shapes are refused with the expected shape in the messag
                        Error);
   CHECK_THROWS_AS(dec->plain_decode_vjp(Features::Zero(16, 9), Vertices::Zero(15, 3)), Error);
 }
+
+TEST_CASE("dr grad: a batch element with a NaN feature decodes to NaN, the others as the plain decode") {
+  const Mesh m = bumpy_grid(4);
+  const auto dec = std::make_shared<const DrDecoder>(make_dr_reference(m.V, m.F));
+  const Features f0 = random_features(16, 5), f1 = random_features(16, 6);
+  ag::Tensor<double> x({2, 16, kDrDims});
+  for (int i = 0; i < 16 * kDrDims; ++i) {
+    x[i] = f0(i / kDrDims, i % kDrDims);
+    x[16 * kDrDims + i] = f1(i / kDrDims, i % kDrDims);
+  }
+  x[16 * kDrDims + 20] = std::nan("");
+  auto in = ag::parameter(x);
+  ag::Var<double> P;
+  REQUIRE_NOTHROW(P = dr_decode_positions<double>(dec, in));  // the decoder itself refuses NaN
+  DecodeOptions plain;
+  plain.iterations = 0;
+  const Vertices P0 = dec->decode(f0, plain);
+  for (int i = 0; i < 16 * 3; ++i) {
+    CHECK(P.value()[i] == P0(i / 3, i % 3));
+    CHECK(std::isnan(P.value()[16 * 3 + i]));
+  }
+  ag::backward(ag::sum(P));
+  CHECK(std::isfinite(in.grad()[0]));
+  CHECK(std::isnan(in.grad()[16 * kDrDims]));
+}

@@ -86,6 +86,17 @@ TEST_CASE("vertex loss: L_vertices is the mean decoded-vertex distance and adds 
     CHECK(L.L_vertices.value()[0] == doctest::Approx(k.expected).epsilon(1e-12));
     CHECK(L.L_total.value()[0] == doctest::Approx(L0.L_total.value()[0] + w * k.expected).epsilon(1e-12));
   }
+  // A NaN in the input gives a non-finite objective, for the trainer's on_nonfinite rule, not the
+  // decoder's own error.
+  Batch<double> bad = b;
+  bad.G_id[5] = std::nan("");
+  for (Stage st : {Stage::Id, Stage::E2E}) {
+    Losses<double> L;
+    REQUIRE_NOTHROW(L = net.losses(st, bad, mean));
+    CHECK(std::isnan(L.L_vertices.value()[0]));
+    CHECK_FALSE(std::isfinite(L.L_total.value()[0]));
+    ag::clear_tape<double>();
+  }
   // A feature map of the wrong size is refused by name.
   CHECK_THROWS_WITH_AS(DecodedPositions<double>(dec, std::vector<double>(9, 1.0), std::vector<double>(9, 0.0)),
                        doctest::Contains("expected V·9"), mg::Error);
