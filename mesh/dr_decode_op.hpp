@@ -10,6 +10,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <vector>
 
 #include "autograd/tape.hpp"
 #include "mesh/dr_decode.hpp"
@@ -32,14 +33,11 @@ ag::Var<T> dr_decode_positions(std::shared_ptr<const DrDecoder> dec, const ag::V
   ag::Tensor<T> out({B, V, 3});
   DecodeOptions plain;
   plain.iterations = 0;
-  auto finite = [V](const T* p) {
-    for (int64_t i = 0; i < V * kDrDims; ++i)
-      if (!std::isfinite(p[i])) return false;
-    return true;
-  };
+  std::vector<bool> finite(size_t(B), true);  // per batch element, for the backward too
   for (int64_t b = 0; b < B; ++b) {
     const T* x = features.value().data() + b * V * kDrDims;
-    if (!finite(x)) {
+    finite[size_t(b)] = std::all_of(x, x + V * kDrDims, [](T v) { return std::isfinite(v); });
+    if (!finite[size_t(b)]) {
       std::fill(out.data() + b * V * 3, out.data() + (b + 1) * V * 3, std::numeric_limits<T>::quiet_NaN());
       continue;
     }
@@ -50,7 +48,7 @@ ag::Var<T> dr_decode_positions(std::shared_ptr<const DrDecoder> dec, const ag::V
                                    const ag::Tensor<T>& g, const std::vector<ag::Tensor<T>*>& grad_in) {
     if (!grad_in[0]) return;
     for (int64_t b = 0; b < B; ++b) {
-      if (!finite(x.data() + b * V * kDrDims)) {
+      if (!finite[size_t(b)]) {
         T* d = grad_in[0]->data() + b * V * kDrDims;
         std::fill(d, d + V * kDrDims, std::numeric_limits<T>::quiet_NaN());
         continue;

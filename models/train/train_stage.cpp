@@ -107,9 +107,14 @@ std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage st
   // The vertex term (docs/model.md "Vertex loss"): Σ over the stage's terms of their mean |Δp|.
   const double vertex_w = net.vertex_weight(stage);
   double vertex_sum = 0, vertex_count = 0;
-  auto add_vertices = [&](const ag::Tensor<float>& pred, const ag::Tensor<float>& target) {
-    const ag::Tensor<float> a = (*net.positions())(pred), b = (*net.positions())(target);
-    for (int64_t i = 0; i < a.numel(); ++i) vertex_sum += std::abs(double(a[i]) - double(b[i]));
+  if (vertex_w > 0 && !net.positions())
+    throw Error(msg("validation of stage ", stage_name(stage), ": vertex_loss needs the map to vertex positions"));
+  // One of the stage's L1 terms, and with the vertex loss on also its vertex twin.
+  auto add = [&](const char* name, const ag::Tensor<float>& pred, const ag::Tensor<float>& target) {
+    sums[name].add(pred, target, scale);
+    if (vertex_w == 0) return;
+    const ag::Tensor<float> p_pred = (*net.positions())(pred), p_target = (*net.positions())(target);
+    for (int64_t i = 0; i < p_pred.numel(); ++i) vertex_sum += std::abs(double(p_pred[i]) - double(p_target[i]));
   };
   const Part part = rank_part(samples.size(), comm.rank(), comm.size());
   std::vector<size_t> order(samples.size());
@@ -121,20 +126,14 @@ std::map<std::string, double> validation_terms(const DrNet<float>& net, Stage st
     pack_batch(src, samples, order, first, n, b);
     auto mean = mean_face_batch(src, int64_t(n));
     auto p = net.predict(b.G, mean, dis);
-    if (stage == Stage::AE) sums["L_rec"].add(p.G_hat, b.G, scale);
-    if (stage == Stage::Id || stage == Stage::E2E) sums["L_id"].add(p.G_id_hat, b.G_id, scale);
-    if (stage == Stage::Exp || stage == Stage::E2E) sums["L_exp"].add(p.G_exp_hat, b.G_exp, scale);
-    if (stage == Stage::Fusion || stage == Stage::E2E) sums["L_rec"].add(p.G_hat, b.G, scale);
+    if (stage == Stage::AE || stage == Stage::Fusion || stage == Stage::E2E) add("L_rec", p.G_hat, b.G);
+    if (stage == Stage::Id || stage == Stage::E2E) add("L_id", p.G_id_hat, b.G_id);
+    if (stage == Stage::Exp || stage == Stage::E2E) add("L_exp", p.G_exp_hat, b.G_exp);
     if (dis) {
       sums["L_dis"].add(p.dis_exp, mean, scale);  // both halves of eq. (5), each a mean over elements
       sums["L_dis"].add(p.dis_id, mean, scale);
     }
-    if (vertex_w > 0) {
-      if (stage == Stage::AE || stage == Stage::Fusion || stage == Stage::E2E) add_vertices(p.G_hat, b.G);
-      if (stage == Stage::Id || stage == Stage::E2E) add_vertices(p.G_id_hat, b.G_id);
-      if (stage == Stage::Exp || stage == Stage::E2E) add_vertices(p.G_exp_hat, b.G_exp);
-      vertex_count += double(n) * double(src.vertices()) * 3.0;
-    }
+    if (vertex_w > 0) vertex_count += double(n) * double(src.vertices()) * 3.0;
     count += double(b.G.numel());
   }
   // Every rank's sums, added in rank order (on one process: this rank's, unchanged).
