@@ -99,10 +99,13 @@ Codes TrainedModel::fit(const mesh::Vertices& V, int steps, double lr, FitLoss l
   if (loss == FitLoss::Features) {
     z = net_->fit_codes(ag::Tensor<float>::from({1, n, d}, features(V)), z_id0, z_exp0, mean, steps, lr);
   } else {
-    // The decode is centred on the reference centroid, so the target is V moved there; Euclidean
-    // features are the positions themselves.
+    // The loss is on the mesh the codes are decoded to (to_mesh: the default refinement steps),
+    // descending along the plain decode's gradient (mesh::dr_decode_positions). The decode is
+    // centred on the reference centroid, so the target is V moved there; Euclidean features are
+    // the positions themselves.
     const bool dr = cfg_.model.features == FeatureKind::DR;
-    const DecodedPositions<float> positions(dr ? dr_dec_ : nullptr, norm_.scale(), norm_.centre());
+    const DecodedPositions<float> positions(dr ? dr_dec_ : nullptr, norm_.scale(), norm_.centre(),
+                                            mesh::DecodeOptions().iterations);
     const Eigen::RowVector3d t =
         dr ? Eigen::RowVector3d(ref_V_.colwise().mean() - V.colwise().mean()) : Eigen::RowVector3d::Zero();
     std::vector<float> target(size_t(n * 3));

@@ -39,8 +39,9 @@ class TrainedModel {
   std::vector<Codes> encode(const std::vector<mesh::Vertices>& meshes) const;  // batched
   // The encoder's codes refined by `steps` Adam steps (lr) to reconstruct V (DrNet::fit_codes),
   // on the stage losses' L1 to V's features, or on the mean squared vertex distance of the decoded
-  // mesh to V (translation removed; DR models decode with the differentiable plain decode,
-  // mesh/dr_decode_op.hpp), the least-squares objective that ALS fits the bilinear model by.
+  // mesh to V (translation removed), the least-squares objective that ALS fits the bilinear model
+  // by. DR models measure it on decode(c), the default decode, descending along the plain decode's
+  // gradient (mesh/dr_decode_op.hpp).
   Codes fit(const mesh::Vertices& V, int steps, double lr = 0.02, FitLoss loss = FitLoss::Features) const;
   mesh::Vertices decode(const Codes& c) const;
   mesh::Vertices decode_identity(const Codes& c) const;    // Ĝ_id -> mesh

@@ -1,9 +1,11 @@
 #pragma once
 // Normalised features -> vertex positions, as a differentiable op: the inverse of the min–max map
-// (x = x̂ · scale + centre, data::Normalisation::scale / centre), then, for DR features, the plain
-// DR decode (mesh::dr_decode_positions, centred on the reference centroid); Euclidean features are
-// the positions themselves. The one path of every loss on vertices: the stages' "vertex_loss"
-// (docs/model.md "Vertex loss") and codes fitted to a mesh's vertices (eval --fit-loss vertices).
+// (x = x̂ · scale + centre, data::Normalisation::scale / centre), then, for DR features, the DR
+// decode (mesh::dr_decode_positions, centred on the reference centroid; plain, or with refinement
+// steps and the plain decode's gradient); Euclidean features are the positions themselves. The
+// one path of every loss on vertices: the stages' "vertex_loss" (docs/model.md "Vertex loss"; the
+// plain decode) and codes fitted to a mesh's vertices (eval --fit-loss vertices; the decode every
+// output gets, docs/evaluation.md "Fitted codes").
 #include <memory>
 #include <utility>
 #include <vector>
@@ -19,8 +21,13 @@ template <typename T>
 class DecodedPositions {
  public:
   // decoder: the reference's DR decoder, or null for Euclidean features. scale, centre: V·d each.
-  DecodedPositions(std::shared_ptr<const mesh::DrDecoder> decoder, std::vector<T> scale, std::vector<T> centre)
-      : decoder_(std::move(decoder)), scale_(std::move(scale)), centre_(std::move(centre)) {
+  // refinement_steps: the decode's refinement steps (mesh::DecodeOptions::iterations).
+  DecodedPositions(std::shared_ptr<const mesh::DrDecoder> decoder, std::vector<T> scale, std::vector<T> centre,
+                   int refinement_steps = 0)
+      : decoder_(std::move(decoder)),
+        scale_(std::move(scale)),
+        centre_(std::move(centre)),
+        refinement_steps_(refinement_steps) {
     if (scale_.empty() || scale_.size() != centre_.size())
       throw Error(msg("DecodedPositions: scale and centre of ", scale_.size(), " and ", centre_.size(),
                       " values, expected the same non-zero count (V·d)"));
@@ -36,7 +43,7 @@ class DecodedPositions {
     if (s.size() != 3 || s[1] * s[2] != n)
       throw Error(msg("DecodedPositions: features of shape ", ag::shape_str(s), ", expected [B, V, d] with V·d = ", n));
     auto raw = ag::add(ag::mul(G_hat, ag::constant(tiled(scale_, s))), ag::constant(tiled(centre_, s)));
-    return decoder_ ? mesh::dr_decode_positions<T>(decoder_, raw) : raw;
+    return decoder_ ? mesh::dr_decode_positions<T>(decoder_, raw, refinement_steps_) : raw;
   }
   ag::Tensor<T> operator()(const ag::Tensor<T>& G) const {  // no tape
     ag::NoGrad ng;
@@ -59,6 +66,7 @@ class DecodedPositions {
 
   std::shared_ptr<const mesh::DrDecoder> decoder_;
   std::vector<T> scale_, centre_;
+  int refinement_steps_;
 };
 
 }  // namespace mg::model

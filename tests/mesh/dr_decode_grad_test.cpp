@@ -1,5 +1,5 @@
 // The gradient of the plain DR decode (mesh/dr_decode_op.hpp, DrDecoder::plain_decode_vjp) and of
-// the rotation exponential, against central differences in double.
+// the rotation exponential, against central differences in double; the op with refinement steps.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -52,6 +52,28 @@ Features random_features(int V, uint32_t seed) {
   return f;
 }
 
+// Two feature sets of random_features as one batch [2, V, 9].
+struct TwoMeshBatch {
+  Features f0, f1;
+  ag::Tensor<double> x;
+};
+TwoMeshBatch two_mesh_batch(int V, uint32_t seed0, uint32_t seed1) {
+  TwoMeshBatch b{random_features(V, seed0), random_features(V, seed1), ag::Tensor<double>({2, V, kDrDims})};
+  std::copy(b.f0.data(), b.f0.data() + b.f0.size(), b.x.data());
+  std::copy(b.f1.data(), b.f1.data() + b.f1.size(), b.x.data() + b.f0.size());
+  return b;
+}
+
+// Loss weights for positions [2, V, 3] that do not sum to zero per column (so the centring's
+// adjoint is exercised).
+ag::Tensor<double> position_weights(int V, uint32_t seed) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  ag::Tensor<double> w({2, V, 3});
+  for (int64_t i = 0; i < w.numel(); ++i) w.data()[i] = u(g) + 0.3;
+  return w;
+}
+
 }  // namespace
 
 TEST_CASE("dr grad: rotation_exp_derivatives match central differences of rotation_exp") {
@@ -74,10 +96,7 @@ TEST_CASE("dr grad: dr_decode_positions equals the plain decode, batched, and it
   const Mesh m = bumpy_grid(6);
   const auto dec = std::make_shared<const DrDecoder>(make_dr_reference(m.V, m.F));
   const int V = int(m.V.rows());
-  const Features f0 = random_features(V, 7), f1 = random_features(V, 8);
-  ag::Tensor<double> x({2, V, kDrDims});
-  std::copy(f0.data(), f0.data() + f0.size(), x.data());
-  std::copy(f1.data(), f1.data() + f1.size(), x.data() + f0.size());
+  const auto [f0, f1, x] = two_mesh_batch(V, 7, 8);
   DecodeOptions plain;
   plain.iterations = 0;
   {
@@ -89,18 +108,47 @@ TEST_CASE("dr grad: dr_decode_positions equals the plain decode, batched, and it
       worst = std::max({worst, std::abs(P.data()[i] - P0.data()[i]), std::abs(P.data()[V * 3 + i] - P1.data()[i])});
     CHECK(worst == 0.0);  // the same arithmetic, element for element
   }
-  // A weighted sum of the positions, with weights that do not sum to zero per column (so the
-  // centring's adjoint is exercised), as the loss.
-  std::mt19937 g(3);
-  std::uniform_real_distribution<double> u(-1, 1);
-  ag::Tensor<double> w({2, V, 3});
-  for (int64_t i = 0; i < w.numel(); ++i) w.data()[i] = u(g) + 0.3;
+  // A weighted sum of the positions as the loss.
+  const ag::Tensor<double> w = position_weights(V, 3);
   auto loss = [&](const std::vector<ag::Var<double>>& in) {
     return ag::sum(ag::mul(dr_decode_positions<double>(dec, in[0]), ag::constant(w)));
   };
   const ag::GradCheckResult r = ag::gradcheck(loss, {x});
   MESSAGE("dr_decode_positions gradcheck: " << r.str());
   CHECK(r.max_rel_error < 1e-6);
+}
+
+TEST_CASE("dr grad: with refinement steps, the refined decode forward and the plain gradient backward") {
+  const Mesh m = bumpy_grid(6);
+  const auto dec = std::make_shared<const DrDecoder>(make_dr_reference(m.V, m.F));
+  const int V = int(m.V.rows());
+  const auto [f0, f1, x] = two_mesh_batch(V, 11, 12);
+  const int steps = DecodeOptions().iterations;
+  REQUIRE(steps > 0);
+  const ag::Tensor<double> w = position_weights(V, 4);
+  // Forward and gradient of sum(w · positions) through the op with `k` refinement steps.
+  auto run = [&](int k) {
+    auto in = ag::parameter(x);
+    auto P = dr_decode_positions<double>(dec, in, k);
+    ag::backward(ag::sum(ag::mul(P, ag::constant(w))));
+    return std::make_pair(P.value().clone(), in.grad().clone());
+  };
+  const auto [P_refined, g_refined] = run(steps);
+  const auto [P_plain, g_plain] = run(0);
+  // The forward is the default decode, element for element.
+  const Vertices D0 = dec->decode(f0), D1 = dec->decode(f1);
+  double worst = 0, moved = 0;
+  for (int64_t i = 0; i < V * 3; ++i) {
+    worst = std::max({worst, std::abs(P_refined[i] - D0.data()[i]), std::abs(P_refined[V * 3 + i] - D1.data()[i])});
+    moved = std::max(moved, std::abs(P_refined[i] - P_plain[i]));
+  }
+  CHECK(worst == 0.0);
+  MESSAGE("refinement moves the plain decode by up to " << moved);
+  CHECK(moved > 1e-6);  // the two forwards differ, so the check below is not trivially true
+  // The backward is the plain decode's gradient: the refinement's correction is held constant.
+  for (int64_t i = 0; i < g_plain.numel(); ++i) REQUIRE(g_refined[i] == g_plain[i]);
+  CHECK_THROWS_WITH_AS(dr_decode_positions<double>(dec, ag::constant(x), -1), doctest::Contains("expected 0 or more"),
+                       Error);
 }
 
 TEST_CASE("dr grad: bad shapes are refused with the expected shape in the message") {

@@ -46,8 +46,8 @@ TEST_CASE("models: codes fitted to the vertices lower the decoded mesh's squared
   const auto m = model::TrainedModel::open(test::tiny_run());
   const auto prep = data::PreparedData::open(test::tiny_prep());
   const mesh::Vertices V = prep.mesh(prep.test_meshes().back());
-  // Mean squared vertex distance with the centroids matched: the fit's objective, here through the
-  // default decode (the fit descends the plain decode's, docs/dr.md "Gradient of the decode").
+  // Mean squared vertex distance with the centroids matched, on the default decode: the fit's
+  // objective (it descends along the plain decode's gradient, docs/dr.md "Gradient of the decode").
   auto sq_error = [&](const model::Codes& c) {
     const mesh::Vertices P = m.decode(c);
     const Eigen::RowVector3d t = V.colwise().mean() - P.colwise().mean();
