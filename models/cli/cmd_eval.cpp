@@ -15,7 +15,8 @@ namespace {
 const char* kUsage =
     "usage: meshgrad eval --run RUN [--run RUN2 ...] [--prep PREP] [--baselines bilinear,linear]\n"
     "                     [--out DIR] [--figure-meshes N] [--fit-codes N]\n"
-    "                     [--fit-loss features|vertices|both] [--fit-lr LR] [--identities test|train]\n"
+    "                     [--fit-loss features|vertices|both] [--fit-lr LR] [--fit-prior W]\n"
+    "                     [--identities test|train]\n"
     "                     [--quiet]\n"
     "Evaluates every run (the first is the trained model, the others ablations, each labelled from its\n"
     "config) and the baselines (fitted on the identities the first run trains on, its latent sizes as\n"
@@ -28,7 +29,8 @@ const char* kUsage =
     "reconstruction, as ALS fits the bilinear weights to each mesh (a row of its own): on the training\n"
     "losses' L1 to the mesh's features (--fit-loss features, the default) or on the mean squared\n"
     "vertex distance of the decoded mesh (--fit-loss vertices, ALS's objective; both: a row each;\n"
-    "docs/evaluation.md).\n"
+    "docs/evaluation.md). --fit-prior W (default 0) adds W times the codes' mean squared distance\n"
+    "from the encoder's to the fit's objective.\n"
     "--identities train evaluates on the identities the network trained on instead of the test ones\n"
     "(the baselines are fitted on the same): a diagnostic of fit against generalisation.\n";
 
@@ -44,6 +46,7 @@ int run(int argc, char** argv) {
   o.fit_codes = a.get_int32("--fit-codes", 0, 0, 10000);
   const std::string fit_loss = a.get_choice("--fit-loss", "features", {"features", "vertices", "both"});
   o.fit_lr = a.get_double("--fit-lr", 0.02);
+  o.fit_prior = a.get_double("--fit-prior", 0.0);
   o.on_training = a.get_choice("--identities", "test", {"test", "train"}) == "train";
   o.quiet = a.flag("--quiet");
   o.html = mg::cli::report_assets();
@@ -54,6 +57,8 @@ int run(int argc, char** argv) {
                  : fit_loss == "vertices" ? std::vector<FitLoss>{FitLoss::Vertices}
                                           : std::vector<FitLoss>{FitLoss::Features};
   if (!(o.fit_lr > 0) || !(o.fit_lr <= 10)) throw mg::UsageError("meshgrad eval: --fit-lr must be in (0, 10]");
+  if (!(o.fit_prior >= 0) || !(o.fit_prior <= 1e6))
+    throw mg::UsageError("meshgrad eval: --fit-prior must be in [0, 1e6]");
   if (b != "none") {
     std::stringstream ss(b);
     std::string item;

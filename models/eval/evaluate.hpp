@@ -48,6 +48,7 @@ struct EvalOptions {
   // What the fit minimises (TrainedModel::fit), a row each: the features' L1, the vertices' MSE.
   std::vector<model::FitLoss> fit_losses{model::FitLoss::Features};
   double fit_lr = 0.02;      // its Adam learning rate
+  double fit_prior = 0;      // its prior weight (model::FitOptions::prior)
   bool on_training = false;  // evaluate on the identities the network trained on (diagnostic)
   bool quiet = false;
   // report.html's resources; null: eval writes everything else and says on stderr (unless quiet)
@@ -82,10 +83,10 @@ std::string run_label(const std::string& run);
 // the baselines, fitted on the identities `train_ids` (the ones the network trains on:
 // baseline_identities) with the first run's latent sizes as ranks, clamped to the data. The
 // baselines' labels carry the ranks used: "Bilinear (8 x 4)".
-// fit_steps > 0: each test mesh's codes are the encoder's refined by that many Adam steps (fit_lr)
-// on fit_loss (TrainedModel::fit), labelled "... (codes fitted to the features, N steps)".
-MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep, int fit_steps = 0,
-                              model::FitLoss fit_loss = model::FitLoss::Features, double fit_lr = 0.02);
+// fit.steps > 0: each test mesh's codes are the encoder's fitted to it (TrainedModel::fit),
+// labelled "... (codes fitted to the features, N steps)" (", prior W" when fit.prior > 0).
+MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep,
+                              const model::FitOptions& fit = {});
 MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id,
                                int rank_exp);
 MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id,

@@ -81,24 +81,27 @@ std::string run_label(const std::string& run) {
   return "Ours w/o DR & fusion";
 }
 
-MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep, int fit_steps,
-                              model::FitLoss fit_loss, double fit_lr) {
+MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep, const model::FitOptions& fit) {
   MethodOutputs m;
   m.label = run_label(run);
-  if (fit_steps > 0)
-    m.label += msg(" (codes fitted to the ", fit_loss == model::FitLoss::Vertices ? "vertices" : "features", ", ",
-                   fit_steps, " steps)");
+  if (fit.steps > 0)
+    m.label += msg(" (codes fitted to the ", fit.loss == model::FitLoss::Vertices ? "vertices" : "features", ", ",
+                   fit.steps, " steps", fit.prior > 0 ? msg(", prior ", fit.prior) : std::string(), ")");
   m.kind = "network";
   m.source = run;
   auto net = std::make_shared<model::TrainedModel>(model::TrainedModel::open(run));
   m.config = model::to_json(net->config());
+  if (fit.steps > 0)
+    m.config["fit"] = {{"steps", fit.steps},
+                       {"lr", fit.lr},
+                       {"loss", fit.loss == model::FitLoss::Vertices ? "vertices" : "features"},
+                       {"prior", fit.prior}};
   m.decomposes = net->config().model.variant != model::Variant::MeshAE;
   if (net->vertices() != prep.vertices())
     throw Error(msg("--run ", run, ": the model has ", net->vertices(), " vertices, the prepared data ", prep.dir(),
                     " has ", prep.vertices()));
   for (int k : prep.test_meshes()) {
-    const model::Codes c =
-        fit_steps > 0 ? net->fit(prep.mesh(k), fit_steps, fit_lr, fit_loss) : net->encode(prep.mesh(k));
+    const model::Codes c = fit.steps > 0 ? net->fit(prep.mesh(k), fit) : net->encode(prep.mesh(k));
     m.full.push_back(centred(net->decode(c)));
     if (m.decomposes) {
       m.identity.push_back(centred(net->decode_identity(c)));

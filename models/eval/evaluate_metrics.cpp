@@ -81,7 +81,7 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   if (opt.fit_codes > 0 && methods[0].decomposes)
     for (model::FitLoss loss : opt.fit_losses) {
       progress.update(0.5, msg("run ", opt.runs[0], ", codes fitted"));
-      methods.push_back(network_outputs(opt.runs[0], prep, opt.fit_codes, loss, opt.fit_lr));
+      methods.push_back(network_outputs(opt.runs[0], prep, {opt.fit_codes, opt.fit_lr, loss, opt.fit_prior}));
     }
   // Baselines on equal terms: the first run's latent sizes as ranks (Table 1: 50 / 25 for all
   // methods) and exactly the identities its gradient steps saw (training minus validation).

@@ -37,12 +37,12 @@ class TrainedModel {
 
   Codes encode(const mesh::Vertices& V) const;
   std::vector<Codes> encode(const std::vector<mesh::Vertices>& meshes) const;  // batched
-  // The encoder's codes refined by `steps` Adam steps (lr) to reconstruct V (DrNet::fit_codes),
+  // The encoder's codes refined by opt.steps Adam steps (opt.lr) to reconstruct V (DrNet::fit_codes),
   // on the stage losses' L1 to V's features, or on the mean squared vertex distance of the decoded
   // mesh to V (translation removed), the least-squares objective that ALS fits the bilinear model
   // by. DR models measure it on decode(c), the default decode, descending along the plain decode's
   // gradient (mesh/dr_decode_op.hpp).
-  Codes fit(const mesh::Vertices& V, int steps, double lr = 0.02, FitLoss loss = FitLoss::Features) const;
+  Codes fit(const mesh::Vertices& V, const FitOptions& opt) const;
   mesh::Vertices decode(const Codes& c) const;
   mesh::Vertices decode_identity(const Codes& c) const;    // Ĝ_id -> mesh
   mesh::Vertices decode_expression(const Codes& c) const;  // Ĝ_exp -> mesh

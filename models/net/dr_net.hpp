@@ -212,10 +212,12 @@ class DrNet {
   // Codes fitted by analysis by synthesis (as ALS fits the bilinear model's weights to each mesh):
   // from z_id0, z_exp0 [B, latent], `steps` Adam steps of learning rate lr on loss(Ĝ), Ĝ =
   // reconstruct(D_id(z_id), D_exp(z_exp)), the network's parameters fixed (their gradients are left
-  // in the store's arena, which inference never reads). Disentangled variant only.
+  // in the store's arena, which inference never reads); prior > 0 adds prior · (mean (z_id − z_id0)²
+  // + mean (z_exp − z_exp0)²). Disentangled variant only.
   using ReconstructionLoss = std::function<Var<T>(const Var<T>& G_hat)>;
   std::pair<Tensor<T>, Tensor<T>> fit_codes(const Tensor<T>& z_id0, const Tensor<T>& z_exp0, const Tensor<T>& mean_face,
-                                            int steps, double lr, const ReconstructionLoss& loss) const {
+                                            int steps, double lr, const ReconstructionLoss& loss,
+                                            double prior = 0) const {
     if (is_meshae()) throw Error("fit_codes: a meshae model has no identity and expression codes");
     nn::ParamStore<T> codes;
     codes.add("z.id", z_id0.clone());
@@ -225,16 +227,24 @@ class DrNet {
     nn::Adam<T> adam(codes, ac);
     for (int s = 0; s < steps; ++s) {
       codes.zero_grad();
-      ag::backward(loss(reconstruct(id_.decode(codes.var("z.id")), exp_.decode(codes.var("z.exp")), mean_face)));
+      Var<T> L = loss(reconstruct(id_.decode(codes.var("z.id")), exp_.decode(codes.var("z.exp")), mean_face));
+      if (prior > 0) {
+        auto sq = [&](const char* name, const Tensor<T>& z0) {
+          return ag::mean(ag::square(ag::sub(codes.var(name), ag::constant(z0))));
+        };
+        L = ag::add(L, ag::scale(ag::add(sq("z.id", z_id0), sq("z.exp", z_exp0)), T(prior)));
+      }
+      ag::backward(L);
       adam.step();
     }
     return {codes.var("z.id").value().clone(), codes.var("z.exp").value().clone()};
   }
   // The same with the stage losses' L1 to the features G [B, V, d].
   std::pair<Tensor<T>, Tensor<T>> fit_codes(const Tensor<T>& G, const Tensor<T>& z_id0, const Tensor<T>& z_exp0,
-                                            const Tensor<T>& mean_face, int steps, double lr) const {
+                                            const Tensor<T>& mean_face, int steps, double lr, double prior = 0) const {
     auto target = ag::constant(G);
-    return fit_codes(z_id0, z_exp0, mean_face, steps, lr, [&](const Var<T>& G_hat) { return l1(G_hat, target); });
+    return fit_codes(
+        z_id0, z_exp0, mean_face, steps, lr, [&](const Var<T>& G_hat) { return l1(G_hat, target); }, prior);
   }
 
   // Codes -> Ĝ (the full face through fusion), Ĝ_id, Ĝ_exp. mean_face [B, V, d].

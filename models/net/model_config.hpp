@@ -40,6 +40,15 @@ enum class Variant { Disentangled, MeshAE };
 enum class FeatureKind { DR, Euclidean };
 // What fitting codes to a mesh minimises (TrainedModel::fit, eval --fit-loss).
 enum class FitLoss { Features, Vertices };
+// Codes fitted to a mesh (TrainedModel::fit; eval --fit-codes, --fit-lr, --fit-loss, --fit-prior).
+struct FitOptions {
+  int steps = 0;     // Adam steps from the encoder's codes; 0: the encoder's codes
+  double lr = 0.02;  // Adam learning rate
+  FitLoss loss = FitLoss::Features;
+  // Weight of the codes' mean squared distance from the encoder's, added to the loss: a Gaussian
+  // prior centred on the encoder's code (docs/evaluation.md, "A prior on the fitted codes").
+  double prior = 0;
+};
 
 // The training stages (paper §3.3, docs/model.md): the identity branch, the expression branch,
 // the fusion net, end to end; the meshae variant's one autoencoder stage. kStages is the one list

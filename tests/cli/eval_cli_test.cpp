@@ -34,7 +34,7 @@ TEST_CASE("cli: eval with a bad --run exits 1 naming the path, unknown option ex
   CHECK(mg::test::cli_log().find("cubic") != std::string::npos);
   rc = mg::test::run_cli("eval --prep " + bad);
   CHECK(WEXITSTATUS(rc) == 2);
-  for (const std::string opt : {"--fit-loss normals", "--fit-lr 0", "--identities validation"}) {
+  for (const std::string opt : {"--fit-loss normals", "--fit-lr 0", "--fit-prior -1", "--identities validation"}) {
     rc = mg::test::run_cli("eval --run " + bad + " " + opt);
     CHECK_MESSAGE(WEXITSTATUS(rc) == 2, opt);
     CHECK_MESSAGE(mg::test::cli_log().find(opt.substr(0, opt.find(' '))) != std::string::npos, opt);
@@ -69,4 +69,22 @@ TEST_CASE("cli: eval --fit-codes N --fit-loss both adds a fitted row for each ob
         std::string::npos);
   // Two objectives, two fits: the rows differ.
   CHECK(metrics["methods"][1]["authors"]["E_avd"]["mean"] != metrics["methods"][2]["authors"]["E_avd"]["mean"]);
+  // Each fitted row records its fit; the encoder's row has none.
+  CHECK(metrics["methods"][2]["config"]["fit"] ==
+        nlohmann::json{{"steps", 5}, {"lr", 0.1}, {"loss", "vertices"}, {"prior", 0.0}});
+  CHECK_FALSE(metrics["methods"][0]["config"].contains("fit"));
+}
+
+TEST_CASE("cli: eval --fit-prior labels the fitted row and records its fit") {
+  const std::string out = mg::test::models_tmp() + "/eval-cli-fit-prior";
+  const std::string common =
+      "eval --run " + mg::test::tiny_run() + " --prep " + mg::test::tiny_prep() +
+      " --baselines none --fit-codes 5 --fit-loss vertices --fit-lr 0.1 --figure-meshes 1 --quiet";
+  REQUIRE_MESSAGE(mg::test::run_cli(common + " --fit-prior 0.5 --out " + out) == 0, mg::test::cli_log());
+  const auto metrics = nlohmann::json::parse(mg::test::slurp(out + "/metrics.json"));
+  mg::test::check_table_against_metrics(mg::test::slurp(out + "/report.md"), metrics);
+  REQUIRE(metrics["methods"].size() == 2);
+  CHECK(metrics["methods"][1]["label"].get<std::string>().find("codes fitted to the vertices, 5 steps, prior 0.5") !=
+        std::string::npos);
+  CHECK(metrics["methods"][1]["config"]["fit"]["prior"] == 0.5);
 }

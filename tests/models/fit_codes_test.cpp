@@ -30,7 +30,7 @@ TEST_CASE("models: fitted codes lower the reconstruction loss, zero steps is the
   const auto m = model::TrainedModel::open(test::tiny_run());
   const auto prep = data::PreparedData::open(test::tiny_prep());
   const mesh::Vertices V = prep.mesh(prep.test_meshes().back());
-  const model::Codes enc = m.encode(V), zero = m.fit(V, 0), fitted = m.fit(V, 40);
+  const model::Codes enc = m.encode(V), zero = m.fit(V, {0}), fitted = m.fit(V, {40});
   CHECK(zero.z_id == enc.z_id);
   CHECK(zero.z_exp == enc.z_exp);
   CHECK(fitted.z_id != enc.z_id);
@@ -39,7 +39,7 @@ TEST_CASE("models: fitted codes lower the reconstruction loss, zero steps is the
   CHECK(after < before);
   // The network itself is not trained by a fit: encoding again gives the same codes.
   CHECK(m.encode(V).z_id == enc.z_id);
-  CHECK(m.fit(V, 40).z_id == fitted.z_id);  // deterministic
+  CHECK(m.fit(V, {40}).z_id == fitted.z_id);  // deterministic
 }
 
 TEST_CASE("models: codes fitted to the vertices lower the decoded mesh's squared vertex error") {
@@ -54,13 +54,42 @@ TEST_CASE("models: codes fitted to the vertices lower the decoded mesh's squared
     return ((P.rowwise() + t) - V).rowwise().squaredNorm().mean();
   };
   const model::Codes enc = m.encode(V);
-  const model::Codes fv = m.fit(V, 40, 0.02, model::FitLoss::Vertices);
-  const model::Codes ff = m.fit(V, 40, 0.02, model::FitLoss::Features);
+  const model::Codes fv = m.fit(V, {40, 0.02, model::FitLoss::Vertices});
+  const model::Codes ff = m.fit(V, {40, 0.02, model::FitLoss::Features});
   const double e0 = sq_error(enc), ev = sq_error(fv), ef = sq_error(ff);
   MESSAGE("mean squared vertex error: encoder " << e0 << ", fitted to the features " << ef << ", to the vertices "
                                                 << ev);
   CHECK(ev < e0);
   CHECK(ev < ef);  // each fit is best at its own objective
   CHECK(fv.z_id != ff.z_id);
-  CHECK(m.fit(V, 40, 0.02, model::FitLoss::Vertices).z_exp == fv.z_exp);  // deterministic
+  CHECK(m.fit(V, {40, 0.02, model::FitLoss::Vertices}).z_exp == fv.z_exp);  // deterministic
+}
+
+TEST_CASE("models: a prior on the fitted codes keeps them nearer the encoder's, prior 0 is no prior") {
+  const auto m = model::TrainedModel::open(test::tiny_run());
+  const auto prep = data::PreparedData::open(test::tiny_prep());
+  const mesh::Vertices V = prep.mesh(prep.test_meshes().back());
+  const model::Codes enc = m.encode(V);
+  // Mean squared distance of the codes from the encoder's, the prior's term.
+  auto moved = [&](const model::Codes& c) {
+    double s = 0;
+    for (size_t i = 0; i < c.z_id.size(); ++i)
+      s += std::pow(double(c.z_id[i]) - enc.z_id[i], 2) / double(c.z_id.size());
+    for (size_t i = 0; i < c.z_exp.size(); ++i)
+      s += std::pow(double(c.z_exp[i]) - enc.z_exp[i], 2) / double(c.z_exp.size());
+    return s;
+  };
+  for (model::FitLoss loss : {model::FitLoss::Features, model::FitLoss::Vertices}) {
+    const model::Codes free = m.fit(V, {40, 0.05, loss}), zero = m.fit(V, {40, 0.05, loss, 0.0});
+    const model::Codes weak = m.fit(V, {40, 0.05, loss, 0.1}), strong = m.fit(V, {40, 0.05, loss, 100.0});
+    CHECK(zero.z_id == free.z_id);
+    CHECK(zero.z_exp == free.z_exp);
+    const double d_free = moved(free), d_weak = moved(weak), d_strong = moved(strong);
+    MESSAGE("codes moved from the encoder's (mean square): free " << d_free << ", prior 0.1 " << d_weak
+                                                                  << ", prior 100 " << d_strong);
+    CHECK(d_free > 0);
+    CHECK(d_weak < d_free);
+    CHECK(d_strong < d_weak);
+    CHECK(m.fit(V, {40, 0.05, loss, 0.1}).z_id == weak.z_id);  // deterministic
+  }
 }
