@@ -84,18 +84,15 @@ std::string run_label(const std::string& run) {
 MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep, const model::FitOptions& fit) {
   MethodOutputs m;
   m.label = run_label(run);
+  const char* fit_loss = fit.loss == model::FitLoss::Vertices ? "vertices" : "features";
   if (fit.steps > 0)
-    m.label += msg(" (codes fitted to the ", fit.loss == model::FitLoss::Vertices ? "vertices" : "features", ", ",
-                   fit.steps, " steps", fit.prior > 0 ? msg(", prior ", fit.prior) : std::string(), ")");
+    m.label += msg(" (codes fitted to the ", fit_loss, ", ", fit.steps, " steps",
+                   fit.prior > 0 ? msg(", prior ", fit.prior) : std::string(), ")");
   m.kind = "network";
   m.source = run;
   auto net = std::make_shared<model::TrainedModel>(model::TrainedModel::open(run));
   m.config = model::to_json(net->config());
-  if (fit.steps > 0)
-    m.config["fit"] = {{"steps", fit.steps},
-                       {"lr", fit.lr},
-                       {"loss", fit.loss == model::FitLoss::Vertices ? "vertices" : "features"},
-                       {"prior", fit.prior}};
+  if (fit.steps > 0) m.config["fit"] = {{"steps", fit.steps}, {"lr", fit.lr}, {"loss", fit_loss}, {"prior", fit.prior}};
   m.decomposes = net->config().model.variant != model::Variant::MeshAE;
   if (net->vertices() != prep.vertices())
     throw Error(msg("--run ", run, ": the model has ", net->vertices(), " vertices, the prepared data ", prep.dir(),
