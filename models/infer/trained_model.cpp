@@ -90,16 +90,15 @@ Codes TrainedModel::encode(const mesh::Vertices& V) const { return encode(std::v
 
 Codes TrainedModel::fit(const mesh::Vertices& V, const FitOptions& opt) const {
   Codes c = encode(V);
-  const int steps = opt.steps;
-  const double lr = opt.lr;
-  if (steps <= 0 || net_->is_meshae()) return c;
+  if (opt.steps <= 0 || net_->is_meshae()) return c;
   const int64_t n = ref_V_.rows(), d = cfg_.model.feature_dim();
   auto z_id0 = ag::Tensor<float>::from({1, int64_t(c.z_id.size())}, c.z_id);
   auto z_exp0 = ag::Tensor<float>::from({1, int64_t(c.z_exp.size())}, c.z_exp);
   auto mean = ag::Tensor<float>::from({1, n, d}, mean_);
   std::pair<ag::Tensor<float>, ag::Tensor<float>> z;
   if (opt.loss == FitLoss::Features) {
-    z = net_->fit_codes(ag::Tensor<float>::from({1, n, d}, features(V)), z_id0, z_exp0, mean, steps, lr, opt.prior);
+    z = net_->fit_codes(ag::Tensor<float>::from({1, n, d}, features(V)), z_id0, z_exp0, mean, opt.steps, opt.lr,
+                        opt.prior);
   } else {
     // The loss is on the mesh the codes are decoded to (to_mesh: the default refinement steps),
     // descending along the plain decode's gradient (mesh::dr_decode_positions). The decode is
@@ -115,7 +114,7 @@ Codes TrainedModel::fit(const mesh::Vertices& V, const FitOptions& opt) const {
         (V.rowwise() + t).cast<float>();
     auto target_var = ag::constant(ag::Tensor<float>::from({1, n, 3}, target));
     z = net_->fit_codes(
-        z_id0, z_exp0, mean, steps, lr,
+        z_id0, z_exp0, mean, opt.steps, opt.lr,
         [&](const ag::Var<float>& G_hat) { return ag::mean(ag::square(ag::sub(positions(G_hat), target_var))); },
         opt.prior);
   }
