@@ -1,4 +1,4 @@
-# ChebConv kernels, Linear, activations, losses, Adam, checkpoints; dist/: data parallelism over MPI.
+# ChebConv kernels, mesh pooling, Linear, activations, losses, optimisers, checkpoints; dist/: data parallelism over MPI.
 meshgrad_add_layer(layers DEPS meshgrad_autograd)
 if(MESHGRAD_HAVE_MPI)
   # PRIVATE: no header of ours includes mpi.h, so only the link (and the installed config) needs MPI.
