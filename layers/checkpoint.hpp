@@ -2,8 +2,11 @@
 // Checkpoints: a safetensors file (safetensors.hpp) holding
 //   <name>                every parameter of the store, under its own name
 //   adam.m/<name>, adam.v/<name>, adam.t/<name>   the Adam state (t as an I64 scalar), when saved
+//   sgd.buf/<name>, sgd.t/<name>                  or the SGD state (the momentum buffer, t)
 //   extra/<key>           any further tensors the caller adds (e.g. the normalisation min/max)
-// and the "__metadata__" strings format, config (JSON text), step, epoch, seed, git_revision.
+// and the "__metadata__" strings format, config (JSON text), step, epoch, seed, git_revision,
+// has_optimizer and, for SGD, optimizer = "sgd" (an Adam file has no such key, so it is the same
+// bytes as before SGD existed; a file with optimiser state and no key is Adam's).
 // Written through AtomicFile (temporary + rename). Loading checks that the file holds exactly the
 // store's parameters, each with the same dtype and shape, and says which one differs.
 #include <map>
@@ -18,6 +21,17 @@
 namespace mg::nn {
 
 inline constexpr const char* kCheckpointFormat = "meshgrad-checkpoint-1";
+
+namespace detail {
+// The names of one parameter's optimiser state, by rule: {first arena, second arena or "", t}.
+struct OptimizerStateNames {
+  std::string m, v, t;
+};
+inline OptimizerStateNames optimizer_state_names(OptimizerRule rule, const std::string& name) {
+  if (rule == OptimizerRule::Sgd) return {"sgd.buf/" + name, "", "sgd.t/" + name};
+  return {"adam.m/" + name, "adam.v/" + name, "adam.t/" + name};
+}
+}  // namespace detail
 
 struct CheckpointMeta {
   nlohmann::json config = nlohmann::json::object();
@@ -36,10 +50,12 @@ void save_checkpoint(const std::string& path, const ParamStore<T>& store, const 
   if (adam) {
     for (size_t i = 0; i < store.entries().size(); ++i) {
       auto& e = store.entries()[i];
-      w.add<T>("adam.m/" + e.name, e.shape, adam->m().data() + e.offset);
-      w.add<T>("adam.v/" + e.name, e.shape, adam->v().data() + e.offset);
-      w.add<int64_t>("adam.t/" + e.name, {}, &adam->steps()[i]);
+      const auto n = detail::optimizer_state_names(adam->rule(), e.name);
+      w.add<T>(n.m, e.shape, adam->m().data() + e.offset);
+      if (!n.v.empty()) w.add<T>(n.v, e.shape, adam->v().data() + e.offset);
+      w.add<int64_t>(n.t, {}, &adam->steps()[i]);
     }
+    if (adam->rule() != OptimizerRule::Adam) w.set_metadata("optimizer", optimizer_rule_name(adam->rule()));
   }
   for (auto& [key, t] : extra) w.add<T>("extra/" + key, t.shape(), t.data());
   w.set_metadata("format", kCheckpointFormat);
@@ -66,8 +82,8 @@ inline int64_t meta_int(const SafetensorsReader& r, const std::string& key) {
 }
 }  // namespace detail
 
-// Loads parameters (and, when adam != nullptr, the optimiser state) in place; `extra` receives the
-// extra/ tensors. Nothing is modified unless every check passes.
+// Loads parameters (and, when adam != nullptr, the optimiser state, which must be of adam's rule)
+// in place; `extra` receives the extra/ tensors. Nothing is modified unless every check passes.
 template <typename T>
 CheckpointMeta load_checkpoint(const std::string& path, ParamStore<T>& store, Adam<T>* adam,
                                std::map<std::string, Tensor<T>>* extra = nullptr) {
@@ -77,15 +93,26 @@ CheckpointMeta load_checkpoint(const std::string& path, ParamStore<T>& store, Ad
   if (adam && adam->sharded()) throw Error(msg(path, ": a sharded optimiser's state is loaded whole, then scattered"));
   const bool has_opt = r.metadata("has_optimizer") == "1";
   if (adam && !has_opt) throw Error(msg(path, ": holds no optimiser state, but it was asked for"));
+  OptimizerRule file_rule = OptimizerRule::Adam;
+  if (has_opt && r.metadata().count("optimizer")) {
+    const std::string& name = r.metadata("optimizer");
+    if (name == optimizer_rule_name(OptimizerRule::Sgd)) file_rule = OptimizerRule::Sgd;
+    else if (name != optimizer_rule_name(OptimizerRule::Adam))
+      throw Error(msg(path, ": metadata 'optimizer' is '", printable(name), "', expected 'adam' or 'sgd'"));
+  }
+  if (adam && adam->rule() != file_rule)
+    throw Error(msg(path, ": holds the state of optimiser rule '", optimizer_rule_name(file_rule), "', but rule '",
+                    optimizer_rule_name(adam->rule()), "' was asked for"));
 
   // Every name in the file must be expected, and every expected name present with its shape and dtype.
   std::map<std::string, std::pair<std::string, Shape>> expect;
   for (auto& e : store.entries()) {
     expect[e.name] = {dtype_of<T>(), e.shape};
     if (has_opt) {
-      expect["adam.m/" + e.name] = {dtype_of<T>(), e.shape};
-      expect["adam.v/" + e.name] = {dtype_of<T>(), e.shape};
-      expect["adam.t/" + e.name] = {"I64", Shape{}};
+      const auto n = detail::optimizer_state_names(file_rule, e.name);
+      expect[n.m] = {dtype_of<T>(), e.shape};
+      if (!n.v.empty()) expect[n.v] = {dtype_of<T>(), e.shape};
+      expect[n.t] = {"I64", Shape{}};
     }
   }
   for (auto& [name, ent] : r.entries())
@@ -115,9 +142,10 @@ CheckpointMeta load_checkpoint(const std::string& path, ParamStore<T>& store, Ad
     auto& e = store.entries()[i];
     r.read<T>(e.name, e.shape, values + e.offset);
     if (adam) {
-      r.read<T>("adam.m/" + e.name, e.shape, adam->m().data() + e.offset);
-      r.read<T>("adam.v/" + e.name, e.shape, adam->v().data() + e.offset);
-      r.read<int64_t>("adam.t/" + e.name, {}, &adam->steps()[i]);
+      const auto n = detail::optimizer_state_names(file_rule, e.name);
+      r.read<T>(n.m, e.shape, adam->m().data() + e.offset);
+      if (!n.v.empty()) r.read<T>(n.v, e.shape, adam->v().data() + e.offset);
+      r.read<int64_t>(n.t, {}, &adam->steps()[i]);
     }
   }
   if (extra) {

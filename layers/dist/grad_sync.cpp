@@ -187,34 +187,48 @@ void GradSync::allgather(float* arena) {
   stats_.bytes_sent = comm_.bytes_sent() - bytes_at_begin_;
 }
 
+// Both rules' state is per element, so a shard is a segment of m (and, for Adam, of v); SGD has no
+// v to move. The rule is the shard's on every rank; the root's whole optimiser must share it.
+namespace {
+void check_same_rule(const char* what, const Adam<float>& whole, const Adam<float>& shard) {
+  if (whole.rule() != shard.rule())
+    throw Error(msg(what, ": the whole optimiser is ", optimizer_rule_name(whole.rule()), ", the shard ",
+                    optimizer_rule_name(shard.rule())));
+}
+}  // namespace
+
 void gather_adam(const Adam<float>& shard, Adam<float>* whole, Comm& comm, const std::vector<int64_t>& offsets,
                  int root) {
+  const bool has_v = shard.rule() == OptimizerRule::Adam;
   if (comm.rank() == root) {
     if (!whole) throw Error("gather_adam: the root needs a whole optimiser to gather into");
+    check_same_rule("gather_adam", *whole, shard);
     const int64_t lo = offsets[size_t(root)], n = offsets[size_t(root) + 1] - lo;
     std::copy(shard.m().data(), shard.m().data() + n, whole->m().data() + lo);
-    std::copy(shard.v().data(), shard.v().data() + n, whole->v().data() + lo);
+    if (has_v) std::copy(shard.v().data(), shard.v().data() + n, whole->v().data() + lo);
     whole->steps() = shard.steps();  // the same on every rank
     comm.gather_segments(whole->m().data(), offsets, root);
-    comm.gather_segments(whole->v().data(), offsets, root);
+    if (has_v) comm.gather_segments(whole->v().data(), offsets, root);
   } else {
     comm.gather_segments(const_cast<float*>(shard.m().data()), offsets, root);
-    comm.gather_segments(const_cast<float*>(shard.v().data()), offsets, root);
+    if (has_v) comm.gather_segments(const_cast<float*>(shard.v().data()), offsets, root);
   }
 }
 
 void scatter_adam(Adam<float>* whole, Adam<float>& shard, Comm& comm, const std::vector<int64_t>& offsets, int root) {
+  const bool has_v = shard.rule() == OptimizerRule::Adam;
   if (comm.rank() == root) {
     if (!whole) throw Error("scatter_adam: the root needs the whole optimiser to scatter from");
+    check_same_rule("scatter_adam", *whole, shard);
     comm.scatter_segments(whole->m().data(), offsets, root);
-    comm.scatter_segments(whole->v().data(), offsets, root);
+    if (has_v) comm.scatter_segments(whole->v().data(), offsets, root);
     const int64_t lo = offsets[size_t(root)], n = offsets[size_t(root) + 1] - lo;
     std::copy(whole->m().data() + lo, whole->m().data() + lo + n, shard.m().data());
-    std::copy(whole->v().data() + lo, whole->v().data() + lo + n, shard.v().data());
+    if (has_v) std::copy(whole->v().data() + lo, whole->v().data() + lo + n, shard.v().data());
     shard.steps() = whole->steps();
   } else {
     comm.scatter_segments(shard.m().data(), offsets, root);
-    comm.scatter_segments(shard.v().data(), offsets, root);
+    if (has_v) comm.scatter_segments(shard.v().data(), offsets, root);
   }
   comm.broadcast(shard.steps().data(), int64_t(shard.steps().size() * sizeof(int64_t)), root);
 }

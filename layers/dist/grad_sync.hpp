@@ -96,9 +96,10 @@ class GradSync {
   int64_t bytes_at_begin_ = 0;  // comm_.bytes_sent() when the step began
 };
 
-// A sharded optimiser's state, whole: every rank's m and v segment into `whole` on root (an
-// unsharded Adam over the same store; nullptr elsewhere), for a checkpoint that is the same file
-// whatever the rank count; and back, each rank taking its segment of `whole` (for --resume).
+// A sharded optimiser's state, whole: every rank's m and v segment (m alone for SGD) into `whole`
+// on root (an unsharded optimiser of the same rule over the same store; nullptr elsewhere), for a
+// checkpoint that is the same file whatever the rank count; and back, each rank taking its segment
+// of `whole` (for --resume). A whole optimiser of another rule is an error (on the root).
 void gather_adam(const Adam<float>& shard, Adam<float>* whole, Comm& comm, const std::vector<int64_t>& offsets,
                  int root = 0);
 void scatter_adam(Adam<float>* whole, Adam<float>& shard, Comm& comm, const std::vector<int64_t>& offsets,
