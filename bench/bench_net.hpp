@@ -11,6 +11,7 @@
 #include "layers/adam.hpp"
 #include "mesh/decimate.hpp"
 #include "mesh/io.hpp"
+#include "mesh/sampling.hpp"
 #include "models/net/cheb_graph.hpp"
 #include "models/net/dr_net.hpp"
 
@@ -21,6 +22,8 @@ struct Graph {
   std::shared_ptr<const nn::ChebGraph<float>> cheb;
   int64_t V = 0;
   bool stand_in = false;  // a triangulated grid (a `target` above the ICT face's vertex count)
+  mesh::Vertices pos;     // the mesh's positions and faces (not for the grid stand-in): the coma
+  mesh::Faces F;          // case's hierarchy is built from them
 };
 
 // A triangulated grid of exactly n vertices (rows of c = round(sqrt n), the last one partial), for
@@ -50,8 +53,12 @@ inline Graph load_graph(int target) {
   } else if (target > 0 && target < m.V.rows()) {
     mesh::Decimation d = mesh::decimate_to_target(m.V, m.F, target);
     g.cheb = model::make_cheb_graph<float>(int(d.kept.size()), d.F);
+    g.pos = mesh::apply_decimation(m.V, d);
+    g.F = d.F;
   } else {
     g.cheb = model::make_cheb_graph<float>(int(m.V.rows()), m.F);
+    g.pos = m.V;
+    g.F = m.F;
   }
   g.V = g.cheb->vertices();
   return g;
@@ -65,9 +72,10 @@ struct Setup {
   model::Batch<float> batch;
   ag::Tensor<float> mean;
 
-  Setup(const Graph& g, int64_t B, model::ModelConfig c = {}, model::TrainConfig t = {})
+  Setup(const Graph& g, int64_t B, model::ModelConfig c = {}, model::TrainConfig t = {},
+        std::shared_ptr<const model::ComaGraphs<float>> coma = nullptr)
       : cfg(std::move(c)), train(std::move(t)) {
-    net = std::make_unique<model::DrNet<float>>(cfg, g.cheb, train);
+    net = std::make_unique<model::DrNet<float>>(cfg, g.cheb, train, std::move(coma));
     net->store().allocate();
     const int64_t V = g.V, d = cfg.feature_dim();
     ag::Rng rng(7);
@@ -98,6 +106,60 @@ inline nn::Adam<float> make_adam(Setup& s, model::Stage stage, int64_t shard_beg
     adam.set_trainable(prefix, true);
   }
   return adam;
+}
+
+// The coma case (COMA, Ranjan et al. 2018; models/net/coma.hpp) as COMA trains it: vertex positions
+// (d = 3), ChebConv K = 6, filters 16, 16, 16, 32, latent 8, SGD with momentum 0.9, learning rate
+// 8e-3, on the hierarchy of the graph's mesh, `levels` down-samplings by `factor`.
+constexpr int kComaLevels = 4, kComaFactor = 4, kComaK = 6, kComaLatent = 8;
+constexpr double kComaLr = 8e-3, kComaMomentum = 0.9;
+
+struct Coma {
+  model::ModelConfig cfg;
+  mesh::MeshHierarchy hierarchy;
+  std::shared_ptr<const model::ComaGraphs<float>> graphs;
+  int levels_wanted = kComaLevels;  // levels() < this when the mesh is too small for all of them
+  std::string fewer_levels_why;     // then: why the next level was not built
+  int levels() const { return graphs->levels(); }
+};
+
+// The most down-samplings <= kComaLevels whose coarsest level keeps >= 4 vertices (build_hierarchy's
+// floor: ceil(V / factor) per level) and that the decimater reaches; the filters are COMA's last
+// `levels` widths then (3 levels: 16, 16, 32: the 32-wide coarsest level before the dense layer).
+inline Coma make_coma(const Graph& g) {
+  if (g.stand_in) throw UsageError("coma: the grid stand-in has no mesh to sample; use --vertices <= 9409");
+  Coma c;
+  int levels = 0;
+  for (int64_t n = g.V; levels < kComaLevels && (n + kComaFactor - 1) / kComaFactor >= 4; ++levels)
+    n = (n + kComaFactor - 1) / kComaFactor;
+  if (levels < 1) throw UsageError(msg("coma: ", g.V, " vertices are too few for one down-sampling by ", kComaFactor));
+  if (levels < kComaLevels) c.fewer_levels_why = msg("level ", levels + 1, " would keep fewer than 4 vertices");
+  c.cfg.variant = model::Variant::Coma;
+  c.cfg.features = model::FeatureKind::Euclidean;
+  c.cfg.cheb_order = kComaK;
+  c.cfg.latent_ae = kComaLatent;
+  for (;; --levels) {
+    const std::vector<int> all{16, 16, 16, 32};
+    c.cfg.coma_filters.assign(all.end() - levels, all.end());
+    c.cfg.sampling_factor = kComaFactor;
+    try {
+      c.hierarchy = mesh::build_hierarchy(g.pos, g.F, {kComaFactor, levels});
+      break;
+    } catch (const Error& e) {
+      if (levels == 1) throw;
+      c.fewer_levels_why = e.what();
+    }
+  }
+  c.graphs = model::ComaGraphs<float>::from(c.hierarchy);
+  return c;
+}
+
+// SGD with momentum over every parameter (COMA's optimiser), through the optimiser the trainer uses.
+inline nn::Adam<float> make_sgd(Setup& s) {
+  nn::AdamConfig oc{kComaLr, s.train.beta1, s.train.beta2, s.train.eps, 0.0};
+  oc.rule = nn::OptimizerRule::Sgd;
+  oc.momentum = kComaMomentum;
+  return nn::Adam<float>(s.net->store(), oc);
 }
 
 }  // namespace mg::bench

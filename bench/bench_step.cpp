@@ -2,10 +2,12 @@
 // bench/compare.sh pairs with bench/peer/torch_drnet.py. Also writes the graph (and, for the
 // correctness check, the initial parameters, inputs and expected values) that the peer reads.
 //
-//   bench_step --case id|exp|fusion|e2e|cheb|shapes [--vertices N] [--batch B] [--warmup W] [--steps S] [--threads T]
+//   bench_step --case id|exp|fusion|e2e|cheb|coma|shapes [--vertices N] [--batch B] [--warmup W] [--steps S] [--threads T]
 //   bench_step --case e2e --memory ...     peak RSS of the steps (VmHWM after a reset) and the floor
 //   bench_step --export-graph FILE [--vertices N]             graph + network sizes for the peer
+//   bench_step --export-coma FILE [--vertices N]              the coma case's hierarchy + sizes (torch_coma.py)
 //   bench_step --check FILE [--vertices N] [--batch B]       + parameters, a batch, first-step values
+//   bench_step --check FILE --case coma [--vertices N] ...    the same for the coma case (no timing)
 //   bench_step --case ... --profile                             + one step split by op (stderr)
 //   bench_step --case shapes --shape 18:256                     only that ChebConv (any sizes)
 //   bench_step --spin                                          the 1- vs 2-thread FMA check
@@ -13,6 +15,8 @@
 // a larger one is a triangulated grid stand-in of N vertices (bench_net.hpp).
 // A step is what models/train/train.cpp does: zero_grad, the stage's losses, backward, Adam step
 // (trainable prefix of the stage; the fusion stage's branches run frozen under NoGrad).
+// The coma case is the coma variant's one stage (ae: L_rec) with SGD + momentum 0.9, COMA's
+// network on a hierarchy of 4 down-samplings by 4 of the graph's mesh (bench_net.hpp make_coma).
 #include <omp.h>
 
 #include <chrono>
@@ -40,7 +44,7 @@ using bench::Setup;
 namespace {
 
 struct Options {
-  std::string kase, export_graph, check;
+  std::string kase, export_graph, export_coma, check;
   int vertices = 0, batch = 1, warmup = 2, steps = 5, threads = 2;
   int fin = 0, fout = 0;  // --shape FIN:FOUT, for --case shapes: only that layer
   bool memory = false, spin = false, profile = false;
@@ -61,6 +65,7 @@ Options parse(int argc, char** argv) {
     else if (a == "--steps") o.steps = std::stoi(value());
     else if (a == "--threads") o.threads = std::stoi(value());
     else if (a == "--export-graph") o.export_graph = value();
+    else if (a == "--export-coma") o.export_coma = value();
     else if (a == "--check") o.check = value();
     else if (a == "--memory") o.memory = true;
     else if (a == "--spin") o.spin = true;
@@ -100,10 +105,43 @@ json network_json(const model::ModelConfig& c, const model::TrainConfig& t, int6
           {"leaky_slope", nn::kLeakySlope}};
 }
 
-void add_graph(nn::SafetensorsWriter& w, const Csr<float>& L) {
-  w.add("graph.row_ptr", {int64_t(L.row_ptr.size())}, L.row_ptr.data());
-  w.add("graph.col", {int64_t(L.col.size())}, L.col.data());
-  w.add("graph.val", {int64_t(L.val.size())}, L.val.data());
+void add_csr(nn::SafetensorsWriter& w, const std::string& name, const Csr<float>& L) {
+  w.add(name + ".row_ptr", {int64_t(L.row_ptr.size())}, L.row_ptr.data());
+  w.add(name + ".col", {int64_t(L.col.size())}, L.col.data());
+  w.add(name + ".val", {int64_t(L.val.size())}, L.val.data());
+}
+void add_graph(nn::SafetensorsWriter& w, const Csr<float>& L) { add_csr(w, "graph", L); }
+
+// The coma network as the peer builds it (bench/peer/torch_coma.py): sizes, per level the
+// vertices, and the optimiser.
+json coma_json(const bench::Coma& c) {
+  std::vector<int64_t> vertices;
+  for (int l = 0; l <= c.levels(); ++l) vertices.push_back(c.graphs->vertices(l));
+  return {{"variant", "coma"},
+          {"V", vertices[0]},
+          {"d", c.cfg.feature_dim()},
+          {"K", c.cfg.cheb_order},
+          {"filters", c.cfg.coma_filters},
+          {"latent", c.cfg.latent_ae},
+          {"factor", c.cfg.sampling_factor},
+          {"levels", c.levels()},
+          {"levels_wanted", c.levels_wanted},
+          {"fewer_levels_why", c.fewer_levels_why},
+          {"vertices", vertices},
+          {"optimizer", "sgd"},
+          {"lr", bench::kComaLr},
+          {"momentum", bench::kComaMomentum}};
+}
+
+// Every level's scaled Laplacian (coma.L{l}, l = 0 .. n) and D_l, U_l (coma.D{l}, coma.U{l}), as
+// the network uses them (float), CSR arrays each.
+void add_coma(nn::SafetensorsWriter& w, const bench::Coma& c) {
+  for (int l = 0; l <= c.levels(); ++l) add_csr(w, "coma.L" + std::to_string(l), *c.graphs->cheb[size_t(l)]->op);
+  for (int l = 0; l < c.levels(); ++l) {
+    add_csr(w, "coma.D" + std::to_string(l), *c.graphs->down[size_t(l)]->op);
+    add_csr(w, "coma.U" + std::to_string(l), *c.graphs->up[size_t(l)]->op);
+  }
+  w.set_metadata("network", coma_json(c).dump());
 }
 
 // Bytes the tape keeps for backward right now: every node value once, plus each expand-first
@@ -137,10 +175,10 @@ json timing_json(const Options& o, const Graph& g, const std::string& kase, cons
           {"times", t}};
 }
 
-json run_stage(const Options& o, const Graph& g) {
-  const model::Stage stage = bench::stage_of(o.kase, "bench_step");
-  Setup s(g, o.batch);
-  auto adam = make_adam(s, stage);
+// The timed steps of a stage with its optimiser (state_copies: parameter-sized arenas of values,
+// gradients and optimiser state, for the memory floor: 4 for Adam, 3 for SGD with momentum).
+json run_steps(const Options& o, const Graph& g, Setup& s, model::Stage stage, nn::Adam<float>& adam,
+               int64_t state_copies) {
   auto& store = s.net->store();
   int64_t act_bytes = 0;
   auto step = [&] {
@@ -182,10 +220,28 @@ json run_stage(const Options& o, const Graph& g) {
     j["peak_reset"] = reset;
     j["rss_before_steps_bytes"] = rss_before;
     j["parameters"] = P;
-    j["floor_state_bytes"] = 4 * P * f;  // params + grads + Adam m, v
+    j["floor_state_bytes"] = state_copies * P * f;  // params + grads + Adam m, v (SGD: momentum)
     j["floor_activation_bytes"] = act_bytes + inputs;
-    j["floor_bytes"] = 4 * P * f + act_bytes + inputs;
+    j["floor_bytes"] = state_copies * P * f + act_bytes + inputs;
   }
+  return j;
+}
+
+json run_stage(const Options& o, const Graph& g) {
+  const model::Stage stage = bench::stage_of(o.kase, "bench_step");
+  Setup s(g, o.batch);
+  auto adam = make_adam(s, stage);
+  return run_steps(o, g, s, stage, adam, 4);
+}
+
+// The coma case: L_rec of the coma variant, backward, SGD with momentum.
+json run_coma(const Options& o, const Graph& g) {
+  const bench::Coma c = bench::make_coma(g);
+  Setup s(g, o.batch, c.cfg, {}, c.graphs);
+  auto sgd = bench::make_sgd(s);
+  json j = run_steps(o, g, s, model::Stage::AE, sgd, 3);
+  j["coma"] = coma_json(c);
+  j["parameters"] = s.net->store().num_parameters();
   return j;
 }
 
@@ -293,6 +349,40 @@ void write_check(const Options& o, const Graph& g) {
                   .c_str());
 }
 
+// The coma case's check: from our initial parameters and one batch, L_rec, every parameter's
+// gradient norm after backward and L_rec after one SGD step, with the hierarchy's matrices and the
+// level Laplacians the network uses, for torch_coma.py --check.
+void write_coma_check(const Options& o, const Graph& g) {
+  const bench::Coma c = bench::make_coma(g);
+  Setup s(g, o.batch, c.cfg, {}, c.graphs);
+  auto& store = s.net->store();
+  const ag::Tensor<float> initial = ag::Tensor<float>::view(store.values(), {store.arena_size()}).clone();
+  auto sgd = bench::make_sgd(s);
+  store.zero_grad();
+  model::Losses<float> L = s.net->losses(model::Stage::AE, s.batch, s.mean);
+  json e{{"terms", terms_json(L)}};
+  ag::backward(L.L_total);
+  json norms;
+  for (auto& en : store.entries()) norms[en.name] = l2(store.grads() + en.offset, en.numel);
+  e["grad_norms"] = norms;
+  sgd.step();
+  {
+    ag::NoGrad ng;
+    e["L_total_after_step"] = double(s.net->losses(model::Stage::AE, s.batch, s.mean).L_total.value()[0]);
+  }
+  const json expected{{"coma", e}};
+  nn::SafetensorsWriter w;
+  add_coma(w, c);
+  for (auto& en : store.entries()) w.add("param." + en.name, en.shape, initial.data() + en.offset);
+  w.add("input.G", s.batch.G.shape(), s.batch.G.data());
+  w.set_metadata("expected", expected.dump());
+  w.write(o.check);
+  std::printf("%s\n", json{{"impl", "meshgrad"}, {"check_file", o.check}, {"V", g.V}, {"B", o.batch},
+                           {"coma", coma_json(c)}, {"expected", expected}}
+                          .dump()
+                          .c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) try {
@@ -302,8 +392,8 @@ int main(int argc, char** argv) try {
     std::printf("%s\n", json{{"spin_check", bench::spin_check_ratio()}}.dump().c_str());
     return 0;
   }
-  if (o.kase.empty() && o.export_graph.empty() && o.check.empty())
-    throw UsageError("bench_step: give --case, --export-graph, --check or --spin (see the file header)");
+  if (o.kase.empty() && o.export_graph.empty() && o.export_coma.empty() && o.check.empty())
+    throw UsageError("bench_step: give --case, --export-graph, --export-coma, --check or --spin (see the file header)");
   const Graph g = load_graph(o.vertices);
   if (!o.export_graph.empty()) {
     nn::SafetensorsWriter w;
@@ -312,9 +402,21 @@ int main(int argc, char** argv) try {
     w.write(o.export_graph);
     std::printf("%s\n", json{{"graph_file", o.export_graph}, {"V", g.V}, {"nnz", g.cheb->op->nnz()}}.dump().c_str());
   }
-  if (!o.check.empty()) write_check(o, g);
-  if (!o.kase.empty()) {
-    json j = o.kase == "cheb" ? run_cheb(o, g) : o.kase == "shapes" ? run_shapes(o, g) : run_stage(o, g);
+  if (!o.export_coma.empty()) {
+    const bench::Coma c = bench::make_coma(g);
+    nn::SafetensorsWriter w;
+    add_coma(w, c);
+    w.write(o.export_coma);
+    std::printf("%s\n", json{{"coma_file", o.export_coma}, {"V", g.V}, {"coma", coma_json(c)}}.dump().c_str());
+  }
+  const bool coma_check = !o.check.empty() && o.kase == "coma";
+  if (coma_check) write_coma_check(o, g);
+  else if (!o.check.empty()) write_check(o, g);
+  if (!o.kase.empty() && !coma_check) {
+    json j = o.kase == "cheb"     ? run_cheb(o, g)
+             : o.kase == "shapes" ? run_shapes(o, g)
+             : o.kase == "coma"   ? run_coma(o, g)
+                                  : run_stage(o, g);
     std::printf("%s\n", j.dump().c_str());
   }
   return 0;

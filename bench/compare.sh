@@ -1,19 +1,24 @@
 #!/usr/bin/env bash
 # Side by side: our DrNet training step (bench_step) against the PyTorch peer
-# (bench/peer/torch_drnet.py) on the same graph, alternating A B A B, and the table in the
-# "compare" section of bench/RESULTS.md. See bench/README.md.
+# (bench/peer/torch_drnet.py; the coma case: bench/peer/torch_coma.py) on the same graph,
+# alternating A B A B, and the table in the "compare" section of bench/RESULTS.md (a run of
+# only the coma case: the "compare-coma" section). See bench/README.md.
 #
-#   bench/compare.sh [--install] [--reps N] [--cases "id exp fusion e2e cheb"] [--vertices "0 2000"]
+#   bench/compare.sh [--install] [--reps N] [--cases "id exp fusion e2e cheb coma"] [--vertices "0 2000"]
 #                    [--batches "1 16"] [--threads 2] [--warmup W] [--steps S] [--no-memory]
 #                    [--roofline] [--no-write] [--out DIR]
+#   bench/compare.sh --check     the peers are the same networks: first-step losses, gradient norms
+#                                and the loss after one optimiser step, ours vs torch (exit 1 if not)
 # --vertices: 0 = the ICT face graph (9409), N = decimated to about N vertices.
 # --install: scripts/install-deps.sh --bench first. Without torch the peer is skipped (said so).
+# Default cases: the first five; coma only when asked. The memory rows (e2e) are skipped when
+# coma is the only case.
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
 cmd="bench/compare.sh $*"
 install=0 reps=3 cases="id exp fusion e2e cheb" vertices="0 2000" batches="1 16" threads=2
-warmup=2 steps=5 memory=1 roofline=0 write=1 out=""
+warmup=2 steps=5 memory=1 roofline=0 write=1 out="" check=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --install) install=1 ;;
@@ -28,7 +33,8 @@ while [ $# -gt 0 ]; do
     --roofline) roofline=1 ;;
     --no-write) write=0 ;;
     --out) out=$2; shift ;;
-    -h|--help) sed -n '2,11p' "$0"; exit 0 ;;
+    --check) check=1 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "compare.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
@@ -58,10 +64,28 @@ jemalloc=/usr/lib/x86_64-linux-gnu/libjemalloc.so.2
 # paying first-touch page faults every step (torch.zeros of 14 MB: 31 ms, 0.34 ms with no decay);
 # MALLOC_CONF keeps freed pages for reuse (PEER_MALLOC_CONF="" restores the defaults).
 malloc_conf=${PEER_MALLOC_CONF-dirty_decay_ms:-1,muzzy_decay_ms:-1}
-run_peer() { env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE LD_PRELOAD="$jemalloc" MALLOC_CONF="$malloc_conf" OMP_NUM_THREADS="$threads" \
-  "$py" "$root/bench/peer/torch_drnet.py" --threads "$threads" "$@"; }
+peer_env() { env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE LD_PRELOAD="$jemalloc" MALLOC_CONF="$malloc_conf" OMP_NUM_THREADS="$threads" "$@"; }
+run_peer() { peer_env "$py" "$root/bench/peer/torch_drnet.py" --threads "$threads" "$@"; }
+run_coma_peer() { peer_env "$py" "$root/bench/peer/torch_coma.py" --threads "$threads" "$@"; }
 # Ours runs its GEMMs through the same OpenBLAS, so it gets the same kernel choice as the peer.
 run_ours() { env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE OMP_NUM_THREADS="$threads" "$ours" --threads "$threads" "$@"; }
+
+if [ $check = 1 ]; then  # bench/README.md "Proof that the peer is the same network"
+  [ $peer = 1 ] || { echo "compare.sh --check: needs PyTorch ($py)" >&2; exit 1; }
+  work=${out:-$(mktemp -d /tmp/meshgrad-check.XXXXXX)}
+  mkdir -p "$work"
+  fail=0
+  run_ours --vertices 300 --batch 2 --check "$work/drnet.safetensors" >/dev/null
+  for sp in coo csr; do run_peer --check "$work/drnet.safetensors" --sparse "$sp" || fail=1; done
+  # coma: a small mesh (1000 vertices: 3 levels, its 4th is out of the decimater's reach) and the
+  # ICT face with all 4 levels
+  for v in 1000 0; do
+    run_ours --vertices "$v" --batch 2 --case coma --check "$work/coma_$v.safetensors" >/dev/null
+    for sp in coo csr; do run_coma_peer --check "$work/coma_$v.safetensors" --sparse "$sp" || fail=1; done
+  done
+  [ $fail = 0 ] && echo "compare.sh --check: all match" >&2 || echo "compare.sh --check: MISMATCH (above)" >&2
+  exit $fail
+fi
 
 work=${out:-$(mktemp -d /tmp/meshgrad-compare.XXXXXX)}
 mkdir -p "$work"
@@ -79,11 +103,16 @@ for v in $vertices; do
   echo "$gline" | tee -a "$log" >&2
   V=$(echo "$gline" | sed -n 's/.*"V":\([0-9]*\).*/\1/p')
   for c in $cases; do
+    if [ "$c" = coma ] && [ ! -e "$work/coma_$v.safetensors" ]; then  # the hierarchy, for torch_coma.py
+      run_ours --vertices "$v" --export-coma "$work/coma_$v.safetensors" | tee -a "$log" >&2
+    fi
     for b in $batches; do
       run_ours --spin | sed "s/}$/, \"before\": \"$c V$V B$b\"}/" | tee -a "$log" >&2
       for r in $(seq 1 "$reps"); do
         run_ours --vertices "$v" --case "$c" --batch "$b" --warmup "$warmup" --steps "$steps" | sed "s/}$/, \"rep\": $r}/" | tee -a "$log" >&2
-        if [ $peer = 1 ]; then
+        if [ $peer = 1 ] && [ "$c" = coma ]; then
+          run_coma_peer --graph "$work/coma_$v.safetensors" --batch "$b" --warmup "$warmup" --steps "$steps" | sed "s/}$/, \"rep\": $r}/" | tee -a "$log" >&2
+        elif [ $peer = 1 ]; then
           run_peer --graph "$graph" --case "$c" --batch "$b" --warmup "$warmup" --steps "$steps" | sed "s/}$/, \"rep\": $r}/" | tee -a "$log" >&2
         fi
       done
@@ -91,6 +120,7 @@ for v in $vertices; do
   done
 done
 
+[ "$(echo $cases)" = coma ] && memory=0  # the memory rows are the e2e step's
 if [ $memory = 1 ]; then  # peak RSS of an end-to-end step at the full face graph, each in a fresh process
   mem_v=${MEMORY_VERTICES:-0}
   graph="$work/graph_$mem_v.safetensors"

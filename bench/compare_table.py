@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""The table of bench/compare.sh: reads its JSON lines (bench_step and torch_drnet.py output),
-prints the table and writes it as the "compare" section of bench/RESULTS.md (the section
-convention of bench/results_md.hpp), atomically.
+"""The table of bench/compare.sh: reads its JSON lines (bench_step, torch_drnet.py and
+torch_coma.py output), prints the table and writes it as the "compare" section of
+bench/RESULTS.md (a run of only the coma case: the "compare-coma" section, so that it does not
+replace the DrNet table), with the section convention of bench/results_md.hpp, atomically.
 
   compare_table.py RESULTS.jsonl bench/RESULTS.md [--no-write]
 
@@ -18,7 +19,7 @@ SPIN_OK = 1.6  # a 2-thread/1-thread spin rate below this means the second core 
 
 
 def load(path):
-    head, blas, spins, runs, mem = {}, {}, {}, defaultdict(dict), []
+    head, blas, spins, runs, mem, extra = {}, {}, {}, defaultdict(dict), [], {"coma": {}, "sparse": {}, "chosen": {}}
     for line in open(path):
         line = line.strip()
         if not line.startswith("{"):
@@ -34,7 +35,13 @@ def load(path):
             mem.append(j)
         elif "median_s" in j:
             runs[(j["case"], j["V"], j["B"])].setdefault(j["impl"], {})[j["rep"]] = j["median_s"]
-    return head, blas, spins, runs, mem
+            if j["case"] == "coma" and "coma" in j:
+                extra["coma"][j["V"]] = (j["coma"], j.get("parameters"))
+            if j["impl"] == "torch":
+                extra["sparse"].setdefault(j["case"], set()).add(j.get("sparse", "coo"))
+                if "sparse_trial_s" in j:
+                    extra["chosen"].setdefault((j["V"], j["B"]), []).append(j["sparse"])
+    return head, blas, spins, runs, mem, extra
 
 
 def sec(x):
@@ -45,10 +52,11 @@ def gb(x):
     return f"{x / 1e9:.2f}"
 
 
-def table(head, blas, spins, runs, mem):
-    order = {"id": 0, "exp": 1, "fusion": 2, "e2e": 3, "cheb": 4}
+def table(head, blas, spins, runs, mem, extra):
+    order = {"id": 0, "exp": 1, "fusion": 2, "e2e": 3, "cheb": 4, "coma": 5}
     names = {"id": "identity branch", "exp": "expression branch", "fusion": "fusion network (branches frozen)",
-             "e2e": "end to end (all terms of L_total)", "cheb": "ChebConv 128->128 fwd+bwd"}
+             "e2e": "end to end (all terms of L_total)", "cheb": "ChebConv 128->128 fwd+bwd",
+             "coma": "COMA autoencoder (L_rec, SGD momentum)"}
     lines = [
         f"Run {head.get('date', '?')} on {head.get('cpu', '?')}, {head.get('threads', '?')} threads, "
         f"{head.get('reps', '?')} alternating repetitions (ours, torch, ours, torch, ...) of "
@@ -59,10 +67,12 @@ def table(head, blas, spins, runs, mem):
         lines.append(f"Peer: PyTorch {blas.get('torch')} (Debian python3-torch), OpenBLAS core "
                      f"{blas.get('openblas_get_corename', '?')} ({blas.get('openblas_get_config', 'config unknown')}), "
                      f"LD_PRELOAD {blas.get('LD_PRELOAD')} with MALLOC_CONF {blas.get('MALLOC_CONF')}, OPENBLAS_CORETYPE/OPENBLAS_L2_SIZE unset for the peer; "
-                     f"torch.sparse COO, Chebyshev recurrence (T_2 not materialised).")
+                     f"torch.sparse {'/'.join(sorted(set().union(*extra['sparse'].values()) or {'coo'})).upper()}, "
+                     f"Chebyshev recurrence (T_2 not materialised).")
     else:
         lines.append("**Peer skipped: PyTorch is not installed** (bench/compare.sh --install).")
-    lines += ["", "Step = zero grad + forward (stage losses) + backward + Adam step; median seconds per step. "
+    lines += ["", "Step = zero grad + forward (stage losses) + backward + Adam step (coma: SGD with momentum 0.9); "
+              "median seconds per step. "
               "Spin = 2-thread/1-thread FMA rate just before the case (about 2 = both cores free; below "
               f"{SPIN_OK} the row is marked noisy and should be rerun).", "",
               "| case | V | B | ours s/step | torch s/step | torch / ours | spin |", "|---|---|---|---|---|---|---|"]
@@ -84,6 +94,16 @@ def table(head, blas, spins, runs, mem):
             headline.append(f"V {V} B {B}: {ratio:.2f}x")
     if headline:
         lines += ["", "Headline (end to end, torch / ours): " + "; ".join(headline) + "."]
+    for V, (c, params) in sorted(extra["coma"].items(), reverse=True):
+        lines += ["", f"COMA at V {V}: {c['levels']} down-samplings by {c['factor']} (vertices "
+                  f"{' -> '.join(map(str, c['vertices']))}), filters {c['filters']}, K {c['K']}, latent {c['latent']}, "
+                  f"{params} parameters, SGD lr {c['lr']} momentum {c['momentum']}"
+                  + (f"; {c['levels_wanted']} levels wanted, not reachable: {c['fewer_levels_why']}"
+                     if c["levels"] < c["levels_wanted"] else "") + "."]
+    if extra["chosen"]:
+        lines += ["", "COMA peer's sparse layout (torch_coma.py --sparse best: the faster of COO and CSR over 1 + 2 "
+                  "trial steps in each run): " + "; ".join(
+                      f"V {V} B {B}: {', '.join(v)}" for (V, B), v in sorted(extra["chosen"].items(), reverse=True)) + "."]
     if mem:
         lines += ["", "Peak resident memory of an end-to-end training step (fresh process; VmHWM reset after setup, "
                   "so it is the peak of the steps; floor = parameters + gradients + Adam m, v + the activations "
@@ -123,10 +143,12 @@ def main():
     if len(sys.argv) < 3:
         print(__doc__, file=sys.stderr)
         return 2
-    body = table(*load(sys.argv[1]))
+    data = load(sys.argv[1])
+    body = table(*data)
     print(body)
+    only_coma = data[3] and all(k[0] == "coma" for k in data[3])
     if "--no-write" not in sys.argv[3:]:
-        write_section(sys.argv[2], "compare", body)
+        write_section(sys.argv[2], "compare-coma" if only_coma else "compare", body)
     return 0
 
 
