@@ -9,6 +9,8 @@
 #include <type_traits>
 #include <vector>
 
+#include "layers/vec_lanes.hpp"
+
 namespace mg::nn {
 
 template <typename T>
@@ -40,34 +42,10 @@ namespace {
 std::atomic<bool> plain_kernels{false};
 std::atomic<int64_t> group_bytes{kChebGroupBytes};
 
-// One vector register's worth of T (GCC vector extension: the accumulators below are values, so
-// the compiler keeps them in registers; a runtime-length array would live in memory). 64 bytes
-// with AVX-512, else 32 (AVX2): a 64-byte vector is two ymm registers there, and eight of them
-// would take all sixteen and spill.
-#ifdef __AVX512F__
-inline constexpr int kVecBytes = 64;
-#else
-inline constexpr int kVecBytes = 32;
-#endif
-template <typename T>
-struct Lanes {
-  static constexpr int n = int(kVecBytes / sizeof(T));
-  typedef T vec __attribute__((vector_size(kVecBytes)));
-};
-template <typename T>
-using Vec = typename Lanes<T>::vec;
-
-// Unaligned loads and stores (rows start at any multiple of F values).
-template <typename X, typename T>
-inline X load(const T* p) {
-  X x;
-  __builtin_memcpy(&x, p, sizeof x);
-  return x;
-}
-template <typename X, typename T>
-inline void store(T* p, const X& x) {
-  __builtin_memcpy(p, &x, sizeof x);
-}
+using detail::Lanes;
+using detail::load;
+using detail::store;
+using detail::Vec;
 
 // acc + w * x, fused where the target has an FMA: the scalar row sums spell it out because GCC's
 // Zen tuning declines to contract a loop-carried chain held in one register (the F = 1 sums), while

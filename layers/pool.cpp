@@ -6,6 +6,7 @@
 #include <atomic>
 
 #include "layers/cheb_kernels.hpp"
+#include "layers/vec_lanes.hpp"
 
 namespace mg::nn {
 
@@ -13,35 +14,13 @@ namespace {
 
 std::atomic<int64_t> parallel_min{kPoolParallelMin};
 
-// One vector register's worth of T (GCC vector extension, as in cheb_kernels.cpp: accumulators
-// that are values stay in registers across a row's non-zeros). 64 bytes with AVX-512, else 32.
-#ifdef __AVX512F__
-constexpr int kVecBytes = 64;
-#else
-constexpr int kVecBytes = 32;
-#endif
-template <typename T>
-struct Lanes {
-  static constexpr int n = int(kVecBytes / sizeof(T));
-  typedef T vec __attribute__((vector_size(kVecBytes)));
-};
-
-// Unaligned loads and stores (rows start at any multiple of F values).
-template <typename X, typename T>
-inline X load(const T* p) {
-  X x;
-  __builtin_memcpy(&x, p, sizeof x);
-  return x;
-}
-template <typename X, typename T>
-inline void store(T* p, const X& x) {
-  __builtin_memcpy(p, &x, sizeof x);
-}
+using detail::Lanes;
+using detail::load;
+using detail::store;
 
 // N registers of features [0, N * lanes) of one output row: sum over the non-zeros k0..k1 (k0 < k1)
-// of w * in[c * F + ...], in CSR order, then stored into out (or added to it). A first version
-// summed a runtime-length run through memory and paid ~8 ns a row (1.6 ms for the up-sampling
-// 2353 -> 9409 at B = 16, F = 16, one thread); the row in registers takes 0.6 ms.
+// of w * in[c * F + ...], in CSR order, then stored into out (or added to it). The row stays in
+// registers (bench/README.md, "Pooling rows in registers").
 template <int N, typename T>
 inline void row_block(const Csr<T>& A, int64_t k0, int64_t k1, const T* __restrict in, int64_t F, T* __restrict out,
                       bool accumulate) {
