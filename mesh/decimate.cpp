@@ -113,15 +113,16 @@ Decimation decimate_to_target(const Vertices& V, const Faces& F, int target_vert
   const double limit = double(target_vertices) * (1.0 + tolerance);
   size_t fewest = size_t(V.rows());
   const int first = std::max(1, options.boundary_stride);
-  for (int stride : {1, 2, 3, 4, 6, 8, 12, 16}) {
-    if (stride < first) continue;
+  // Last, no lock at all (0): each boundary loop may then shrink towards a triangle.
+  for (int stride : {1, 2, 3, 4, 6, 8, 12, 16, 0}) {
+    if (stride != 0 && stride < first) continue;
     options.boundary_stride = stride;
     Decimation d = decimate(V, F, target_vertices, options);
     if (double(d.kept.size()) <= limit) return d;
     fewest = std::min(fewest, d.kept.size());
   }
   throw Error(msg("decimate: cannot reach ", target_vertices, " vertices (within ", tolerance * 100,
-                  " %) while keeping every 16th boundary vertex; the fewest reached is ", fewest));
+                  " %) even with no boundary vertex locked; the fewest reached is ", fewest));
 }
 
 Vertices apply_decimation(const Vertices& V_full, const Decimation& d) {

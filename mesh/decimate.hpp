@@ -41,8 +41,8 @@ Decimation decimate(const Vertices& V, const Faces& F, int target_vertices, cons
 // decimate() that meets the target: exactly target_vertices when reachable, and never more than
 // target_vertices · (1 + tolerance). With every boundary vertex locked (options.boundary_stride 1) a
 // small target is out of reach (the ICT face keeps ~450 vertices for a target of 300), so the stride
-// is raised (1, 2, 3, 4, 6, 8, 12, 16: every k-th boundary vertex locked) until the result is within
-// the tolerance; the first stride that gets there is used, so the result is deterministic.
+// is raised (1, 2, 3, 4, 6, 8, 12, 16: every k-th boundary vertex locked, then none) until the result
+// is within the tolerance; the first stride that gets there is used, so the result is deterministic.
 // Throws mg::Error naming the target and the fewest vertices reached when no stride gets there.
 Decimation decimate_to_target(const Vertices& V, const Faces& F, int target_vertices, double tolerance = 0.05,
                               DecimateOptions options = {});

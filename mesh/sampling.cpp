@@ -147,6 +147,9 @@ Csr<double> upsampling_matrix(const Vertices& fine, const Vertices& coarse, cons
   return Csr<double>::from_entries(n, coarse.rows(), std::move(e), "sampling: U");
 }
 
+// How far above ceil(n / factor) a level may stay when the mesh's boundary loops allow no fewer.
+constexpr double kLevelSlack = 0.25;
+
 MeshHierarchy build_hierarchy(const Vertices& V, const Faces& F, const SamplingOptions& options) {
   if (options.factor < 2) throw UsageError(msg("sampling.factor = ", options.factor, ", expected at least 2"));
   if (options.levels < 1) throw UsageError(msg("sampling.levels = ", options.levels, ", expected at least 1"));
@@ -171,12 +174,19 @@ MeshHierarchy build_hierarchy(const Vertices& V, const Faces& F, const SamplingO
     // ICT face does). Coarser levels need the loops coarsened too: decimate_to_target locks only
     // every k-th boundary vertex for the smallest k in a fixed list that reaches the target, the
     // others collapsing along their loop, so no hole closes and the choice is deterministic.
-    // Tolerance 0: every level has exactly ceil(n / factor) vertices, as in COMA.
+    // Tolerance 0: every level has exactly ceil(n / factor) vertices, as in COMA, where the mesh
+    // allows it. A small coarse level of a mesh with several boundary loops may not (each loop keeps
+    // at least three vertices, and the link condition keeps the loops apart): then the fewest that
+    // the unlocked decimater reaches, if that is within kLevelSlack of the target.
     Decimation d;
     try {
       d = decimate_to_target(fine.V, fine.F, int(target), 0.0);
     } catch (const Error& e) {
-      throw Error(msg("sampling: level ", l + 1, " (target ", target, " of ", n, " vertices): ", e.what()));
+      DecimateOptions unlocked;
+      unlocked.boundary_stride = 0;
+      d = decimate(fine.V, fine.F, int(target), unlocked);
+      if (double(d.kept.size()) > double(target) * (1.0 + kLevelSlack))
+        throw Error(msg("sampling: level ", l + 1, " (target ", target, " of ", n, " vertices): ", e.what()));
     }
     MeshLevel coarse{apply_decimation(fine.V, d), d.F};
     h.down.push_back(downsampling_matrix(n, d.kept));

@@ -34,7 +34,7 @@ struct MeshHierarchy {
 };
 
 // Down-samples (V, F), each level from the one before (as COMA does), to exactly ceil(#V(l) / factor)
-// vertices. Throws mg::UsageError for factor < 2, levels < 1 or a level that would keep fewer than 4
+// vertices, or where the boundary loops allow no fewer, to at most 25 % more (docs/sampling.md). Throws mg::UsageError for factor < 2, levels < 1 or a level that would keep fewer than 4
 // vertices; mg::Error for a non-finite position, a mesh the decimater rejects (non-manifold), or a
 // level the decimater cannot reach (naming the level, the target and the fewest vertices reached).
 MeshHierarchy build_hierarchy(const Vertices& V, const Faces& F, const SamplingOptions& options = {});
