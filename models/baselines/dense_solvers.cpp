@@ -2,6 +2,8 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
+#include <algorithm>
+#include <cmath>
 
 #include "autograd/base/error.hpp"
 
@@ -12,6 +14,32 @@ SymmetricEigen descending_eigen(const Eigen::MatrixXd& G, const char* what) {
   if (es.info() != Eigen::Success) throw Error(msg(what, ": eigendecomposition of a Gram matrix failed"));
   // Eigen returns ascending order; reversing copies the values and columns exactly.
   return {es.eigenvalues().reverse(), es.eigenvectors().rowwise().reverse()};
+}
+
+Eigen::MatrixXd principal_directions(const Eigen::MatrixXd& Y, int k, Eigen::VectorXd& sigma, const char* what) {
+  const SymmetricEigen es = descending_eigen(Y.transpose() * Y, what);
+  const double top = std::max(es.values(0), 0.0);
+  Eigen::MatrixXd U = Eigen::MatrixXd::Zero(Y.rows(), k);
+  sigma.resize(k);
+  int filled = 0;
+  for (int c = 0; c < k; ++c) {
+    double lambda = es.values(c);
+    sigma(c) = std::sqrt(std::max(lambda, 0.0));
+    if (!(lambda > 1e-24 * top) || top == 0) continue;
+    Eigen::VectorXd u = Y * es.vectors.col(c) / sigma(c);
+    // One re-orthogonalisation pass: the Gram route loses orthogonality for small singular values.
+    for (int p = 0; p < filled; ++p) u -= U.col(p).dot(u) * U.col(p);
+    u.normalize();
+    Eigen::Index imax;
+    u.cwiseAbs().maxCoeff(&imax);
+    U.col(filled++) = u(imax) < 0 ? (-u).eval() : u;
+  }
+  for (Eigen::Index e = 0; filled < k && e < Y.rows(); ++e) {
+    Eigen::VectorXd u = Eigen::VectorXd::Unit(Y.rows(), e);
+    for (int p = 0; p < filled; ++p) u -= U.col(p).dot(u) * U.col(p);
+    if (u.norm() > 0.5) U.col(filled++) = u.normalized();
+  }
+  return U;
 }
 
 struct LeastSquares::Impl {

@@ -7,39 +7,6 @@
 
 namespace mg::baselines {
 
-namespace {
-
-// Leading k principal directions of the columns of Y (3V by N) through the N by N Gram matrix:
-// Y^T Y = W S^2 W^T gives U = Y W S^-1. Directions with a zero singular value are completed to an
-// orthonormal set (Gram-Schmidt against unit vectors) so that U always has k orthonormal columns.
-Eigen::MatrixXd principal_directions(const Eigen::MatrixXd& Y, int k, Eigen::VectorXd& sigma) {
-  const SymmetricEigen es = descending_eigen(Y.transpose() * Y, "fit_linear");
-  const double top = std::max(es.values(0), 0.0);
-  Eigen::MatrixXd U = Eigen::MatrixXd::Zero(Y.rows(), k);
-  sigma.resize(k);
-  int filled = 0;
-  for (int c = 0; c < k; ++c) {
-    double lambda = es.values(c);
-    sigma(c) = std::sqrt(std::max(lambda, 0.0));
-    if (!(lambda > 1e-24 * top) || top == 0) continue;
-    Eigen::VectorXd u = Y * es.vectors.col(c) / sigma(c);
-    // One re-orthogonalisation pass: the Gram route loses orthogonality for small singular values.
-    for (int p = 0; p < filled; ++p) u -= U.col(p).dot(u) * U.col(p);
-    u.normalize();
-    Eigen::Index imax;
-    u.cwiseAbs().maxCoeff(&imax);
-    U.col(filled++) = u(imax) < 0 ? (-u).eval() : u;
-  }
-  for (Eigen::Index e = 0; filled < k && e < Y.rows(); ++e) {
-    Eigen::VectorXd u = Eigen::VectorXd::Unit(Y.rows(), e);
-    for (int p = 0; p < filled; ++p) u -= U.col(p).dot(u) * U.col(p);
-    if (u.norm() > 0.5) U.col(filled++) = u.normalized();
-  }
-  return U;
-}
-
-}  // namespace
-
 LinearModel fit_linear(const Eigen::MatrixXd& meshes, int n_id, int n_exp, const LinearOptions& opt) {
   if (n_id < 2 || n_exp < 2)
     throw Error(msg("fit_linear: ", n_id, " identities x ", n_exp,
@@ -60,13 +27,13 @@ LinearModel fit_linear(const Eigen::MatrixXd& meshes, int n_id, int n_exp, const
 
   const Eigen::MatrixXd neutrals = meshes(Eigen::all, Eigen::seqN(0, n_id, n_exp));  // column i * n_exp
   m.mean = neutrals.rowwise().mean();
-  m.U_id = principal_directions(neutrals.colwise() - m.mean, m.rank_id, m.sigma_id);
+  m.U_id = principal_directions(neutrals.colwise() - m.mean, m.rank_id, m.sigma_id, "fit_linear");
 
   Eigen::MatrixXd residuals(D, Eigen::Index(n_id) * (n_exp - 1));
   for (int i = 0; i < n_id; ++i)
     for (int j = 1; j < n_exp; ++j)
       residuals.col(Eigen::Index(i) * (n_exp - 1) + j - 1) = meshes.col(Eigen::Index(i) * n_exp + j) - neutrals.col(i);
-  m.U_exp = principal_directions(residuals, m.rank_exp, m.sigma_exp);
+  m.U_exp = principal_directions(residuals, m.rank_exp, m.sigma_exp, "fit_linear");
 
   Eigen::MatrixXd basis(D, m.rank_id + m.rank_exp);
   basis << m.U_id, m.U_exp;
