@@ -84,10 +84,11 @@ class ChebConv {
 
   // x [B, V, in] -> [B, V, out]
   Var<T> operator()(const Var<T>& x) const { return apply(x, nullptr); }
-  // act(layer(x)); a LeakyReLU is fused into the layer (cheb_conv's `leaky`), others follow it.
+  // act(layer(x)); a LeakyReLU or ReLU (slope 0) is fused into the layer (cheb_conv's `leaky`),
+  // others follow it.
   Var<T> operator()(const Var<T>& x, Activation a) const {
-    if (a != Activation::LeakyRelu) return activate(apply(x, nullptr), a);
-    const T slope = T(kLeakySlope);
+    if (a != Activation::LeakyRelu && a != Activation::Relu) return activate(apply(x, nullptr), a);
+    const T slope = a == Activation::Relu ? T(0) : T(kLeakySlope);
     return apply(x, &slope);
   }
 

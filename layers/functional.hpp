@@ -8,8 +8,8 @@ namespace mg::nn {
 using ag::Var;
 
 // The activations of docs/model.md: LeakyReLU with slope 0.1 unless said, tanh on outputs, sigmoid
-// before the log-variance head.
-enum class Activation { None, LeakyRelu, Tanh, Sigmoid };
+// before the log-variance head; ReLU (LeakyReLU of slope 0) in COMA.
+enum class Activation { None, LeakyRelu, Relu, Tanh, Sigmoid };
 inline constexpr double kLeakySlope = 0.1;
 
 template <typename T>
@@ -17,6 +17,7 @@ Var<T> activate(const Var<T>& x, Activation a) {
   switch (a) {
     case Activation::None: return x;
     case Activation::LeakyRelu: return ag::leaky_relu(x, T(kLeakySlope));
+    case Activation::Relu: return ag::leaky_relu(x, T(0));
     case Activation::Tanh: return ag::tanh(x);
     case Activation::Sigmoid: return ag::sigmoid(x);
   }

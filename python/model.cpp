@@ -192,7 +192,7 @@ void bind_model(py::module_& m) {
       .def_property_readonly("faces", &PyModel::faces, "The run's faces, (#F, 3) int32 (a copy).")
       .def_property_readonly("n_vertices", &PyModel::n, "Number of vertices #V of the run's topology.")
       .def_property_readonly("latent_id", &PyModel::li, "Size of z_id.")
-      .def_property_readonly("latent_exp", &PyModel::le, "Size of z_exp (0 for a MeshAE run).")
+      .def_property_readonly("latent_exp", &PyModel::le, "Size of z_exp (0 for an autoencoder run).")
       .def_property_readonly("config", &PyModel::config,
                              "The run's resolved configuration (RUN/config.json) as a dict.")
       .def("__repr__", [](const PyModel& p) {

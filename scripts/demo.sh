@@ -48,7 +48,7 @@ echo "demo: data $((t1 - t0)) s, training $((t2 - t1)) s"
 # absent from the report's table.
 budget=${DEMO_BUDGET_SECONDS:-900} eval_reserve=180
 runs=(--run "$out/run")
-for ab in wo_fusion wo_dr wo_both meshae; do
+for ab in wo_fusion wo_dr wo_both coma; do
   est=$(( (t2 - t1) * 32 / 100 ))
   if [ $(( $(date +%s) - start + est + eval_reserve )) -lt "$budget" ]; then
     ta=$(date +%s)

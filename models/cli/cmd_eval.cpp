@@ -13,7 +13,7 @@ namespace cmd_eval {
 namespace {
 
 const char* kUsage =
-    "usage: meshgrad eval --run RUN [--run RUN2 ...] [--prep PREP] [--baselines bilinear,linear]\n"
+    "usage: meshgrad eval --run RUN [--run RUN2 ...] [--prep PREP] [--baselines bilinear,linear,pca]\n"
     "                     [--out DIR] [--figure-meshes N] [--fit-codes N]\n"
     "                     [--fit-loss features|vertices|both] [--fit-lr LR] [--fit-prior W]\n"
     "                     [--identities test|train]\n"
@@ -24,13 +24,17 @@ const char* kUsage =
     "authors' protocol (Kabsch over PREP's front face) and the centroid protocol, with 95% bootstrap\n"
     "intervals. Writes DIR/metrics.json, DIR/report.md, the figures and DIR/report.html (the figures'\n"
     "meshes in 3D beside the tables; one file, open it in a browser) (default DIR: RUN/eval).\n"
-    "--baselines none skips the baselines. --fit-codes N (1..10000) also evaluates the first run with\n"
-    "each test mesh's codes refined by N Adam steps (learning rate --fit-lr, default 0.02) on its\n"
-    "reconstruction, as ALS fits the bilinear weights to each mesh (a row of its own): on the training\n"
-    "losses' L1 to the mesh's features (--fit-loss features, the default) or on the mean squared\n"
-    "vertex distance of the decoded mesh (--fit-loss vertices, ALS's objective; both: a row each;\n"
-    "docs/evaluation.md). --fit-prior W (default 0) adds W times the codes' mean squared distance\n"
-    "from the encoder's to the fit's objective.\n"
+    "--baselines takes a comma-separated list of bilinear, linear (the default is both) and pca: a\n"
+    "whole-face PCA of every training mesh with as many components as the first autoencoder run's\n"
+    "latent_ae, else the first run's latent_id + latent_exp (no identity / expression split, like\n"
+    "the autoencoders); --baselines none skips them.\n"
+    "--fit-codes N (1..10000) also evaluates the first run with each test mesh's codes refined by N\n"
+    "Adam steps (learning rate --fit-lr, default 0.02) on its reconstruction, as ALS fits the bilinear\n"
+    "weights to each mesh (a row of its own): on the training losses' L1 to the mesh's features\n"
+    "(--fit-loss features, the default) or on the mean squared vertex distance of the decoded mesh\n"
+    "(--fit-loss vertices, ALS's objective; both: a row each; docs/evaluation.md). --fit-prior W\n"
+    "(default 0) adds W times the codes' mean squared distance from the encoder's to the fit's\n"
+    "objective.\n"
     "--identities train evaluates on the identities the network trained on instead of the test ones\n"
     "(the baselines are fitted on the same): a diagnostic of fit against generalisation.\n";
 

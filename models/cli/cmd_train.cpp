@@ -15,7 +15,7 @@ const char* kUsage =
     "usage: meshgrad train --prep PREP --config CONFIG.json --out RUN [--stage id|exp|fusion|e2e|ae|all]\n"
     "                      [--resume] [--threads T] [--seed S] [--shard-optimizer] [--check-replicas] [--quiet]\n"
     "       mpirun -np N meshgrad train ...   (data-parallel over N ranks, docs/scale-out.md)\n"
-    "Trains the stages of the paper (§3.2-3.4: id, exp, fusion, e2e; the meshae variant: ae) on a prepared dataset.\n"
+    "Trains the stages of the paper (§3.2-3.4: id, exp, fusion, e2e; the branch_vae and coma variants: ae) on a prepared dataset.\n"
     "Each stage writes RUN/<stage>/{last,best}.safetensors and log.jsonl and starts from the previous\n"
     "stage's best; RUN/final.safetensors is the last stage's best (docs/model.md).\n"
     "  --stage S    one stage, or all (default)\n"

@@ -1,6 +1,6 @@
 #pragma once
 // `meshgrad eval` (docs/evaluation.md; paper §4.2-4.3 Table 1, §5 Figs 3-5): the trained model, its
-// ablation runs and the bilinear / linear baselines on the TEST identities of a prepared dataset.
+// ablation runs and the bilinear / linear / PCA baselines on the TEST identities of a prepared dataset.
 //
 //   EvalOptions o; o.runs = {"RUN", "RUN_wo_dr"}; o.baselines = {"bilinear", "linear"};
 //   nlohmann::json metrics = run_eval(o);   // writes OUT/metrics.json, OUT/report.md, OUT/*.png
@@ -41,7 +41,7 @@ struct HtmlAssets {
 struct EvalOptions {
   std::vector<std::string> runs;       // the first is "the trained model"; the rest are ablations
   std::string prep;                    // empty: the prep recorded in the first run
-  std::vector<std::string> baselines;  // "bilinear", "linear"
+  std::vector<std::string> baselines;  // "bilinear", "linear", "pca" (docs/baselines.md)
   std::string out;                     // empty: RUN/eval of the first run
   int figure_meshes = 4;               // test meshes shown in the decomposition / error figures
   int fit_codes = 0;                   // > 0: also the first run with codes fitted per test mesh (Adam steps)
@@ -59,9 +59,9 @@ struct EvalOptions {
 // One method's outputs on the test meshes (prep.test_meshes() order), centroids removed.
 struct MethodOutputs {
   std::string label;       // Table 1 row name, e.g. "Ours w/o DR"
-  std::string kind;        // "network", "bilinear", "linear"
+  std::string kind;        // "network", "bilinear", "linear", "pca"
   std::string source;      // run directory, or the baseline's description
-  bool decomposes = true;  // false for MeshAE: no identity / expression meshes
+  bool decomposes = true;  // false for the autoencoders (MeshAE) and PCA: no identity / expression meshes
   nlohmann::json config;   // what the method was configured with (run config, ranks)
   std::vector<mesh::Vertices> full, identity, expression;
   // Expression of mesh `source` on the identity of mesh `target` (both #V by 3, mm); empty if none.
@@ -76,13 +76,13 @@ mesh::Vertices centred(const mesh::Vertices& V);
 std::string recorded_prep(const std::string& run);
 
 // Table 1 label of a run from its config: "Ours", "Ours w/o DR", "Ours w/o fusion",
-// "Ours w/o DR & fusion" or "MeshAE".
+// "Ours w/o DR & fusion" "MeshAE (COMA)" or "One-branch VAE".
 std::string run_label(const std::string& run);
 
 // Methods: a trained run (reads RUN, throws mg::Error naming the path when it is not a run) and
 // the baselines, fitted on the identities `train_ids` (the ones the network trains on:
-// baseline_identities) with the first run's latent sizes as ranks, clamped to the data. The
-// baselines' labels carry the ranks used: "Bilinear (8 x 4)".
+// baseline_identities) with the first run's latent sizes as ranks (PCA: below), clamped to the
+// data. The baselines' labels carry the ranks used: "Bilinear (8 x 4)", "PCA (8)".
 // fit.steps > 0: each test mesh's codes are the encoder's fitted to it (TrainedModel::fit),
 // labelled "... (codes fitted to the features, N steps)" (", prior W" when fit.prior > 0).
 MethodOutputs network_outputs(const std::string& run, const data::PreparedData& prep,
@@ -91,6 +91,14 @@ MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector
                                int rank_exp);
 MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id,
                              int rank_exp);
+// Whole-face PCA of every training mesh (all expressions of train_ids) with `rank` components,
+// clamped to the meshes - 1; each test mesh projected onto it. Labelled "PCA (k)" with the rank
+// used, decomposes = false.
+MethodOutputs pca_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank);
+// run_eval's PCA rank for `runs` (reads their configs): the latent_ae of the first run that is an
+// autoencoder, else the first run's latent_id + latent_exp. *from, if given, says which
+// ("latent_ae of RUN", "latent_id + latent_exp of RUN").
+int pca_rank(const std::vector<std::string>& runs, std::string* from = nullptr);
 
 // The identities the network's gradient steps see: prep's training identities minus the
 // validation identities training holds out (model::validation_identities with `fraction`).

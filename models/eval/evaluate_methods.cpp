@@ -1,4 +1,4 @@
-// The methods of Table 1 on the test meshes: trained runs and the two baselines (docs/baselines.md, docs/evaluation.md).
+// The methods of Table 1 on the test meshes: trained runs and the three baselines (docs/baselines.md, docs/evaluation.md).
 #include <algorithm>
 #include <filesystem>
 #include <functional>
@@ -11,6 +11,7 @@
 #include "models/eval/evaluate.hpp"
 #include "models/infer/latent_ops.hpp"
 #include "models/baselines/linear_model.hpp"
+#include "models/baselines/pca_model.hpp"
 #include "models/train/run_files.hpp"
 #include "models/train/train.hpp"
 #include "models/infer/trained_model.hpp"
@@ -73,7 +74,8 @@ std::string recorded_prep(const std::string& run) {
 std::string run_label(const std::string& run) {
   require_run(run);
   const model::Config c = model::load_config(model::run_files::in_run(run, model::run_files::kConfig));
-  if (c.model.variant == model::Variant::MeshAE) return "MeshAE";
+  if (c.model.variant == model::Variant::Coma) return "MeshAE (COMA)";
+  if (c.model.variant == model::Variant::BranchVae) return "One-branch VAE";
   const bool dr = c.model.features == model::FeatureKind::DR;
   if (dr && c.model.fusion) return "Ours";
   if (dr) return "Ours w/o fusion";
@@ -93,7 +95,7 @@ MethodOutputs network_outputs(const std::string& run, const data::PreparedData& 
   auto net = std::make_shared<model::TrainedModel>(model::TrainedModel::open(run));
   m.config = model::to_json(net->config());
   if (fit.steps > 0) m.config["fit"] = {{"steps", fit.steps}, {"lr", fit.lr}, {"loss", fit_loss}, {"prior", fit.prior}};
-  m.decomposes = net->config().model.variant != model::Variant::MeshAE;
+  m.decomposes = !net->config().model.autoencoder();
   if (net->vertices() != prep.vertices())
     throw Error(msg("--run ", run, ": the model has ", net->vertices(), " vertices, the prepared data ", prep.dir(),
                     " has ", prep.vertices()));
@@ -205,6 +207,24 @@ MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<i
   m.kind = "linear";
   m.source = "PCA of training neutrals + PCA of expression residuals, joint least squares per test mesh";
   m.config = ranks(l->rank_id, l->rank_exp, rank_id, rank_exp, ids.size(), prep.expressions());
+  return m;
+}
+
+MethodOutputs pca_outputs(const data::PreparedData& prep, const std::vector<int>& ids, int rank) {
+  const Eigen::MatrixXd T = training_tensor(prep, ids);
+  const baselines::PcaModel p = baselines::fit_pca(T, rank);
+  MethodOutputs m;
+  m.label = "PCA (" + std::to_string(p.rank) + ")";
+  m.kind = "pca";
+  m.source = "PCA of every training mesh (all expressions of the training identities), projection per test mesh";
+  m.decomposes = false;  // one code for the whole face: no identity or expression mesh, no transfer
+  m.config = {{"rank", p.rank},
+              {"requested_rank", rank},
+              {"meshes", T.cols()},
+              {"identities", ids.size()},
+              {"expressions", prep.expressions()}};
+  for (int k : prep.test_meshes())
+    m.full.push_back(centred(unflat(baselines::pca_reconstruct(p, baselines::pca_fit_mesh(p, flat(prep.mesh(k)))))));
   return m;
 }
 

@@ -52,11 +52,27 @@ nlohmann::json training_curves(const std::string& run) {
 
 }  // namespace
 
+// As many numbers per face as the model PCA stands beside: COMA's paper compares its autoencoder
+// with a PCA of the same size.
+int pca_rank(const std::vector<std::string>& runs, std::string* from) {
+  if (runs.empty()) throw UsageError("eval: at least one --run is required");
+  for (auto& r : runs) {
+    const model::Config c = model::load_config(model::run_files::in_run(r, model::run_files::kConfig));
+    if (c.model.autoencoder()) {
+      if (from) *from = "latent_ae of " + r;
+      return c.model.latent_ae;
+    }
+  }
+  const model::Config c = model::load_config(model::run_files::in_run(runs[0], model::run_files::kConfig));
+  if (from) *from = "latent_id + latent_exp of " + runs[0];
+  return c.model.latent_id + c.model.latent_exp;
+}
+
 nlohmann::json run_eval(const EvalOptions& opt) {
   if (opt.runs.empty()) throw UsageError("eval: at least one --run is required");
   for (auto& b : opt.baselines)
-    if (b != "bilinear" && b != "linear")
-      throw UsageError(msg("eval: --baselines: unknown baseline '", b, "' (expected bilinear, linear)"));
+    if (b != "bilinear" && b != "linear" && b != "pca")
+      throw UsageError(msg("eval: --baselines: unknown baseline '", b, "' (expected bilinear, linear, pca)"));
   std::vector<std::string> labels;
   for (auto& r : opt.runs) labels.push_back(run_label(r));  // validates every run before any work
   const std::string prep_dir = opt.prep.empty() ? recorded_prep(opt.runs[0]) : opt.prep;
@@ -84,13 +100,20 @@ nlohmann::json run_eval(const EvalOptions& opt) {
       methods.push_back(network_outputs(opt.runs[0], prep, {opt.fit_codes, opt.fit_lr, loss, opt.fit_prior}));
     }
   // Baselines on equal terms: the first run's latent sizes as ranks (Table 1: 50 / 25 for all
-  // methods) and exactly the identities its gradient steps saw (training minus validation).
-  const int rid = c0.model.variant == model::Variant::MeshAE ? 50 : c0.model.latent_id;
-  const int rexp = c0.model.variant == model::Variant::MeshAE ? 25 : c0.model.latent_exp;
+  // methods; PCA: pca_rank) and exactly the identities its gradient steps saw (training minus
+  // validation).
+  const int rid = c0.model.autoencoder() ? 50 : c0.model.latent_id;
+  const int rexp = c0.model.autoencoder() ? 25 : c0.model.latent_exp;
+  std::string pca_from;
+  const int rpca = pca_rank(opt.runs, &pca_from);
   for (auto& b : opt.baselines) {
     progress.update(double(methods.size()) / double(opt.runs.size() + opt.baselines.size()), msg("baseline ", b));
-    methods.push_back(b == "bilinear" ? bilinear_outputs(prep, fit_ids, rid, rexp)
-                                      : linear_outputs(prep, fit_ids, rid, rexp));
+    if (b == "bilinear") methods.push_back(bilinear_outputs(prep, fit_ids, rid, rexp));
+    else if (b == "linear") methods.push_back(linear_outputs(prep, fit_ids, rid, rexp));
+    else {
+      methods.push_back(pca_outputs(prep, fit_ids, rpca));
+      methods.back().config["requested_from"] = pca_from;
+    }
   }
   // Two runs with one configuration get their directory names appended, so rows stay distinct.
   std::map<std::string, int> seen;
@@ -109,6 +132,8 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   metrics["baselines"] = {{"identities", fit_names},
                           {"requested_rank_id", rid},
                           {"requested_rank_exp", rexp},
+                          {"requested_rank_pca", rpca},
+                          {"requested_rank_pca_from", pca_from},
                           {"validation_fraction", c0.train.validation_fraction},
                           {"rule", "training identities minus the validation identities of the first run's config"}};
   if (prep.grid()) {

@@ -22,6 +22,12 @@ std::string list(const json& a) {
 std::string config_line(const json& m) {
   const json& c = m.at("config");
   std::ostringstream o;
+  if (m.at("kind") == "pca") {
+    o << "whole-face rank " << c.at("rank").get<int>() << ", requested " << c.at("requested_rank").get<int>();
+    if (c.contains("requested_from")) o << " (" << c.at("requested_from").get<std::string>() << ")";
+    o << ", clamped to the " << c.at("meshes").get<int>() << " training meshes - 1; no identity / expression split";
+    return o.str();
+  }
   if (m.at("kind") != "network") {
     o << "ranks " << c.at("rank_id").get<int>() << " (identity) x " << c.at("rank_exp").get<int>()
       << " (expression), requested " << c.at("requested_rank_id").get<int>() << " x "
@@ -31,7 +37,7 @@ std::string config_line(const json& m) {
   const json& md = c.at("model");
   o << "variant " << md.at("variant").get<std::string>() << ", features " << md.at("features").get<std::string>()
     << ", fusion " << (md.at("fusion").get<bool>() ? "on" : "off");
-  if (md.at("variant") == "meshae") o << ", latent " << md.at("latent_ae").get<int>();
+  if (md.at("variant") != "disentangled") o << ", latent " << md.at("latent_ae").get<int>();
   else o << ", z_id " << md.at("latent_id").get<int>() << ", z_exp " << md.at("latent_exp").get<int>();
   o << ", Chebyshev K " << md.at("cheb_order").get<int>() << "; epochs per stage:";
   for (auto& [name, s] : c.at("train").at("stages").items())

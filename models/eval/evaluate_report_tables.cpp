@@ -75,7 +75,7 @@ void table1(std::ostream& r, const json& metrics, const std::string& protocol) {
       << " resamples of the test identities with "
          "replacement (seed "
       << b.at("seed").get<uint64_t>() << "; " << b.at("statistics").get<std::string>()
-      << "). \"-\": the method has no identity/expression decomposition (MeshAE, as in the paper).\n\n";
+      << "). \"-\": the method has no identity/expression decomposition (MeshAE, as in the paper; PCA).\n\n";
   }
 }
 
@@ -124,16 +124,30 @@ void baseline_section(std::ostream& r, const json& metrics) {
     << metrics.at("data").at("expressions").get<int>() << " expressions; requested ranks = the first run's "
     << "latent sizes (" << b.at("requested_rank_id").get<int>() << " x " << b.at("requested_rank_exp").get<int>()
     << ").\n\n";
-  r << "| Baseline | identity rank | expression rank | requested | clamped to |\n|---|---|---|---|---|\n";
+  bool header = false;
   for (auto& m : metrics.at("methods")) {
-    if (m.at("kind") == "network") continue;
+    if (m.at("kind") == "network" || m.at("kind") == "pca") continue;
+    if (!header)
+      r << "| Baseline | identity rank | expression rank | requested | clamped to |\n|---|---|---|---|---|\n";
+    header = true;
     const json& c = m.at("config");
     r << "| " << m.at("label").get<std::string>() << " | " << c.at("rank_id").get<int>() << " | "
       << c.at("rank_exp").get<int>() << " | " << c.at("requested_rank_id").get<int>() << " x "
       << c.at("requested_rank_exp").get<int>() << " | " << c.at("identities").get<int>() << " identities x "
       << c.at("expressions").get<int>() << " expressions |\n";
   }
-  r << "\n";
+  if (header) r << "\n";
+  // PCA has one whole-face rank, chosen by its own rule (docs/baselines.md, "PCA"): a line, not a table row.
+  for (auto& m : metrics.at("methods")) {
+    if (m.at("kind") != "pca") continue;
+    const json& c = m.at("config");
+    r << "- " << m.at("label").get<std::string>() << ": whole-face rank " << c.at("rank").get<int>() << ", requested "
+      << c.at("requested_rank").get<int>();
+    if (c.contains("requested_from")) r << " (" << c.at("requested_from").get<std::string>() << ")";
+    r << ", at most " << c.at("meshes").get<int>() - 1 << " for the " << c.at("meshes").get<int>()
+      << " training meshes (" << c.at("identities").get<int>() << " identities x " << c.at("expressions").get<int>()
+      << " expressions); no identity / expression split, so E_id and E_exp are \"-\".\n\n";
+  }
 }
 
 void linearity_section(std::ostream& r, const json& metrics) {

@@ -31,8 +31,8 @@ std::vector<float> lerp(const std::vector<float>& a, const std::vector<float>& b
 
 std::vector<InterpolationCell> interpolate(const TrainedModel& m, const mesh::Vertices& A, const mesh::Vertices& B,
                                            double step) {
-  if (m.net().is_meshae())
-    throw UsageError("interpolate: a meshae model has no separate identity and expression codes");
+  if (m.net().is_autoencoder())
+    throw UsageError("interpolate: an autoencoder has no separate identity and expression codes");
   auto codes = m.encode(std::vector<mesh::Vertices>{A, B});
   const auto t = interpolation_steps(step);
   std::vector<InterpolationCell> cells;

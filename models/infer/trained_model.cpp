@@ -8,6 +8,7 @@
 #include "models/net/cheb_graph.hpp"
 #include "models/train/feature_source.hpp"
 #include "models/train/run_files.hpp"
+#include "models/train/run_hierarchy.hpp"
 
 namespace fs = std::filesystem;
 
@@ -30,7 +31,10 @@ TrainedModel TrainedModel::open(const std::string& run, const std::string& check
   m.dr_ref_ = std::make_shared<mesh::DrReference>(mesh::make_dr_reference(m.ref_V_, m.F_));
   m.dr_dec_ = std::make_shared<mesh::DrDecoder>(*m.dr_ref_);
   m.mean_ = m.features(m.ref_V_);  // Ḡ: the mean neutral is the reference (DR 0, or its positions)
-  m.net_ = std::make_shared<DrNet<float>>(m.cfg_.model, make_cheb_graph<float>(int(V), m.F_), m.cfg_.train);
+  std::shared_ptr<const ComaGraphs<float>> coma;
+  if (m.cfg_.model.variant == Variant::Coma)
+    coma = ComaGraphs<float>::from(*run_hierarchy(run, m.cfg_.model, m.ref_V_, m.F_, /*build=*/false));
+  m.net_ = std::make_shared<DrNet<float>>(m.cfg_.model, make_cheb_graph<float>(int(V), m.F_), m.cfg_.train, coma);
   const std::string ck = run + "/" + (checkpoint.empty() ? kFinal : checkpoint);
   if (!fs::exists(ck)) throw Error(msg(ck, ": no trained model in this run (train all stages first)"));
   nn::load_checkpoint<float>(ck, m.net_->store(), nullptr);
@@ -90,7 +94,7 @@ Codes TrainedModel::encode(const mesh::Vertices& V) const { return encode(std::v
 
 Codes TrainedModel::fit(const mesh::Vertices& V, const FitOptions& opt) const {
   Codes c = encode(V);
-  if (opt.steps <= 0 || net_->is_meshae()) return c;
+  if (opt.steps <= 0 || net_->is_autoencoder()) return c;
   const int64_t n = ref_V_.rows(), d = cfg_.model.feature_dim();
   auto z_id0 = ag::Tensor<float>::from({1, int64_t(c.z_id.size())}, c.z_id);
   auto z_exp0 = ag::Tensor<float>::from({1, int64_t(c.z_exp.size())}, c.z_exp);
@@ -143,12 +147,12 @@ std::vector<mesh::Vertices> TrainedModel::decode_parts(const Codes& c) const {
 mesh::Vertices TrainedModel::decode(const Codes& c) const { return decode_parts(c)[0]; }
 
 mesh::Vertices TrainedModel::decode_identity(const Codes& c) const {
-  if (net_->is_meshae()) throw Error("decode_identity: a meshae model has no identity branch");
+  if (net_->is_autoencoder()) throw Error("decode_identity: an autoencoder has no identity branch");
   return decode_parts(c)[1];
 }
 
 mesh::Vertices TrainedModel::decode_expression(const Codes& c) const {
-  if (net_->is_meshae()) throw Error("decode_expression: a meshae model has no expression branch");
+  if (net_->is_autoencoder()) throw Error("decode_expression: an autoencoder has no expression branch");
   return decode_parts(c)[2];
 }
 

@@ -17,7 +17,7 @@
 namespace mg::model {
 
 struct Codes {
-  std::vector<float> z_id, z_exp;  // latent_id and latent_exp values (meshae: z_id only)
+  std::vector<float> z_id, z_exp;  // latent_id and latent_exp values (autoencoders: z_id only)
 };
 
 class TrainedModel {

@@ -1,7 +1,8 @@
 #pragma once
 // The full disentangling model (paper §3.2-§3.3 and Fig. 2, docs/model.md): identity branch, expression branch and
 // fusion network in ONE nn::ParamStore ("id.*", "exp.*", "fusion.*"), and the losses of each
-// training stage. The "meshae" variant is one branch ("ae.*") on the whole face, target = input.
+// training stage. The "branch_vae" variant is one branch ("ae.*") on the whole face, target = input;
+// the "coma" variant is COMA's autoencoder ("ae.*", models/net/coma.hpp) on the mesh hierarchy.
 // Without fusion (ablation), G = Ḡ + D_id + D_exp: in un-normalised units g = u_id + u_exp − ū;
 // since the min–max map n = (u − lo)/s − 0.9 is affine with the same lo, s for all three, this is
 // exactly n = n_id + n_exp − n̄ in normalised units, which is what reconstruct() computes. With
@@ -15,6 +16,7 @@
 #include "layers/adam.hpp"
 #include "layers/losses.hpp"
 #include "models/net/branch.hpp"
+#include "models/net/coma.hpp"
 #include "models/net/decoded_positions.hpp"
 #include "models/net/fusion.hpp"
 #include "models/net/model_config.hpp"
@@ -38,8 +40,10 @@ struct Losses {
 template <typename T>
 class DrNet {
  public:
-  // graph: the scaled Laplacian of the reference; V its vertex count.
-  DrNet(const ModelConfig& cfg, std::shared_ptr<const nn::ChebGraph<T>> graph, const TrainConfig& train = {})
+  // graph: the scaled Laplacian of the reference; V its vertex count. coma: the reference's mesh
+  // hierarchy, which the coma variant needs (and no other uses).
+  DrNet(const ModelConfig& cfg, std::shared_ptr<const nn::ChebGraph<T>> graph, const TrainConfig& train = {},
+        std::shared_ptr<const ComaGraphs<T>> coma = nullptr)
       : cfg_(cfg), alpha_id_(train.alpha_id_kld), alpha_exp_(train.alpha_exp_kld) {
     for (const auto& [name, sc] : train.stages)
       if (sc.vertex_loss > 0) vertex_weight_[stage_from_name(name)] = sc.vertex_loss;
@@ -51,7 +55,13 @@ class DrNet {
     s.channels = cfg.enc_channels;
     s.hidden = cfg.hidden;
     s.K = cfg.cheb_order;
-    if (cfg.variant == Variant::MeshAE) {
+    if (cfg.variant == Variant::Coma) {
+      if (coma && coma->vertices(0) != V)
+        throw Error(msg("DrNet: the mesh hierarchy's finest level has ", coma->vertices(0), " vertices, the graph ", V));
+      coma_ = Coma<T>(store_, "ae", std::move(coma), d, cfg.coma_filters, cfg.cheb_order, cfg.latent_ae, rng);
+      return;
+    }
+    if (cfg.variant == Variant::BranchVae) {
       s.bottleneck = cfg.id_bottleneck;
       s.latent = cfg.latent_ae;
       id_ = Branch<T>(store_, "ae", graph, s, rng);
@@ -91,11 +101,12 @@ class DrNet {
 
   nn::ParamStore<T>& store() { return store_; }
   const ModelConfig& config() const { return cfg_; }
-  bool is_meshae() const { return cfg_.variant == Variant::MeshAE; }
-  const Branch<T>& id_branch() const { return id_; }  // the "ae" branch for meshae
+  bool is_autoencoder() const { return cfg_.autoencoder(); }  // branch_vae or coma: one whole-face autoencoder
+  bool is_coma() const { return cfg_.variant == Variant::Coma; }
+  const Branch<T>& id_branch() const { return id_; }  // the "ae" branch for branch_vae
   const Branch<T>& exp_branch() const { return exp_; }
-  int latent_id() const { return is_meshae() ? cfg_.latent_ae : cfg_.latent_id; }
-  int latent_exp() const { return is_meshae() ? 0 : cfg_.latent_exp; }
+  int latent_id() const { return is_autoencoder() ? cfg_.latent_ae : cfg_.latent_id; }
+  int latent_exp() const { return is_autoencoder() ? 0 : cfg_.latent_exp; }
 
   // Ĝ = F(G_cat) with fusion, else Ĝ_id + Ĝ_exp − Ḡ (see the file comment). mean_face [B, V, d].
   Var<T> reconstruct(const Var<T>& G_id_hat, const Var<T>& G_exp_hat, const Tensor<T>& mean_face) const {
@@ -111,8 +122,14 @@ class DrNet {
       return eps.numel() ? Branch<T>::sample(e, eps) : e.mu;
     };
     switch (stage) {
-      case Stage::AE: {  // MeshAE: L_rec = ||D(E(G)) - G||_1 + alpha KL
-        if (!is_meshae()) throw Error("stage ae belongs to the meshae variant");
+      case Stage::AE: {  // branch_vae: L_rec = ||D(E(G)) - G||_1 + alpha KL; COMA: L_rec alone
+        if (!is_autoencoder()) throw Error("stage ae belongs to the branch_vae and coma variants");
+        if (is_coma()) {
+          auto G_hat = coma_.decode(coma_.encode(G));
+          L.L_rec = l1(G_hat, G);
+          L.L_total = L.L_rec;
+          return L;
+        }
         auto e = id_.encode(G);
         auto G_hat = id_.decode(z_of(e, b.eps_id));
         L.L_rec = l1(G_hat, G);
@@ -178,15 +195,15 @@ class DrNet {
 
   // Inference (no tape): everything decoded from mu. G [B, V, d], mean_face [B, V, d].
   struct Prediction {
-    Tensor<T> G_id_hat, G_exp_hat, G_hat;  // D_id(z_id), D_exp(z_exp), the reconstruction (meshae: G_hat only)
+    Tensor<T> G_id_hat, G_exp_hat, G_hat;  // D_id(z_id), D_exp(z_exp), the reconstruction (autoencoders: G_hat only)
     Tensor<T> dis_exp, dis_id;             // D_exp(E_exp(Ĝ_id)), D_id(E_id(Ĝ_exp)) of eq. (5), when asked
   };
   Prediction predict(const Tensor<T>& G, const Tensor<T>& mean_face, bool with_dis = false) const {
     ag::NoGrad ng;
     Prediction p;
     auto x = ag::constant(G);
-    if (is_meshae()) {
-      p.G_hat = id_.decode(id_.encode(x).mu).value().clone();
+    if (is_autoencoder()) {
+      p.G_hat = ae_decode(ae_encode(x)).value().clone();
       return p;
     }
     auto id_hat = id_.decode(id_.encode(x).mu), exp_hat = exp_.decode(exp_.encode(x).mu);
@@ -200,12 +217,12 @@ class DrNet {
     return p;
   }
 
-  // z_id, z_exp = mu of each encoder ([B, latent] each; z_exp empty for meshae).
+  // z_id, z_exp = mu of each encoder ([B, latent] each; z_exp empty for the autoencoders).
   std::pair<Tensor<T>, Tensor<T>> encode(const Tensor<T>& G) const {
     ag::NoGrad ng;
     auto x = ag::constant(G);
+    if (is_autoencoder()) return {ae_encode(x).value().clone(), Tensor<T>()};
     Tensor<T> zi = id_.encode(x).mu.value().clone();
-    if (is_meshae()) return {zi, Tensor<T>()};
     return {zi, exp_.encode(x).mu.value().clone()};
   }
 
@@ -218,7 +235,7 @@ class DrNet {
   std::pair<Tensor<T>, Tensor<T>> fit_codes(const Tensor<T>& z_id0, const Tensor<T>& z_exp0, const Tensor<T>& mean_face,
                                             int steps, double lr, const ReconstructionLoss& loss,
                                             double prior = 0) const {
-    if (is_meshae()) throw Error("fit_codes: a meshae model has no identity and expression codes");
+    if (is_autoencoder()) throw Error("fit_codes: an autoencoder has no identity and expression codes");
     nn::ParamStore<T> codes;
     codes.add("z.id", z_id0.clone());
     codes.add("z.exp", z_exp0.clone());
@@ -251,11 +268,11 @@ class DrNet {
   Prediction decode(const Tensor<T>& z_id, const Tensor<T>& z_exp, const Tensor<T>& mean_face) const {
     ag::NoGrad ng;
     Prediction p;
-    auto id_hat = id_.decode(ag::constant(z_id));
-    if (is_meshae()) {
-      p.G_hat = id_hat.value().clone();
+    if (is_autoencoder()) {
+      p.G_hat = ae_decode(ag::constant(z_id)).value().clone();
       return p;
     }
+    auto id_hat = id_.decode(ag::constant(z_id));
     auto exp_hat = exp_.decode(ag::constant(z_exp));
     p.G_id_hat = id_hat.value().clone();
     p.G_exp_hat = exp_hat.value().clone();
@@ -271,6 +288,10 @@ class DrNet {
   }
 
  private:
+  // The whole-face autoencoder's code (mu for branch_vae) and decode.
+  Var<T> ae_encode(const Var<T>& x) const { return is_coma() ? coma_.encode(x) : id_.encode(x).mu; }
+  Var<T> ae_decode(const Var<T>& z) const { return is_coma() ? coma_.decode(z) : id_.decode(z); }
+
   // The vertex twin of a stage's reconstruction terms (docs/model.md "Vertex loss"): L_vertices =
   // Σ over (prediction, target) of mean |p(Ĝ) − p(G)| on the decoded positions (mm for mm data),
   // and L_total += vertex_loss · L_vertices. Nothing when the stage's weight is 0.
@@ -302,6 +323,7 @@ class DrNet {
   nn::ParamStore<T> store_;
   Branch<T> id_, exp_;
   Fusion<T> fusion_;
+  Coma<T> coma_;
 };
 
 }  // namespace mg::model

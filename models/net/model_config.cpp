@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "autograd/base/error.hpp"
 #include "autograd/base/json_fields.hpp"
@@ -11,7 +12,14 @@
 namespace mg::model {
 
 const char* to_string(FeatureKind k) { return k == FeatureKind::DR ? "dr" : "euclidean"; }
-const char* to_string(Variant v) { return v == Variant::Disentangled ? "disentangled" : "meshae"; }
+const char* to_string(Variant v) {
+  switch (v) {
+    case Variant::Disentangled: return "disentangled";
+    case Variant::BranchVae: return "branch_vae";
+    case Variant::Coma: return "coma";
+  }
+  return "?";
+}
 
 Stage stage_from_name(const std::string& name) {
   std::string known;
@@ -23,7 +31,7 @@ Stage stage_from_name(const std::string& name) {
 }
 
 std::vector<Stage> stages(const ModelConfig& m) {
-  if (m.variant == Variant::MeshAE) return {Stage::AE};
+  if (m.autoencoder()) return {Stage::AE};
   if (m.fusion) return {Stage::Id, Stage::Exp, Stage::Fusion, Stage::E2E};
   return {Stage::Id, Stage::Exp, Stage::E2E};
 }
@@ -53,17 +61,25 @@ int positive(JsonFields& f, const std::string& key, int fallback, int max) {
 ModelConfig parse_model(JsonFields f) {
   ModelConfig m;
   std::string variant = f.get<std::string>("variant", "disentangled");
-  f.check(variant == "disentangled" || variant == "meshae", "variant", "\"disentangled\" or \"meshae\"");
-  m.variant = variant == "meshae" ? Variant::MeshAE : Variant::Disentangled;
-  std::string feat = f.get<std::string>("features", m.variant == Variant::MeshAE ? "euclidean" : "dr");
+  // "meshae" named the one-branch autoencoder before COMA's network took Table 1's MeshAE row.
+  f.check(variant != "meshae", "variant",
+          "\"coma\" for Table 1's MeshAE (COMA's network), or \"branch_vae\" for what \"meshae\" was (one VAE "
+          "branch as a whole-face autoencoder)");
+  f.check(variant == "disentangled" || variant == "branch_vae" || variant == "coma", "variant",
+          "\"disentangled\", \"branch_vae\" or \"coma\"");
+  m.variant = variant == "branch_vae" ? Variant::BranchVae : variant == "coma" ? Variant::Coma : Variant::Disentangled;
+  std::string feat = f.get<std::string>("features", m.autoencoder() ? "euclidean" : "dr");
   f.check(feat == "dr" || feat == "euclidean", "features", "\"dr\" or \"euclidean\"");
   m.features = feat == "dr" ? FeatureKind::DR : FeatureKind::Euclidean;
+  // COMA reconstructs vertex positions normalised per vertex (docs/model.md "COMA").
+  f.check(m.variant != Variant::Coma || m.features == FeatureKind::Euclidean, "features",
+          "\"euclidean\" for the coma variant");
   m.fusion = f.get("fusion", m.variant == Variant::Disentangled);
-  f.check(!(m.fusion && m.variant == Variant::MeshAE), "fusion", "false for the meshae variant");
+  f.check(!(m.fusion && m.autoencoder()), "fusion", msg("false for the ", variant, " variant"));
   m.latent_id = positive(f, "latent_id", m.latent_id, kMaxWidth);
   m.latent_exp = positive(f, "latent_exp", m.latent_exp, kMaxWidth);
   m.latent_ae = positive(f, "latent_ae", m.latent_ae, kMaxWidth);
-  m.cheb_order = positive(f, "cheb_order", m.cheb_order, kMaxChebOrder);
+  m.cheb_order = positive(f, "cheb_order", m.variant == Variant::Coma ? 6 : m.cheb_order, kMaxChebOrder);
   m.enc_channels = positive_list(f, "enc_channels", m.enc_channels, false);
   m.id_bottleneck = positive(f, "id_bottleneck", m.id_bottleneck, kMaxWidth);
   m.exp_bottleneck = positive(f, "exp_bottleneck", m.exp_bottleneck, kMaxWidth);
@@ -76,6 +92,12 @@ ModelConfig parse_model(JsonFields f) {
   int64_t seed = f.get<int64_t>("init_seed", 1);
   f.check(seed >= 0, "init_seed", "an integer >= 0");
   m.init_seed = uint64_t(seed);
+  const bool coma = m.variant == Variant::Coma;
+  for (const char* key : {"coma_filters", "sampling_factor"})
+    f.check(coma || !f.has(key), key, "absent unless \"variant\" is \"coma\"");
+  m.coma_filters = positive_list(f, "coma_filters", m.coma_filters, false);
+  m.sampling_factor = f.get("sampling_factor", m.sampling_factor);
+  f.check(m.sampling_factor >= 2 && m.sampling_factor <= 64, "sampling_factor", "an integer in [2, 64]");
   f.finish();
   return m;
 }
@@ -101,6 +123,12 @@ StageConfig parse_stage(JsonFields f, const StageConfig& d, const std::vector<st
     }
     w.finish();
   }
+  const std::string opt = f.get<std::string>("optimizer", "adam");
+  f.check(opt == "adam" || opt == "sgd", "optimizer", "\"adam\" or \"sgd\"");
+  s.optimizer = opt == "sgd" ? OptimizerKind::Sgd : OptimizerKind::Adam;
+  s.momentum = f.get("momentum", d.momentum);
+  f.check(s.momentum >= 0 && s.momentum < 1, "momentum", "a momentum in [0, 1)");
+  f.check(s.optimizer == OptimizerKind::Sgd || !f.has("momentum"), "momentum", "absent unless \"optimizer\" is \"sgd\"");
   s.vertex_loss = f.get("vertex_loss", 0.0);
   f.check(s.vertex_loss >= 0 && s.vertex_loss <= 1e6, "vertex_loss", "a weight in [0, 1e6]");
   f.check(s.vertex_loss == 0 || dr, "vertex_loss",
@@ -126,7 +154,7 @@ TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
   std::string nf = f.get<std::string>("on_nonfinite", "stop");
   f.check(nf == "stop" || nf == "skip", "on_nonfinite", "\"stop\" or \"skip\"");
   t.skip_nonfinite = nf == "skip";
-  // Default (and true): the identity stage, as in the paper (§3.4); MeshAE has none by default.
+  // Default (and true): the identity stage, as in the paper (§3.4); the autoencoders have none by default.
   const std::vector<std::string> id_stage =
       m.variant == Variant::Disentangled ? std::vector<std::string>{stage_name(Stage::Id)} : std::vector<std::string>{};
   if (f.is_boolean("augmented")) {
@@ -196,12 +224,20 @@ nlohmann::json to_json(const Config& c) {
                           {"fusion_residual", m.fusion_residual},
                           {"fusion_post", m.fusion_post},
                           {"init_seed", m.init_seed}};
+  if (m.variant == Variant::Coma) {
+    model["coma_filters"] = m.coma_filters;
+    model["sampling_factor"] = m.sampling_factor;
+  }
   const TrainConfig& t = c.train;
   nlohmann::json stages = nlohmann::json::object();
   for (auto& [name, s] : t.stages) {
     stages[name] = {{"epochs", s.epochs}, {"lr", s.lr}, {"gamma", s.gamma}, {"every", s.every}, {"batch", s.batch}};
     if (!s.weight_decay.empty()) stages[name]["weight_decay"] = s.weight_decay;
     if (s.vertex_loss > 0) stages[name]["vertex_loss"] = s.vertex_loss;
+    if (s.optimizer == OptimizerKind::Sgd) {
+      stages[name]["optimizer"] = "sgd";
+      stages[name]["momentum"] = s.momentum;
+    }
   }
   nlohmann::json train = {{"seed", t.seed},
                           {"validation_fraction", t.validation_fraction},
@@ -239,7 +275,20 @@ TrainingSize training_size(const Config& c, int64_t vertices) {
                     + 2 * (H * latent + latent) + (latent * H + H) + (H * d * V + d * V);
     widths += bottleneck + 2 * d;
   };
-  if (m.variant == Variant::MeshAE) {
+  if (m.variant == Variant::Coma) {
+    // Level l has about V / factor^l vertices; the activations of one mesh are Σ_l V_l · width_l
+    // (both the encoder's and the mirrored decoder's), kept here as an equivalent Σ widths at V.
+    double in = d, Vl = V, scale = 1;
+    for (int w : m.coma_filters) {
+      t.parameters += 2 * (K * in * w + w);  // the encoder's layer and the decoder's mirror
+      widths += 2 * w * scale;
+      in = w;
+      Vl = std::ceil(Vl / m.sampling_factor);
+      scale /= m.sampling_factor;
+    }
+    t.parameters += 2 * (Vl * in * m.latent_ae) + m.latent_ae + Vl * in + K * m.coma_filters.front() * d;
+    widths += d;
+  } else if (m.variant == Variant::BranchVae) {
     branch(m.id_bottleneck, m.latent_ae);
   } else {
     branch(m.id_bottleneck, m.latent_id);

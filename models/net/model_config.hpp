@@ -6,17 +6,19 @@
 // a run directory keeps (RUN/config.json), so that parse_config(to_json(c)) == c.
 //
 //   {
-//     "model": { "variant": "disentangled" | "meshae", "features": "dr" | "euclidean",
+//     "model": { "variant": "disentangled" | "branch_vae" | "coma", "features": "dr" | "euclidean",
 //                "fusion": true, "latent_id": 50, "latent_exp": 25, "latent_ae": 75,
 //                "cheb_order": 3, "enc_channels": [128, 64, 64, 64], "id_bottleneck": 3,
 //                "exp_bottleneck": 1, "hidden": 300, "fusion_pre": [256, 128],
-//                "fusion_residual": 3, "fusion_post": [64], "init_seed": 1 },
+//                "fusion_residual": 3, "fusion_post": [64], "init_seed": 1,
+//                "coma_filters": [16, 16, 16, 32], "sampling_factor": 4 },
 //     "train": { "seed": 1, "batch": 1, "validation_fraction": 0.1, "alpha_id_kld": 1e-5,
 //                "alpha_exp_kld": 1e-5, "on_nonfinite": "stop" | "skip", "augmented": ["id"],
 //                "augmented_expressions": true, "loss_units": "normalised" | "raw",
 //                "adam": { "beta1": 0.9, "beta2": 0.999, "eps": 1e-8 },
 //                "stages": { "id": {"epochs": 50, "lr": 1e-4, "gamma": 0.6, "every": 10, "batch": 1,
-//                                   "weight_decay": {"id": 0}, "vertex_loss": 0}, "exp": ..., "fusion": ...,
+//                                   "weight_decay": {"id": 0}, "vertex_loss": 0,
+//                                   "optimizer": "adam" | "sgd", "momentum": 0.9}, "exp": ..., "fusion": ...,
 //                                   "e2e": ..., "ae": ... } }
 //   }
 #include <cstdint>
@@ -36,7 +38,9 @@ constexpr int kMaxResidual = 64;     // fusion_residual
 constexpr int kMaxEpochs = 1000000;  // epochs and every
 constexpr int kMaxBatch = 65536;     // batch
 
-enum class Variant { Disentangled, MeshAE };
+// Disentangled: the paper's network. BranchVae: one of its VAE branches as a whole-face autoencoder.
+// Coma: Ranjan et al.'s convolutional mesh autoencoder (ECCV 2018; models/net/coma.hpp), Table 1's MeshAE.
+enum class Variant { Disentangled, BranchVae, Coma };
 enum class FeatureKind { DR, Euclidean };
 // What fitting codes to a mesh minimises (TrainedModel::fit, eval --fit-loss).
 enum class FitLoss { Features, Vertices };
@@ -51,7 +55,7 @@ struct FitOptions {
 };
 
 // The training stages (paper §3.3, docs/model.md): the identity branch, the expression branch,
-// the fusion net, end to end; the meshae variant's one autoencoder stage. kStages is the one list
+// the fusion net, end to end; the autoencoders' one stage. kStages is the one list
 // of their names: configs, run folders (RUN/<name>/), logs and --stage use these.
 enum class Stage { Id, Exp, Fusion, E2E, AE };
 struct StageName {
@@ -81,9 +85,17 @@ struct ModelConfig {
   int fusion_residual = 3;                         // residual ChebConv blocks at width fusion_pre.back()
   std::vector<int> fusion_post{64};                // widths after them (then -> d, tanh)
   uint64_t init_seed = 1;                          // Glorot initialisation
+  // coma: the encoder's ChebConv widths, one mesh level each (each followed by down-sampling by
+  // sampling_factor; the decoder mirrors them), and the hierarchy's reduction per level.
+  std::vector<int> coma_filters{16, 16, 16, 32};
+  int sampling_factor = 4;
 
   int feature_dim() const { return features == FeatureKind::DR ? 9 : 3; }  // d
+  // One autoencoder on the whole face (branch_vae, coma): no identity / expression decomposition.
+  bool autoencoder() const { return variant != Variant::Disentangled; }
 };
+
+enum class OptimizerKind { Adam, Sgd };
 
 struct StageConfig {
   int epochs = 50;
@@ -98,6 +110,10 @@ struct StageConfig {
   // decoded vertex positions, mean |p(Ĝ) − p(G)| in the data's units (mm). 0, the paper's
   // losses, leaves it out; DR features only. docs/model.md "Vertex loss".
   double vertex_loss = 0;
+  // "optimizer": Adam (train.adam's betas) or SGD with momentum (COMA's optimiser); both use the
+  // step decay above and the weight decays as an L2 term. docs/model.md "Optimisers".
+  OptimizerKind optimizer = OptimizerKind::Adam;
+  double momentum = 0.9;  // sgd only
 };
 
 struct TrainConfig {
@@ -106,7 +122,7 @@ struct TrainConfig {
   double alpha_id_kld = 1e-5, alpha_exp_kld = 1e-5;
   bool skip_nonfinite = false;  // "on_nonfinite": "stop" (default) or "skip"
   // The stages that also train on the augmented identities ("augmented": a list of stage names;
-  // true = ["id"], false = []; the meshae variant's default is []). The authors' code uses them in the identity, fusion and end-to-end
+  // true = ["id"], false = []; the autoencoders' default is []). The authors' code uses them in the identity, fusion and end-to-end
   // stages (docs/model.md "Augmented identities").
   std::vector<std::string> augmented{stage_name(Stage::Id)};
   // Each augmented identity is shown with a random training expression added in DR space (its
@@ -126,7 +142,7 @@ struct Config {
 };
 
 // The stages of a variant, in training order: disentangled: id, exp, fusion (when on), e2e;
-// meshae: ae.
+// branch_vae and coma: ae.
 std::vector<Stage> stages(const ModelConfig& m);
 std::vector<std::string> stage_names(const ModelConfig& m);
 

@@ -1,6 +1,7 @@
 #include "models/train/feature_source.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "mesh/dr_decode.hpp"
@@ -17,8 +18,10 @@ void append_positions(std::vector<float>& dst, const mesh::Vertices& V) {
 
 }  // namespace
 
-FeatureSource::FeatureSource(const data::PreparedData& prep, FeatureKind kind)
+FeatureSource::FeatureSource(const data::PreparedData& prep, FeatureKind kind, Scaling scaling)
     : prep_(prep), kind_(kind), V_(prep.vertices()), n_aug_(prep.augmented()) {
+  if (scaling == Scaling::Standardise && kind != FeatureKind::Euclidean)
+    throw Error("FeatureSource: per-vertex standardisation is for Euclidean features");
   if (kind == FeatureKind::DR) {
     d_ = 9;
     norm_ = prep.normalisation();
@@ -38,7 +41,27 @@ FeatureSource::FeatureSource(const data::PreparedData& prep, FeatureKind kind)
       for (size_t i = 0; i < row; ++i) pos_aug_[size_t(n) * row + i] = float(v.data()[i]);
     }
   }
-  // Min–max over the training split's meshes only (docs/data.md: test identities never in statistics).
+  // Statistics over the training split's meshes only (docs/data.md: test identities never in them).
+  if (scaling == Scaling::Standardise) {
+    std::vector<double> sum(row, 0.0), sq(row, 0.0);
+    const std::vector<int>& train = prep.train_meshes();
+    for (int k : train)
+      for (size_t i = 0; i < row; ++i) sum[i] += pos_[size_t(k) * row + i];
+    const double n = double(std::max<size_t>(train.size(), 1));
+    for (int k : train)
+      for (size_t i = 0; i < row; ++i) {
+        const double c = pos_[size_t(k) * row + i] - sum[i] / n;
+        sq[i] += c * c;
+      }
+    norm_.min.resize(row);
+    norm_.max.resize(row);
+    for (size_t i = 0; i < row; ++i) {
+      const double mean = sum[i] / n, sd = std::sqrt(sq[i] / n);  // np.std, as COMA's FaceData
+      norm_.min[i] = mean - 0.9 * sd;
+      norm_.max[i] = mean + 0.9 * sd;
+    }
+    return;
+  }
   norm_.min.assign(row, std::numeric_limits<double>::infinity());
   norm_.max.assign(row, -std::numeric_limits<double>::infinity());
   for (int k : prep.train_meshes())

@@ -2,9 +2,13 @@
 // The network's per-vertex features of a prepared dataset, normalised to [-0.9, 0.9] per
 // dimension (docs/dr.md), for either feature kind of the model config:
 //   dr         d = 9: the prepared DR features and the prepared training-split normalisation.
-//   euclidean  d = 3: vertex positions (mm) of the same meshes (the "w/o DR" ablation and MeshAE);
+//   euclidean  d = 3: vertex positions (mm) of the same meshes (the "w/o DR" ablation and the autoencoders);
 //              min–max over the training split's meshes like the DR statistics; the augmented
 //              identities are the prepared augmented DR features decoded to meshes (docs/model.md).
+//              With Scaling::Standardise (the coma variant), per feature (x − mean) / std over the
+//              training split's meshes instead, as COMA normalises each vertex; written as the same
+//              min–max map with min, max = mean ∓ 0.9 std, so the run folder and every reader stay as
+//              they are.
 // Rows are V·d floats, row-major #V by d.
 #include <vector>
 
@@ -13,9 +17,15 @@
 
 namespace mg::model {
 
+enum class Scaling { MinMax, Standardise };
+// The scaling a model's features use: Standardise for the coma variant, MinMax otherwise.
+inline Scaling scaling_of(const ModelConfig& m) {
+  return m.variant == Variant::Coma ? Scaling::Standardise : Scaling::MinMax;
+}
+
 class FeatureSource {
  public:
-  FeatureSource(const data::PreparedData& prep, FeatureKind kind);
+  FeatureSource(const data::PreparedData& prep, FeatureKind kind, Scaling scaling = Scaling::MinMax);
 
   int vertices() const { return V_; }
   int dim() const { return d_; }

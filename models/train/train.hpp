@@ -3,7 +3,7 @@
 // into a run folder (its files: run_files.hpp).
 // Stages: id (L_id + α L_id_kld on the training triplets and the augmented identities), exp
 // (L_exp + α L_exp_kld), fusion (L_rec on the frozen branches' outputs decoded from μ), e2e
-// (L_total, eq. 6); meshae: ae. Each stage starts from the previous stage's best.
+// (L_total, eq. 6); branch_vae and coma: ae. Each stage starts from the previous stage's best.
 // Validation ("best"): the last ceil(validation_fraction · N_train) training identities (at least
 // 1, leaving at least 1) are held out of the gradient steps; the test identities are never used.
 // Randomness: epoch e of stage s draws its shuffle and its VAE noise from Rng(seed).split(s).split(e)

@@ -67,7 +67,8 @@ std::vector<Terms> loss_terms(const Losses<float>& L) {
 
 // The run's fixed assets: config, reference mesh, normalisation, the record of the prepared data.
 // A run directory that already holds another config is refused (stages of one run share one model).
-void write_run_assets(const std::string& run, const nlohmann::json& resolved, const FeatureSource& src) {
+void write_run_assets(const std::string& run, const nlohmann::json& resolved, const FeatureSource& src,
+                      const mesh::MeshHierarchy* hierarchy) {
   using namespace run_files;
   fs::create_directories(run);
   const std::string cfg_path = in_run(run, kConfig);
@@ -90,6 +91,8 @@ void write_run_assets(const std::string& run, const nlohmann::json& resolved, co
   const std::vector<int64_t> shape{src.vertices(), src.dim()};
   write_npy<double>(in_run(run, kNormMin), shape, n.min.data());
   write_npy<double>(in_run(run, kNormMax), shape, n.max.data());
+  // Written once: a resumed run keeps (and has checked, run_hierarchy) the hierarchy it began with.
+  if (hierarchy && !fs::exists(in_run(run, kHierarchy))) mesh::save_hierarchy(*hierarchy, in_run(run, kHierarchy));
   // Which prepared data the run was trained on, so `meshgrad eval --run RUN` needs no --prep.
   const nlohmann::json info{{"prep", fs::absolute(src.prep().dir()).lexically_normal().string()},
                             {"threads", omp_get_max_threads()},
@@ -106,8 +109,12 @@ Trainer::Trainer(const data::PreparedData& prep, const Config& cfg, std::string 
       run_(std::move(run)),
       quiet_(quiet || nn::dist::Comm::world().rank() != 0),
       comm_(nn::dist::Comm::world()),
-      src_(prep, cfg.model.features),
-      net_(cfg.model, make_cheb_graph<float>(prep.vertices(), prep.faces()), cfg.train),
+      src_(prep, cfg.model.features, scaling_of(cfg.model)),
+      hierarchy_(cfg.model.variant == Variant::Coma
+                     ? run_hierarchy(run_, cfg.model, prep.reference(), prep.faces(), /*build=*/true)
+                     : nullptr),
+      net_(cfg.model, make_cheb_graph<float>(prep.vertices(), prep.faces()), cfg.train,
+           hierarchy_ ? ComaGraphs<float>::from(*hierarchy_) : nullptr),
       val_ids_(validation_identities(prep.train_identities(), cfg.train.validation_fraction)),
       ranks_(ranks) {
   if (cfg.train.raw_loss) {
@@ -119,7 +126,7 @@ Trainer::Trainer(const data::PreparedData& prep, const Config& cfg, std::string 
     net_.set_positions(std::make_shared<const DecodedPositions<float>>(decoder, src_.normalisation().scale(),
                                                                        src_.normalisation().centre()));
   }
-  if (writer()) write_run_assets(run_, resolved_, src_);
+  if (writer()) write_run_assets(run_, resolved_, src_, hierarchy_.get());
   check_same_run(comm_, resolved_.dump(), net_.store().arena_size(), prep.meshes(), prep.vertices(), prep.augmented());
   if (comm_.distributed()) sync_ = std::make_unique<nn::dist::GradSync>(net_.store(), comm_);
 }
@@ -323,8 +330,10 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
                     log_path = run_files::in_stage(run_, name, run_files::kLog);
   if (writer()) fs::create_directories(run_ + "/" + name);
   const bool shard = sync_ && ranks_.shard_optimizer;
-  nn::Adam<float> adam(net_.store(), {sc.lr, cfg_.train.beta1, cfg_.train.beta2, cfg_.train.eps, 0.0},
-                       shard ? sync_->shard_begin() : 0, shard ? sync_->shard_end() : -1);
+  nn::AdamConfig oc{sc.lr, cfg_.train.beta1, cfg_.train.beta2, cfg_.train.eps, 0.0};
+  oc.rule = sc.optimizer == OptimizerKind::Sgd ? nn::OptimizerRule::Sgd : nn::OptimizerRule::Adam;
+  oc.momentum = sc.momentum;
+  nn::Adam<float> adam(net_.store(), oc, shard ? sync_->shard_begin() : 0, shard ? sync_->shard_end() : -1);
   configure(adam, stage, sc);
   if (sync_) sync_->set_active(adam);  // only the stage's trainable parameters' gradients are averaged
   Resumable r = start(name, index, resume, adam);

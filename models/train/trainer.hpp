@@ -17,6 +17,7 @@
 #include "models/data/loader.hpp"
 #include "models/net/dr_net.hpp"
 #include "models/train/feature_source.hpp"
+#include "models/train/run_hierarchy.hpp"
 #include "models/train/train.hpp"
 #include "models/train/train_stage.hpp"
 
@@ -63,6 +64,7 @@ class Trainer {
   bool quiet_;
   nn::dist::Comm& comm_;
   FeatureSource src_;
+  std::shared_ptr<const mesh::MeshHierarchy> hierarchy_;  // the coma variant's (run_hierarchy.hpp)
   DrNet<float> net_;
   std::vector<int> val_ids_;
   RankOptions ranks_;

@@ -88,7 +88,7 @@ TEST_CASE("reliability CLI: a config too large for memory is refused with its es
 TEST_CASE("reliability CLI: final.safetensors is replaced atomically (new inode), equal to the last stage's best") {
   nlohmann::json stage = {{"epochs", 1}, {"lr", 2e-3}, {"batch", 4}};
   const nlohmann::json cfg = {
-      {"model", {{"variant", "meshae"}, {"latent_ae", 4}, {"enc_channels", {8}}, {"hidden", 8}}},
+      {"model", {{"variant", "branch_vae"}, {"latent_ae", 4}, {"enc_channels", {8}}, {"hidden", 8}}},
       {"train", {{"seed", 3}, {"stages", {{"ae", stage}}}}}};
   const std::string run = root() + "/run-final", config = write_config("final.json", cfg);
   Run r = cli_shell("train --prep " + tiny_prep() + " --config " + config + " --out " + run + " --quiet --threads 1");
@@ -132,7 +132,7 @@ void poison(const std::string& data, const std::vector<int>& meshes) {
 
 nlohmann::json nan_config(int epochs, int batch, const char* on_nonfinite) {
   return {
-      {"model", {{"variant", "meshae"}, {"features", "dr"}, {"latent_ae", 4}, {"enc_channels", {8}}, {"hidden", 8}}},
+      {"model", {{"variant", "branch_vae"}, {"features", "dr"}, {"latent_ae", 4}, {"enc_channels", {8}}, {"hidden", 8}}},
       {"train",
        {{"seed", 3},
         {"on_nonfinite", on_nonfinite},

@@ -62,7 +62,7 @@ put("config", "empty.json", "{}")
 put("config", "model.json", json.dumps({"model": {"features": "euclidean", "fusion": False, "latent_id": 4,
                                                    "enc_channels": [8, 4]},
                                          "train": {"stages": {"id": {"epochs": 2, "lr": 0.001}}}}))
-put("config", "meshae.json", json.dumps({"model": {"variant": "meshae"}, "train": {"adam": {"beta1": 0.5}}}))
+put("config", "branch_vae.json", json.dumps({"model": {"variant": "branch_vae"}, "train": {"adam": {"beta1": 0.5}}}))
 put("config", "unknown_key.json", json.dumps({"model": {"latent": 3}}))
 put("config", "wrong_type.json", json.dumps({"train": {"seed": "one"}}))
 put("config", "not_json.json", "{\"model\": [")

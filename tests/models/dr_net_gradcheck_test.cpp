@@ -10,6 +10,7 @@
 #include "mesh/dr_encode.hpp"
 #include "models/net/cheb_graph.hpp"
 #include "models/net/dr_net.hpp"
+#include "models/train/run_hierarchy.hpp"
 #include "tests/models/grid_fixture.hpp"
 
 using namespace mg;
@@ -24,15 +25,19 @@ ag::Tensor<double> rand_features(ag::Shape s, ag::Rng& rng) { return ag::rand_un
 // max over parameters of |analytic - numeric| / max(1, |a|, |n|) (the gradcheck.hpp formula).
 // vertex_w > 0: the stage's "vertex_loss", decoding through the grid's DR decoder with a random
 // normalisation (DR within about ±0.2 of the reference).
+// The coma variant runs on an 8 x 8 grid (64 -> 16 -> 4 vertices with factor 4 and two levels).
 double check_model(const ModelConfig& cfg, Stage stage, int B, bool raw_units = false, double vertex_w = 0) {
-  auto g = test::grid_mesh(4, 4);
+  const bool coma = cfg.variant == Variant::Coma;
+  auto g = coma ? test::grid_mesh(8, 8) : test::grid_mesh(4, 4);
   auto graph = make_cheb_graph<double>(int(g.V.rows()), g.F);
+  std::shared_ptr<const ComaGraphs<double>> hierarchy;
+  if (coma) hierarchy = ComaGraphs<double>::from(mesh::build_hierarchy(g.V, g.F, sampling_options(cfg)));
   TrainConfig tc;
   tc.alpha_id_kld = 0.3;  // large, so that a wrong KL gradient cannot hide behind alpha = 1e-5
   tc.alpha_exp_kld = 0.2;
   if (vertex_w > 0) tc.stages[stage_name(stage)].vertex_loss = vertex_w;
-  DrNet<double> net(cfg, graph, tc);
-  const int64_t V = 16, d = cfg.feature_dim();
+  DrNet<double> net(cfg, graph, tc, hierarchy);
+  const int64_t V = g.V.rows(), d = cfg.feature_dim();
   ag::Rng rng(7);
   if (raw_units) net.set_loss_scale(ag::rand_uniform<double>({V * d}, 0.05, 2.0, rng));  // "loss_units": "raw"
   if (vertex_w > 0) {
@@ -101,9 +106,22 @@ TEST_CASE("models: gradient check of L_total without fusion on Euclidean feature
   CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::Exp, 1) < 1e-6);
   CHECK(check_model(tiny_config(true, FeatureKind::DR), Stage::Fusion, 2) < 1e-6);
   auto ae = tiny_config(false, FeatureKind::Euclidean);
-  ae.variant = Variant::MeshAE;
+  ae.variant = Variant::BranchVae;
   ae.latent_ae = 4;
   CHECK(check_model(ae, Stage::AE, 2) < 1e-6);
+}
+
+TEST_CASE("models: gradient check of COMA's autoencoder (ChebConv, ReLU, pooling both ways, dense code)") {
+  ModelConfig c;
+  c.variant = Variant::Coma;
+  c.features = FeatureKind::Euclidean;
+  c.fusion = false;
+  c.coma_filters = {3, 4};
+  c.cheb_order = 6;
+  c.latent_ae = 3;
+  CHECK(check_model(c, Stage::AE, 2) < 1e-6);
+  c.cheb_order = 2;
+  CHECK(check_model(c, Stage::AE, 3) < 1e-6);
 }
 
 TEST_CASE("models: gradient check of L_total with every L1 term in raw feature units") {

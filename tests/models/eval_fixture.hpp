@@ -1,16 +1,16 @@
 #pragma once
 // Tiny trained runs for the eval tests (models and cli): the train fixture's dataset, 2 epochs per
-// stage, one disentangled run and one MeshAE run, trained with the real `meshgrad train`.
+// stage, one disentangled run and one branch_vae run, trained with the real `meshgrad train`.
 #include <string>
 
 #include "tests/models/train_fixture.hpp"
 
 namespace mg::test {
 
-inline nlohmann::json tiny_meshae_config(int epochs) {
+inline nlohmann::json tiny_branch_vae_config(int epochs) {
   nlohmann::json stage = {{"epochs", epochs}, {"lr", 2e-3}, {"gamma", 0.8}, {"every", 4}, {"batch", 4}};
   return {{"model",
-           {{"variant", "meshae"},
+           {{"variant", "branch_vae"},
             {"fusion", false},
             {"latent_ae", 8},
             {"enc_channels", {16, 16}},
@@ -34,8 +34,8 @@ inline const std::string& tiny_run() {
   return run;
 }
 
-inline const std::string& tiny_meshae_run() {
-  static const std::string run = train_tiny(tiny_meshae_config(2), "eval-meshae");
+inline const std::string& tiny_branch_vae_run() {
+  static const std::string run = train_tiny(tiny_branch_vae_config(2), "eval-branch-vae");
   return run;
 }
 

@@ -1,6 +1,7 @@
 // meshgrad eval in-process on tiny trained runs: metrics.json holds every method and number,
 // report.md's Table 1 is read from it, the figures are real PNGs; plus the line-plot rasteriser.
 #include <doctest/doctest.h>
+#include <sys/wait.h>
 
 #include <filesystem>
 
@@ -27,11 +28,11 @@
 using namespace mg;
 namespace fs = std::filesystem;
 
-TEST_CASE("eval: metrics.json, Table 1 from it, baselines, MeshAE dashes, figures are PNGs") {
+TEST_CASE("eval: metrics.json, Table 1 from it, baselines, PCA and autoencoder dashes, figures are PNGs") {
   eval::EvalOptions o;
-  o.runs = {test::tiny_run(), test::tiny_meshae_run()};
+  o.runs = {test::tiny_run(), test::tiny_branch_vae_run()};
   o.prep = test::tiny_prep();
-  o.baselines = {"bilinear", "linear"};
+  o.baselines = {"bilinear", "linear", "pca"};
   o.out = test::models_tmp() + "/eval";
   o.figure_meshes = 2;
   o.quiet = true;
@@ -39,7 +40,7 @@ TEST_CASE("eval: metrics.json, Table 1 from it, baselines, MeshAE dashes, figure
 
   const auto metrics = nlohmann::json::parse(test::slurp(o.out + "/metrics.json"));
   const std::string report = test::slurp(o.out + "/report.md");
-  REQUIRE(metrics["methods"].size() == 4);
+  REQUIRE(metrics["methods"].size() == 5);
   const auto& d = metrics["data"];
   CHECK(d["test_identities"].size() == 2);
   CHECK(d["test_meshes"] == 10);  // 2 identities x 5 expressions
@@ -60,8 +61,9 @@ TEST_CASE("eval: metrics.json, Table 1 from it, baselines, MeshAE dashes, figure
         const double lo = x[k]["ci95"][0], hi = x[k]["ci95"][1], mean = x[k]["mean"];
         CHECK_MESSAGE((lo <= mean + 1e-12 && mean <= hi + 1e-12), m["label"], " ", p, " ", k);  // 2 identities: always
       }
-      if (m["label"] == "MeshAE") {
+      if (m["label"] == "One-branch VAE" || m["kind"] == "pca") {
         CHECK(x["E_id"].is_null());
+        CHECK(x["E_exp"].is_null());
         continue;
       }
       CHECK(x["E_id"]["values"].size() == 2);
@@ -74,7 +76,7 @@ TEST_CASE("eval: metrics.json, Table 1 from it, baselines, MeshAE dashes, figure
         data::PreparedData::open(o.prep).front_face().empty());
 
   const auto labels = test::check_table_against_metrics(report, metrics);
-  for (const char* l : {"Ours", "MeshAE", "Bilinear (8 x 4)", "Linear composite (8 x 4)", "FLAME"})
+  for (const char* l : {"Ours", "One-branch VAE", "Bilinear (8 x 4)", "Linear composite (8 x 4)", "PCA (8)", "FLAME"})
     CHECK_MESSAGE(std::find(labels.begin(), labels.end(), l) != labels.end(), l);
   CHECK(report.find("licence-gated") != std::string::npos);
   CHECK(report.find("## Decomposition against the bilinear model (authors' protocol)") != std::string::npos);
@@ -83,7 +85,7 @@ TEST_CASE("eval: metrics.json, Table 1 from it, baselines, MeshAE dashes, figure
   // (validation_fraction 0.1), the first run's latent sizes (8, 4) as ranks.
   CHECK(metrics["baselines"]["identities"].size() == 10);
   for (auto& m : metrics["methods"])
-    if (m["kind"] != "network") {
+    if (m["kind"] == "bilinear" || m["kind"] == "linear") {
       CHECK(m["config"]["rank_id"] == 8);
       CHECK(m["config"]["rank_exp"] == 4);
       CHECK(m["config"]["identities"] == 10);
@@ -92,6 +94,28 @@ TEST_CASE("eval: metrics.json, Table 1 from it, baselines, MeshAE dashes, figure
   REQUIRE(ranks.size() == 2);
   CHECK(ranks[0][1] == "8");
   CHECK(ranks[0][2] == "4");
+  // PCA: whole-face, as many components as the first autoencoder run's latent_ae (8, not the first
+  // run's 8 + 4), fitted on all 50 meshes of the same 10 identities; dashes for E_id / E_exp.
+  const auto& pca = metrics["methods"][4];
+  CHECK(pca["label"] == "PCA (8)");
+  CHECK(pca["kind"] == "pca");
+  CHECK(pca["config"]["rank"] == 8);
+  CHECK(pca["config"]["requested_rank"] == 8);
+  CHECK(pca["config"]["requested_from"] == "latent_ae of " + test::tiny_branch_vae_run());
+  CHECK(pca["config"]["meshes"] == 50);
+  CHECK(pca["config"]["identities"] == 10);
+  CHECK(metrics["baselines"]["requested_rank_pca"] == 8);
+  for (const char* p : {"authors", "centroid"}) {
+    bool found = false;
+    for (auto& row : test::table_rows(report, test::table1_heading(p)))
+      if (row[0] == "PCA (8)") {
+        found = true;
+        for (int c = 7; c < 13; ++c) CHECK_MESSAGE(row[size_t(c)] == "-", p, " column ", c);
+      }
+    CHECK_MESSAGE(found, p);
+  }
+  CHECK(report.find("- PCA (8): whole-face rank 8, requested 8 (latent_ae of ") != std::string::npos);
+  CHECK(std::isfinite(pca["authors"]["E_avd"]["mean"].get<double>()));
 
   // Linearity: the full-rank bilinear projection reproduces the training tensor; the additive fit
   // leaves a residual in (0, 1].
@@ -117,6 +141,24 @@ TEST_CASE("eval: metrics.json, Table 1 from it, baselines, MeshAE dashes, figure
     CHECK_MESSAGE(report.find("](" + files[f].get<std::string>() + ")") != std::string::npos, f);
   }
   CHECK(metrics["figures"]["transfer"].size() >= 2);
+}
+
+TEST_CASE("eval: metrics of `meshgrad eval --baselines pca`: the rank rule, and unknown names are usage errors") {
+  // The first autoencoder run's latent_ae wherever it stands; without one, the first run's
+  // latent_id + latent_exp (the tiny disentangled run: 8 + 4).
+  std::string from;
+  CHECK(eval::pca_rank({test::tiny_run()}, &from) == 12);
+  CHECK(from == "latent_id + latent_exp of " + test::tiny_run());
+  CHECK(eval::pca_rank({test::tiny_branch_vae_run(), test::tiny_run()}, &from) == 8);
+  CHECK(from == "latent_ae of " + test::tiny_branch_vae_run());
+  CHECK(eval::pca_rank({test::tiny_run(), test::tiny_branch_vae_run()}, &from) == 8);
+  CHECK(from == "latent_ae of " + test::tiny_branch_vae_run());
+  // Through the real CLI: a usage error (exit 2) before any work, listing the valid names.
+  const int rc = test::run_cli("eval --run " + test::tiny_run() + " --prep " + test::tiny_prep() + " --out " +
+                               test::models_tmp() + "/eval-pca --baselines pca,pcb --quiet");
+  CHECK(WIFEXITED(rc));
+  CHECK(WEXITSTATUS(rc) == 2);
+  CHECK(test::cli_log().find("unknown baseline 'pcb' (expected bilinear, linear, pca)") != std::string::npos);
 }
 
 TEST_CASE("eval: report verdict follows the numbers in metrics.json, with the intervals") {

@@ -21,7 +21,7 @@ TEST_CASE("stages: one list of names, in training order per variant, an unknown 
   CHECK(stage_names(m) == std::vector<std::string>{"id", "exp", "fusion", "e2e"});
   m.fusion = false;
   CHECK(stage_names(m) == std::vector<std::string>{"id", "exp", "e2e"});
-  m.variant = Variant::MeshAE;
+  m.variant = Variant::BranchVae;
   CHECK(stage_names(m) == std::vector<std::string>{"ae"});
   try {
     stage_from_name("fusoin\x07");
