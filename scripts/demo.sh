@@ -42,21 +42,22 @@ t1=$(date +%s)
 t2=$(date +%s)
 echo "demo: data $((t1 - t0)) s, training $((t2 - t1)) s"
 
-# Ablations (Table 1 rows) with about a third of the main run's epochs (configs/demo_*.json):
-# each is trained only if its estimated time (main training time x its share of the epochs) still
-# leaves ${eval_reserve}s for eval inside the 15-minute budget; skipped ones are named here and are
-# absent from the report's table.
+# Table 1's other learned rows: MeshAE (COMA's autoencoder, configs/demo_coma.json, first: the
+# paper's comparison with a whole-face model), then the ablations with about a third of the main
+# run's epochs (configs/demo_wo_*.json). Each is trained only if its estimated time (main training
+# time x 32 %) still leaves ${eval_reserve}s for eval inside the 15-minute budget; skipped ones are
+# named here and are absent from the report's table.
 budget=${DEMO_BUDGET_SECONDS:-900} eval_reserve=180
 runs=(--run "$out/run")
-for ab in wo_fusion wo_dr wo_both coma; do
+for ab in coma wo_fusion wo_dr wo_both; do
   est=$(( (t2 - t1) * 32 / 100 ))
   if [ $(( $(date +%s) - start + est + eval_reserve )) -lt "$budget" ]; then
     ta=$(date +%s)
     "$mg" train --prep "$out/prep" --config "configs/demo_$ab.json" --out "$out/run_$ab" --seed "$seed" --quiet
-    echo "demo: ablation $ab trained in $(( $(date +%s) - ta )) s"
+    echo "demo: $ab trained in $(( $(date +%s) - ta )) s"
     runs+=(--run "$out/run_$ab")
   else
-    echo "demo: ablation $ab skipped (estimated ${est}s would exceed the ${budget}s budget)"
+    echo "demo: $ab skipped (estimated ${est}s would exceed the ${budget}s budget)"
   fi
 done
 
@@ -64,7 +65,8 @@ if "$mg" eval --help >/dev/null 2>&1; then
   # --fit-codes 50 --fit-lr 0.4 --fit-loss both: also our model with its codes fitted to each test
   # mesh, as the baselines fit theirs, with the authors' fitting step: once on the features (the
   # authors' objective), once on the vertices (ALS's) (docs/evaluation.md, "Fitted codes").
-  "$mg" eval "${runs[@]}" --prep "$out/prep" --baselines bilinear,linear --fit-codes 50 --fit-lr 0.4 \
+  # --baselines pca: a whole-face PCA with as many components as MeshAE's latent (COMA's own comparison).
+  "$mg" eval "${runs[@]}" --prep "$out/prep" --baselines bilinear,linear,pca --fit-codes 50 --fit-lr 0.4 \
     --fit-loss both --out "$out/report"
   echo "demo: report at $out/report/report.md"
 else

@@ -39,10 +39,13 @@ std::string config_line(const json& m) {
     << ", fusion " << (md.at("fusion").get<bool>() ? "on" : "off");
   if (md.at("variant") != "disentangled") o << ", latent " << md.at("latent_ae").get<int>();
   else o << ", z_id " << md.at("latent_id").get<int>() << ", z_exp " << md.at("latent_exp").get<int>();
+  if (md.at("variant") == "coma")
+    o << ", COMA filters " << md.at("coma_filters").dump() << " with down-sampling by "
+      << md.at("sampling_factor").get<int>() << " after each";
   o << ", Chebyshev K " << md.at("cheb_order").get<int>() << "; epochs per stage:";
   for (auto& [name, s] : c.at("train").at("stages").items())
-    o << " " << name << " " << s.at("epochs").get<int>() << " (lr " << num(s.at("lr")) << ", batch "
-      << s.at("batch").get<int>() << ")";
+    o << " " << name << " " << s.at("epochs").get<int>() << " (" << s.value("optimizer", "adam") << ", lr "
+      << num(s.at("lr")) << ", batch " << s.at("batch").get<int>() << ")";
   return o.str();
 }
 
@@ -82,6 +85,16 @@ void configuration_section(std::ostream& r, const json& methods) {
     if (m.at("kind") == "network" && ours.at("kind") == "network" && epochs(m) < epochs(ours))
       r << " — trained with fewer epochs (" << epochs(m) << ") than " << ours.at("label").get<std::string>() << " ("
         << epochs(ours) << "), so its row is not a like-for-like comparison";
+    // The paper gives MeshAE the latent of both our codes (75 = z_id 50 + z_exp 25, §4.3.1).
+    const json& md = m.at("config").contains("model") ? m.at("config").at("model") : json::object();
+    if (md.value("variant", "") == "coma" && ours.at("kind") == "network" &&
+        ours.at("config").at("model").at("variant") == "disentangled") {
+      const json& om = ours.at("config").at("model");
+      const int sum = om.at("latent_id").get<int>() + om.at("latent_exp").get<int>();
+      r << " — its latent " << md.at("latent_ae").get<int>()
+        << (md.at("latent_ae").get<int>() == sum ? " equals " : " differs from ") << ours.at("label").get<std::string>()
+        << "'s z_id + z_exp = " << sum << ", as the paper's MeshAE has 75 = 50 + 25";
+    }
     r << "\n";
   }
 }

@@ -1,4 +1,4 @@
-// meshgrad dr encode/decode and mesh info, run as the binary (MESHGRAD_CLI).
+// meshgrad dr encode/decode, mesh info and mesh sampling, run as the binary (MESHGRAD_CLI).
 #include <doctest/doctest.h>
 
 #include <array>
@@ -10,6 +10,7 @@
 
 #include "autograd/base/npy.hpp"
 #include "mesh/io.hpp"
+#include "mesh/sampling.hpp"
 
 namespace {
 
@@ -105,4 +106,27 @@ TEST_CASE("cli mesh info: counts, boundary loops and manifoldness of the ICT neu
   CHECK(r.out.find("euler           -2") != std::string::npos);
   CHECK(cli_output("mesh info").code == 2);
   CHECK(cli_output("mesh info " + tmp("nope.obj")).code == 1);
+}
+
+TEST_CASE("cli mesh sampling: the ICT face's hierarchy, its file, and what each level keeps of a mesh") {
+  const std::string h = tmp("hierarchy.safetensors");
+  Output r = cli_output("mesh sampling " + kRef + " --levels 2 --out " + h + " " + kRef);
+  REQUIRE_MESSAGE(r.code == 0, r.out);
+  CHECK(r.out.find("    1      2353") != std::string::npos);  // ceil(9409 / 4)
+  CHECK(r.out.find("    2       589") != std::string::npos);
+  CHECK(mg::mesh::load_hierarchy(h).levels.size() == 3);
+  // The reference's own offsets are zero: the round trip keeps them exactly; its positions it does not.
+  CHECK(r.out.find("offsets    1: 0  2: 0") != std::string::npos);
+  CHECK(r.out.find("positions  1: 0  2: 0") == std::string::npos);
+  CHECK(cli_output("mesh sampling " + kRef + " --factor 1").code == 2);
+  CHECK(cli_output("mesh sampling").code == 2);
+  const std::string small = tmp("small.obj");
+  mg::mesh::Mesh m = mg::mesh::read_mesh(kRef);
+  m.F = m.F.topRows(m.F.rows() - 1).eval();
+  mg::mesh::write_mesh(small, m);
+  Output bad = cli_output("mesh sampling " + kRef + " --levels 1 " + small);
+  CHECK(bad.code == 1);
+  CHECK(bad.out.find(small) != std::string::npos);
+  std::remove(h.c_str());
+  std::remove(small.c_str());
 }
