@@ -1,4 +1,5 @@
-// meshgrad synth: the embedded ICT face model -> a FaceWareHouse-layout dataset (models/data/synth.hpp).
+// meshgrad synth: the embedded ICT face model -> a FaceWareHouse-layout dataset, or COMA-style
+// expression sequences (--layout coma) (models/data/synth.hpp).
 #include <cstdio>
 
 #include "autograd/base/error.hpp"
@@ -10,9 +11,9 @@ namespace cmd_synth {
 namespace {
 
 const char* kUsage =
-    "usage: meshgrad synth --out DIR [--identities N] [--expressions E] [--seed S] [--vertices T]\n"
-    "                      [--identity-modes K] [--intensity-jitter J] [--jaw-hinge DEG]\n"
-    "                      [--identity-space positions|dr]\n"
+    "usage: meshgrad synth --out DIR [--layout fwh|coma] [--identities N] [--expressions E] [--seed S]\n"
+    "                      [--vertices T] [--identity-modes K] [--intensity-jitter J] [--jaw-hinge DEG]\n"
+    "                      [--identity-space positions|dr] [--frames F] [--frame-jitter X]\n"
     "                      [--model ICT_DIR] [--threads T] [--quiet]\n"
     "Writes DIR/Tester_{i}/Blendshape/shape_{j}.obj (i = 1..N, j = 0..E-1, shape_0 neutral) in\n"
     "millimetres, DIR/meta.json and DIR/front_face.txt (the vertices in front of the ears, without\n"
@@ -35,6 +36,14 @@ const char* kUsage =
     "  --identity-space positions|dr  default positions: identity = neutral + sum_k w_k mode_k; dr: the\n"
     "                        same modes and weights summed in DR coordinates and decoded, so the\n"
     "                        identities are linear in DR instead of positions (a control; docs/data.md)\n"
+    "--layout coma: COMA-style sequences instead, DIR/{subject}/{sequence}/{sequence}.{t:06}.ply\n"
+    "  (t = 1..F): N subjects (COMA's folder names) x E of COMA's 12 sequences (bareteeth ..\n"
+    "  mouth_up, as ICT blendshapes), each from the neutral to the expression's apex at the middle\n"
+    "  frame and back (a raised cosine times the performer intensity), read by prepare --layout coma\n"
+    "  --identities N   default 12 with coma   --expressions E  default 12 with coma (1..12)\n"
+    "  --frames F       default 24 (F >= 3)    frames per sequence\n"
+    "  --frame-jitter X default 0.03 (0..0.2)  per-frame relative jitter of the intensity and of each\n"
+    "                   blendshape weight, tapering to 0 at the apex\n"
     "  --model DIR      the ICT model folder (default: data/ict-face next to the binary's source tree)\n"
     "  --threads T      OpenMP threads (does not change the output)\n";
 
@@ -43,8 +52,14 @@ int run(int argc, char** argv) {
   if (a.help()) return 0;
   mg::data::SynthOptions o;
   o.out = a.required("--out");
-  o.identities = a.get_int32("--identities", o.identities);
-  o.expressions = a.get_int32("--expressions", o.expressions);
+  o.layout = a.get_choice("--layout", o.layout, {"fwh", "coma"});
+  const bool coma = o.layout == "coma";
+  if (!coma && (a.has("--frames") || a.has("--frame-jitter")))
+    throw mg::UsageError("meshgrad synth: --frames and --frame-jitter are for --layout coma");
+  o.identities = a.get_int32("--identities", coma ? 12 : o.identities);  // COMA: 12 subjects x 12 sequences
+  o.expressions = a.get_int32("--expressions", coma ? 12 : o.expressions);
+  o.frames = a.get_int32("--frames", o.frames);
+  o.frame_jitter = a.get_double("--frame-jitter", o.frame_jitter);
   o.seed = a.get_seed("--seed", 1);
   o.vertices = a.get_int32("--vertices", 0);
   o.identity_modes = a.get_int32("--identity-modes", o.identity_modes);
@@ -56,13 +71,17 @@ int run(int argc, char** argv) {
   o.quiet = a.flag("--quiet");
   a.finish();
   auto r = mg::data::synthesize(o);
-  if (!o.quiet)
+  if (!o.quiet && coma)
+    std::printf("wrote %d subjects x %d sequences x %d frames (%d vertices, %d faces) to %s in %.1fs\n", r.identities,
+                r.expressions, r.frames, r.vertices, r.faces, o.out.c_str(), r.seconds);
+  else if (!o.quiet)
     std::printf("wrote %d identities x %d expressions (%d vertices, %d faces) to %s in %.1fs\n", r.identities,
                 r.expressions, r.vertices, r.faces, o.out.c_str(), r.seconds);
   return 0;
 }
 
-mg::cli::Command reg{"synth", "write a FaceWareHouse-layout dataset from the embedded ICT face model", run};
+mg::cli::Command reg{"synth", "write a FaceWareHouse-layout dataset (or COMA-style sequences) from the ICT face model",
+                     run};
 
 }  // namespace
 }  // namespace cmd_synth

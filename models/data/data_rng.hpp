@@ -13,7 +13,14 @@
 namespace mg::data {
 
 // Purposes (the first split of the seed); never renumber: files on disk depend on them.
-enum class Stream : uint64_t { SynthIdentity = 1, SynthRecipe = 2, Augment = 3, Shuffle = 4, SynthIntensity = 5 };
+enum class Stream : uint64_t {
+  SynthIdentity = 1,
+  SynthRecipe = 2,
+  Augment = 3,
+  Shuffle = 4,
+  SynthIntensity = 5,
+  SynthFrame = 6,  // synth --layout coma: the per-frame jitter of (subject, sequence)
+};
 
 class DataRng {
  public:

@@ -46,10 +46,12 @@ FaceDataset read_coma(const std::string& root, const ComaOptions& coma, const Da
   };
   std::vector<Entry> entries;
   std::vector<std::string> labels;
+  std::vector<std::vector<std::string>> subject_sequences;  // [s]: its sequence folders, natural order
   for (int s = 0; s < int(d.identities.size()); ++s) {
     const std::string& subject = d.identities[size_t(s)];
     auto sequences = sorted_entries(fs::path(root) / subject, true, "");
     if (sequences.empty()) throw Error(msg(root, "/", subject, ": no sequence folders"));
+    subject_sequences.push_back(sequences);
     std::string neutral;  // "sequence/frame.ply"
     auto it = coma.neutral.find(subject);
     if (it != coma.neutral.end()) {
@@ -78,6 +80,17 @@ FaceDataset read_coma(const std::string& root, const ComaOptions& coma, const Da
   }
   std::sort(labels.begin(), labels.end(), natural_less);
   labels.erase(std::unique(labels.begin(), labels.end()), labels.end());
+  // Every subject performs every sequence (COMA: 12 × 12). A subject without one would silently
+  // have no meshes of that expression; name the first folder that is missing instead.
+  for (size_t s = 0; s < subject_sequences.size(); ++s)
+    for (auto& seq : labels)
+      if (!std::binary_search(subject_sequences[s].begin(), subject_sequences[s].end(), seq, natural_less)) {
+        size_t other = 0;
+        while (!std::binary_search(subject_sequences[other].begin(), subject_sequences[other].end(), seq, natural_less))
+          ++other;
+        throw Error(msg(root, "/", d.identities[s], "/", seq, ": missing sequence (", d.identities[other],
+                        " has it; every subject needs every sequence)"));
+      }
   d.expressions = labels;
   d.identity_mesh.assign(d.identities.size(), -1);
   for (auto& e : entries) {

@@ -19,8 +19,9 @@ struct ComaOptions {
 
 // Subjects, sequences and frames in natural order (natural_less); identities = subjects,
 // expressions = the sorted union of sequence names; identity_mesh[s] = the neutral frame's item.
-// Errors name the path: a subject without sequences, a sequence without .ply frames, a neutral
-// override that does not exist or names an unknown subject, a corrupt PLY, a topology mismatch.
+// Errors name the path: a subject without sequences, a subject missing a sequence that another
+// subject has, a sequence without .ply frames, a neutral override that does not exist or names an
+// unknown subject, a corrupt PLY, a topology mismatch.
 FaceDataset read_coma(const std::string& root, const ComaOptions& coma = {}, const DatasetOptions& options = {});
 
 }  // namespace mg::data

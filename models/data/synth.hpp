@@ -1,6 +1,8 @@
 #pragma once
 // `meshgrad synth`: a FaceWareHouse-layout dataset made from the embedded ICT face model.
 //   DIR/Tester_{i}/Blendshape/shape_{j}.obj   i = 1..N, j = 0..E−1, shape_0 neutral, millimetres
+//   (layout "coma": DIR/{subject}/{sequence}/{sequence}.{t:06}.ply instead, COMA-style sequences
+//   from neutral to the expression's apex and back: synth_coma.cpp, docs/data.md)
 //   DIR/meta.json                              recipes, seed, counts, source, units, arguments,
 //                                              per-(identity, expression) intensity and jaw angle
 //   DIR/front_face.txt                         the front-face vertices (0-based, ascending, one a line)
@@ -45,7 +47,14 @@ struct SynthOptions {
   // neutral + Σ w_ik identity[k]; "dr", the DR decode of Σ w_ik DR(neutral + identity[k]) relative to
   // the neutral, the same modes and weights made linear in DR coordinates instead (a control).
   std::string identity_space = "positions";
+  // "fwh" (above) or "coma": identities are subjects, expressions are sequences of `frames` frames
+  // whose intensity follows a raised cosine to the apex and back, varied per frame by up to
+  // frame_jitter (relative; docs/data.md, "COMA-style sequences").
+  std::string layout = "fwh";
+  int frames = 24;             // T ≥ 3 frames per sequence (coma)
+  double frame_jitter = 0.03;  // in [0, kMaxFrameJitter] (coma)
 };
+constexpr double kMaxFrameJitter = 0.2;
 
 // The model and face regions at synthesis resolution, in millimetres (what synthesize() uses):
 // every per-vertex array restricted to the kept vertices of the decimated template.
@@ -63,6 +72,7 @@ SynthesisGeometry synthesis_geometry(const std::string& model_dir, int target_ve
 struct SynthResult {
   int identities = 0, expressions = 0, vertices = 0, faces = 0;
   double seconds = 0;
+  int frames = 0;  // per sequence (coma); 0 for fwh
 };
 
 // Throws mg::UsageError for impossible options, mg::Error for I/O or geometry failures

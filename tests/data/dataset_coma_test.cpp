@@ -54,6 +54,10 @@ TEST_CASE("coma reader: subjects, sequence labels, default and chosen neutral fr
   test::write_text(root + "/FaceTalk_170728/bareteeth/bareteeth.000002.ply", "ply\nformat ascii 1.0\nbroken");
   CHECK_THROWS_WITH_AS(data::read_coma(root), doctest::Contains("FaceTalk_170728/bareteeth/bareteeth.000002.ply"),
                        mg::Error);
+  // A subject without a sequence the others have is refused (before any frame is read).
+  test::fs::remove_all(root + "/FaceTalk_170726/high_smile");
+  CHECK_THROWS_WITH_AS(data::read_coma(root), doctest::Contains("FaceTalk_170726/high_smile: missing sequence"),
+                       mg::Error);
 }
 
 TEST_CASE("prepare on coma: identity meshes, residual expression targets, split by subject") {
