@@ -82,10 +82,15 @@ TEST_CASE("coma: eval reports it as MeshAE (COMA) with E_avd and E_sed and no de
   std::ifstream in(out + "/metrics.json");
   const auto j = nlohmann::json::parse(in);
   bool found = false;
-  for (const auto& m : j["methods"]) {
-    if (m["label"] != "MeshAE (COMA)") continue;
+  for (const auto& m : j.at("methods")) {
+    if (m.at("label") != "MeshAE (COMA)") continue;
     found = true;
-    CHECK(m["protocols"].size() > 0);
+    const auto& a = m.at("authors");  // the authors' protocol: E_avd and E_sed with intervals, no E_id / E_exp
+    CHECK(a.at("E_avd").at("mean").get<double>() > 0);
+    CHECK(a.at("E_avd").at("ci95").size() == 2);
+    CHECK(a.at("E_sed").at("mean").get<double>() > 0);
+    CHECK(a.at("E_id").is_null());
+    CHECK(a.at("E_exp").is_null());
   }
   CHECK_MESSAGE(found, j.dump().substr(0, 2000));
   std::ifstream md(out + "/report.md");
