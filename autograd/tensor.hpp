@@ -100,7 +100,8 @@ class Tensor {
     allocate();
     std::copy(o.data_, o.data_ + numel_, data_);
   }
-  Tensor(Tensor&& o) noexcept : shape_(std::move(o.shape_)), numel_(o.numel_), data_(o.data_), owning_(o.owning_) {
+  Tensor(Tensor&& o) noexcept
+      : shape_(std::move(o.shape_)), numel_(o.numel_), data_(o.data_), owning_(o.owning_), cached_(o.cached_) {
     o.reset_empty();
   }
   Tensor& operator=(const Tensor& o) {
@@ -114,6 +115,7 @@ class Tensor {
     numel_ = o.numel_;
     data_ = o.data_;
     owning_ = o.owning_;
+    cached_ = o.cached_;
     o.reset_empty();
     return *this;
   }
@@ -191,32 +193,38 @@ class Tensor {
       throw Error(msg("Tensor::mat: ", rows, " x ", cols, " does not match shape ", shape_str(shape_)));
   }
   // Large buffers come from the BlockCache (reused across steps, huge-page backed); the rest from new.
+  // The buffer remembers where it came from: a program that mixes translation units built with and
+  // without AddressSanitizer (a sanitized library, a user's plain build) disagrees on cached_size,
+  // and a buffer must go back to the allocator that gave it.
   void allocate() {
     owning_ = true;
     const size_t bytes = sizeof(T) * size_t(numel_);
+    cached_ = numel_ && BlockCache::cached_size(bytes);
     if (!numel_) data_ = nullptr;
-    else if (BlockCache::cached_size(bytes)) data_ = static_cast<T*>(BlockCache::instance().acquire(bytes));
+    else if (cached_) data_ = static_cast<T*>(BlockCache::instance().acquire(bytes));
     else data_ = static_cast<T*>(::operator new(bytes, std::align_val_t(kAlign)));
   }
   void release() {
     if (owning_ && data_) {
-      const size_t bytes = sizeof(T) * size_t(numel_);
-      if (BlockCache::cached_size(bytes)) BlockCache::instance().release(data_);
+      if (cached_) BlockCache::instance().release(data_);
       else ::operator delete(data_, std::align_val_t(kAlign));
     }
     data_ = nullptr;
+    cached_ = false;
   }
   void reset_empty() {
     shape_ = Shape{0};
     numel_ = 0;
     data_ = nullptr;
     owning_ = true;
+    cached_ = false;
   }
 
   Shape shape_;
   int64_t numel_ = 0;
   T* data_ = nullptr;
   bool owning_ = true;
+  bool cached_ = false;  // data_ is a BlockCache block
 };
 
 }  // namespace mg::ag
