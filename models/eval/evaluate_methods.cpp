@@ -4,6 +4,7 @@
 #include <functional>
 #include <memory>
 #include <utility>
+#include <vector>
 
 #include "autograd/base/error.hpp"
 #include "autograd/base/json_file.hpp"
@@ -34,6 +35,10 @@ void require_run(const std::string& run) {
     throw Error(
         msg("--run ", run, ": not a run directory (no ", model::run_files::kConfig, "; run meshgrad train first)"));
 }
+
+// Test meshes per batched fit of codes: the fastest of those measured (bench/README.md, "Fitting
+// codes in batches").
+constexpr size_t kFitChunk = 32;
 
 Eigen::VectorXd flat(const mesh::Vertices& V) { return Eigen::Map<const Eigen::VectorXd>(V.data(), V.size()); }
 
@@ -99,8 +104,22 @@ MethodOutputs network_outputs(const std::string& run, const data::PreparedData& 
   if (net->vertices() != prep.vertices())
     throw Error(msg("--run ", run, ": the model has ", net->vertices(), " vertices, the prepared data ", prep.dir(),
                     " has ", prep.vertices()));
-  for (int k : prep.test_meshes()) {
-    const model::Codes c = fit.steps > 0 ? net->fit(prep.mesh(k), fit) : net->encode(prep.mesh(k));
+  // Fitted codes come from one batched fit per chunk of test meshes (TrainedModel::fit), so the
+  // decoders' and the fusion net's GEMMs run over the chunk's rows. The chunk is a constant, not
+  // the thread count, so the numbers do not depend on the machine's cores. The encoder row encodes
+  // one mesh at a time: one forward each, cheap beside a fit, and its numbers independent of the chunk.
+  const std::vector<int>& test = prep.test_meshes();
+  std::vector<model::Codes> codes;
+  for (size_t first = 0; first < test.size(); first += kFitChunk) {
+    std::vector<mesh::Vertices> chunk;
+    for (size_t i = first; i < std::min(test.size(), first + kFitChunk); ++i) chunk.push_back(prep.mesh(test[i]));
+    if (fit.steps <= 0) {
+      for (const mesh::Vertices& V : chunk) codes.push_back(net->encode(V));
+      continue;
+    }
+    for (model::Codes& c : net->fit(chunk, fit)) codes.push_back(std::move(c));
+  }
+  for (const model::Codes& c : codes) {
     m.full.push_back(centred(net->decode(c)));
     if (m.decomposes) {
       m.identity.push_back(centred(net->decode_identity(c)));

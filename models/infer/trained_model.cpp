@@ -72,7 +72,7 @@ mesh::Vertices TrainedModel::to_mesh(const float* row) const {
   return Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(raw.data(), V, 3).cast<double>();
 }
 
-std::vector<Codes> TrainedModel::encode(const std::vector<mesh::Vertices>& meshes) const {
+ag::Tensor<float> TrainedModel::feature_batch(const std::vector<mesh::Vertices>& meshes) const {
   const int64_t V = ref_V_.rows(), d = cfg_.model.feature_dim(), B = int64_t(meshes.size());
   ag::Tensor<float> G({B, V, d});
   for (int64_t b = 0; b < B; ++b) {
@@ -80,9 +80,12 @@ std::vector<Codes> TrainedModel::encode(const std::vector<mesh::Vertices>& meshe
     auto f = features(meshes[size_t(b)]);
     std::copy(f.begin(), f.end(), G.data() + b * V * d);
   }
-  auto [zi, ze] = net_->encode(G);
+  return G;
+}
+
+std::vector<Codes> TrainedModel::codes_of(const ag::Tensor<float>& zi, const ag::Tensor<float>& ze) const {
+  const int64_t B = zi.shape()[0], li = net_->latent_id(), le = net_->latent_exp();
   std::vector<Codes> out(static_cast<size_t>(B));
-  const int64_t li = net_->latent_id(), le = net_->latent_exp();
   for (int64_t b = 0; b < B; ++b) {
     out[size_t(b)].z_id.assign(zi.data() + b * li, zi.data() + (b + 1) * li);
     if (le) out[size_t(b)].z_exp.assign(ze.data() + b * le, ze.data() + (b + 1) * le);
@@ -90,41 +93,53 @@ std::vector<Codes> TrainedModel::encode(const std::vector<mesh::Vertices>& meshe
   return out;
 }
 
+std::vector<Codes> TrainedModel::encode(const std::vector<mesh::Vertices>& meshes) const {
+  auto [zi, ze] = net_->encode(feature_batch(meshes));
+  return codes_of(zi, ze);
+}
+
 Codes TrainedModel::encode(const mesh::Vertices& V) const { return encode(std::vector<mesh::Vertices>{V})[0]; }
 
 Codes TrainedModel::fit(const mesh::Vertices& V, const FitOptions& opt) const {
-  Codes c = encode(V);
-  if (opt.steps <= 0 || net_->is_autoencoder()) return c;
-  const int64_t n = ref_V_.rows(), d = cfg_.model.feature_dim();
-  auto z_id0 = ag::Tensor<float>::from({1, int64_t(c.z_id.size())}, c.z_id);
-  auto z_exp0 = ag::Tensor<float>::from({1, int64_t(c.z_exp.size())}, c.z_exp);
-  auto mean = ag::Tensor<float>::from({1, n, d}, mean_);
+  return fit(std::vector<mesh::Vertices>{V}, opt)[0];
+}
+
+std::vector<Codes> TrainedModel::fit(const std::vector<mesh::Vertices>& meshes, const FitOptions& opt) const {
+  if (meshes.empty()) return {};
+  const ag::Tensor<float> G = feature_batch(meshes);
+  auto [z_id0, z_exp0] = net_->encode(G);
+  if (opt.steps <= 0 || net_->is_autoencoder()) return codes_of(z_id0, z_exp0);
+  const int64_t B = int64_t(meshes.size()), n = ref_V_.rows(), d = cfg_.model.feature_dim();
+  ag::Tensor<float> mean({B, n, d});
+  for (int64_t b = 0; b < B; ++b) std::copy(mean_.begin(), mean_.end(), mean.data() + b * n * d);
   std::pair<ag::Tensor<float>, ag::Tensor<float>> z;
   if (opt.loss == FitLoss::Features) {
-    z = net_->fit_codes(ag::Tensor<float>::from({1, n, d}, features(V)), z_id0, z_exp0, mean, opt.steps, opt.lr,
-                        opt.prior);
+    z = net_->fit_codes(G, z_id0, z_exp0, mean, opt.steps, opt.lr, opt.prior);
   } else {
     // The loss is on the mesh the codes are decoded to (to_mesh: the default refinement steps),
     // descending along the plain decode's gradient (mesh::dr_decode_positions). The decode is
-    // centred on the reference centroid, so the target is V moved there; Euclidean features are
-    // the positions themselves.
+    // centred on the reference centroid, so each target is its mesh moved there; Euclidean
+    // features are the positions themselves.
     const bool dr = cfg_.model.features == FeatureKind::DR;
     const DecodedPositions<float> positions(dr ? dr_dec_ : nullptr, norm_.scale(), norm_.centre(),
                                             mesh::DecodeOptions().iterations);
-    const Eigen::RowVector3d t =
-        dr ? Eigen::RowVector3d(ref_V_.colwise().mean() - V.colwise().mean()) : Eigen::RowVector3d::Zero();
-    std::vector<float> target(size_t(n * 3));
-    Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(target.data(), n, 3) =
-        (V.rowwise() + t).cast<float>();
-    auto target_var = ag::constant(ag::Tensor<float>::from({1, n, 3}, target));
+    ag::Tensor<float> target({B, n, 3});
+    for (int64_t b = 0; b < B; ++b) {
+      const mesh::Vertices& V = meshes[size_t(b)];
+      const Eigen::RowVector3d t =
+          dr ? Eigen::RowVector3d(ref_V_.colwise().mean() - V.colwise().mean()) : Eigen::RowVector3d::Zero();
+      Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(target.data() + b * n * 3, n, 3) =
+          (V.rowwise() + t).cast<float>();
+    }
+    auto target_var = ag::constant(target);
     z = net_->fit_codes(
         z_id0, z_exp0, mean, opt.steps, opt.lr,
-        [&](const ag::Var<float>& G_hat) { return ag::mean(ag::square(ag::sub(positions(G_hat), target_var))); },
+        [&](const ag::Var<float>& G_hat) {
+          return DrNet<float>::sum_of_means(ag::mean(ag::square(ag::sub(positions(G_hat), target_var))), B);
+        },
         opt.prior);
   }
-  c.z_id.assign(z.first.data(), z.first.data() + z.first.numel());
-  c.z_exp.assign(z.second.data(), z.second.data() + z.second.numel());
-  return c;
+  return codes_of(z.first, z.second);
 }
 
 std::vector<mesh::Vertices> TrainedModel::decode_parts(const Codes& c) const {

@@ -43,6 +43,11 @@ class TrainedModel {
   // by. DR models measure it on decode(c), the default decode, descending along the plain decode's
   // gradient (mesh/dr_decode_op.hpp).
   Codes fit(const mesh::Vertices& V, const FitOptions& opt) const;
+  // The same for every mesh at once, one Adam over codes [B, latent] on the sum of the meshes' own
+  // losses (DrNet::fit_codes): each mesh's codes are its one-mesh fit's up to the rounding of GEMMs
+  // of B rows. The one-mesh fit is this with B = 1. Throws mg::Error naming the index of a mesh of
+  // another topology; no meshes give no codes.
+  std::vector<Codes> fit(const std::vector<mesh::Vertices>& meshes, const FitOptions& opt) const;
   mesh::Vertices decode(const Codes& c) const;
   mesh::Vertices decode_identity(const Codes& c) const;    // Ĝ_id -> mesh
   mesh::Vertices decode_expression(const Codes& c) const;  // Ĝ_exp -> mesh
@@ -53,7 +58,9 @@ class TrainedModel {
   mesh::Vertices to_mesh(const float* normalised_row) const;
 
  private:
-  std::vector<mesh::Vertices> decode_parts(const Codes& c) const;  // full, identity, expression
+  std::vector<mesh::Vertices> decode_parts(const Codes& c) const;                    // full, identity, expression
+  ag::Tensor<float> feature_batch(const std::vector<mesh::Vertices>& meshes) const;  // [B, V, d], topology checked
+  std::vector<Codes> codes_of(const ag::Tensor<float>& z_id, const ag::Tensor<float>& z_exp) const;  // rows
   Config cfg_;
   std::string run_;
   mesh::Vertices ref_V_;

@@ -226,16 +226,24 @@ class DrNet {
     return {zi, exp_.encode(x).mu.value().clone()};
   }
 
-  // Codes fitted by analysis by synthesis (as ALS fits the bilinear model's weights to each mesh):
-  // from z_id0, z_exp0 [B, latent], `steps` Adam steps of learning rate lr on loss(Ĝ), Ĝ =
-  // reconstruct(D_id(z_id), D_exp(z_exp)), the network's parameters fixed (their gradients are left
-  // in the store's arena, which inference never reads); prior > 0 adds prior · (mean (z_id − z_id0)²
-  // + mean (z_exp − z_exp0)²). Disentangled variant only.
+  // Codes fitted by analysis by synthesis (as ALS fits the bilinear model's weights to each mesh),
+  // B meshes at once: from z_id0, z_exp0 [B, latent], `steps` Adam steps of learning rate lr on
+  // loss(Ĝ), Ĝ = reconstruct(D_id(z_id), D_exp(z_exp)) [B, V, d], the network's parameters fixed
+  // (their gradients are left in the store's arena, which inference never reads). loss must be the
+  // SUM over the batch of each mesh's own loss (sum_of_means), and prior > 0 adds each mesh's
+  // prior · (mean (z_id − z_id0)² + mean (z_exp − z_exp0)²), so mesh b's gradient is the one it
+  // has alone and Adam, elementwise, moves its codes as a one-mesh fit does: only the rounding of
+  // the GEMMs, which block rows by the batch's size, differs. Disentangled variant only.
   using ReconstructionLoss = std::function<Var<T>(const Var<T>& G_hat)>;
   std::pair<Tensor<T>, Tensor<T>> fit_codes(const Tensor<T>& z_id0, const Tensor<T>& z_exp0, const Tensor<T>& mean_face,
                                             int steps, double lr, const ReconstructionLoss& loss,
                                             double prior = 0) const {
     if (is_autoencoder()) throw Error("fit_codes: an autoencoder has no identity and expression codes");
+    const int64_t B = z_id0.shape().empty() ? 0 : z_id0.shape()[0];
+    if (z_id0.shape().size() != 2 || z_exp0.shape().size() != 2 || z_exp0.shape()[0] != B ||
+        mean_face.shape().empty() || mean_face.shape()[0] != B || B == 0)
+      throw Error(msg("fit_codes: codes ", ag::shape_str(z_id0.shape()), " and ", ag::shape_str(z_exp0.shape()),
+                      ", mean face ", ag::shape_str(mean_face.shape()), ": expected [B, latent] twice and [B, V, d]"));
     nn::ParamStore<T> codes;
     codes.add("z.id", z_id0.clone());
     codes.add("z.exp", z_exp0.clone());
@@ -247,7 +255,7 @@ class DrNet {
       Var<T> L = loss(reconstruct(id_.decode(codes.var("z.id")), exp_.decode(codes.var("z.exp")), mean_face));
       if (prior > 0) {
         auto sq = [&](const char* name, const Tensor<T>& z0) {
-          return ag::mean(ag::square(ag::sub(codes.var(name), ag::constant(z0))));
+          return sum_of_means(ag::mean(ag::square(ag::sub(codes.var(name), ag::constant(z0)))), B);
         };
         L = ag::add(L, ag::scale(ag::add(sq("z.id", z_id0), sq("z.exp", z_exp0)), T(prior)));
       }
@@ -256,13 +264,18 @@ class DrNet {
     }
     return {codes.var("z.id").value().clone(), codes.var("z.exp").value().clone()};
   }
-  // The same with the stage losses' L1 to the features G [B, V, d].
+  // The same with the stage losses' L1 to the features G [B, V, d], each mesh's mean L1 summed.
   std::pair<Tensor<T>, Tensor<T>> fit_codes(const Tensor<T>& G, const Tensor<T>& z_id0, const Tensor<T>& z_exp0,
                                             const Tensor<T>& mean_face, int steps, double lr, double prior = 0) const {
     auto target = ag::constant(G);
+    const int64_t B = G.shape().empty() ? 0 : G.shape()[0];
     return fit_codes(
-        z_id0, z_exp0, mean_face, steps, lr, [&](const Var<T>& G_hat) { return l1(G_hat, target); }, prior);
+        z_id0, z_exp0, mean_face, steps, lr, [&](const Var<T>& G_hat) { return sum_of_means(l1(G_hat, target), B); },
+        prior);
   }
+  // Σ_b of each mesh's mean from the mean over a batch of B meshes of one size: B · the mean. Its
+  // gradient is the one-mesh mean's bit for bit (the mean's backward rounds B / (B·n) as 1 / n).
+  static Var<T> sum_of_means(const Var<T>& batch_mean, int64_t B) { return ag::scale(batch_mean, T(B)); }
 
   // Codes -> Ĝ (the full face through fusion), Ĝ_id, Ĝ_exp. mean_face [B, V, d].
   Prediction decode(const Tensor<T>& z_id, const Tensor<T>& z_exp, const Tensor<T>& mean_face) const {
