@@ -49,6 +49,7 @@ Eigen::VectorXd flame_identity_mesh(const FlameModel& m, const Eigen::VectorXd& 
 Eigen::VectorXd flame_expression_mesh(const FlameModel& m, const Eigen::VectorXd& psi, const FlamePose& theta) {
   FlamePose local = theta;
   local.root.setZero();
+  local.neck.setZero();
   local.translation.setZero();
   return flame_vertices(m, Eigen::VectorXd::Zero(m.rank_id), psi, local);
 }

@@ -84,8 +84,9 @@ Eigen::VectorXd flame_vertices(const FlameModel& m, const Eigen::VectorXd& beta,
                                const FlamePose& theta);
 // The identity mesh M(beta, 0, 0): rest pose, neutral expression.
 Eigen::VectorXd flame_identity_mesh(const FlameModel& m, const Eigen::VectorXd& beta);
-// The expression mesh M(0, psi, theta'): the template with the expression and the neck and jaw pose;
-// theta' drops the global rotation and translation (rigid placement, not expression).
+// The expression mesh M(0, psi, theta'): the template with the expression and the jaw pose (FLAME's
+// expression parameters); theta' keeps theta's jaw and drops the global rotation, the neck and the
+// translation: the head's pose, not its expression.
 Eigen::VectorXd flame_expression_mesh(const FlameModel& m, const Eigen::VectorXd& psi, const FlamePose& theta);
 
 }  // namespace mg::baselines
