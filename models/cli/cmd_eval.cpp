@@ -13,7 +13,7 @@ namespace cmd_eval {
 namespace {
 
 const char* kUsage =
-    "usage: meshgrad eval --run RUN [--run RUN2 ...] [--prep PREP] [--baselines bilinear,linear,pca]\n"
+    "usage: meshgrad eval --run RUN [--run RUN2 ...] [--prep PREP] [--baselines bilinear,linear,pca,flame]\n"
     "                     [--out DIR] [--figure-meshes N] [--fit-codes N]\n"
     "                     [--fit-loss features|vertices|both] [--fit-lr LR] [--fit-prior W]\n"
     "                     [--identities test|train]\n"
@@ -27,7 +27,10 @@ const char* kUsage =
     "--baselines takes a comma-separated list of bilinear, linear (the default is both) and pca: a\n"
     "whole-face PCA of every training mesh with as many components as the first autoencoder run's\n"
     "latent_ae, else the first run's latent_id + latent_exp (no identity / expression split, like\n"
-    "the autoencoders); --baselines none skips them.\n"
+    "the autoencoders); flame: a FLAME-style model (template, identity and expression blendshapes,\n"
+    "skinning over root / neck / jaw with learnt weights) trained on the same identities with the\n"
+    "same ranks, each test mesh fitted by Levenberg-Marquardt (docs/baselines.md); --baselines none\n"
+    "skips them.\n"
     "--fit-codes N (1..10000) also evaluates the first run with each test mesh's codes refined by N\n"
     "Adam steps (learning rate --fit-lr, default 0.02) on its reconstruction, as ALS fits the bilinear\n"
     "weights to each mesh (a row of its own): on the training losses' L1 to the mesh's features\n"

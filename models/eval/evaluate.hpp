@@ -1,6 +1,6 @@
 #pragma once
 // `meshgrad eval` (docs/evaluation.md; paper §4.2-4.3 Table 1, §5 Figs 3-5): the trained model, its
-// ablation runs and the bilinear / linear / PCA baselines on the TEST identities of a prepared dataset.
+// ablation runs and the bilinear / linear / PCA / FLAME-style baselines on the TEST identities of a prepared dataset.
 //
 //   EvalOptions o; o.runs = {"RUN", "RUN_wo_dr"}; o.baselines = {"bilinear", "linear"};
 //   nlohmann::json metrics = run_eval(o);   // writes OUT/metrics.json, OUT/report.md, OUT/*.png
@@ -41,7 +41,7 @@ struct HtmlAssets {
 struct EvalOptions {
   std::vector<std::string> runs;       // the first is "the trained model"; the rest are ablations
   std::string prep;                    // empty: the prep recorded in the first run
-  std::vector<std::string> baselines;  // "bilinear", "linear", "pca" (docs/baselines.md)
+  std::vector<std::string> baselines;  // "bilinear", "linear", "pca", "flame" (docs/baselines.md)
   std::string out;                     // empty: RUN/eval of the first run
   int figure_meshes = 4;               // test meshes shown in the decomposition / error figures
   int fit_codes = 0;                   // > 0: also the first run with codes fitted per test mesh (Adam steps)
@@ -59,7 +59,7 @@ struct EvalOptions {
 // One method's outputs on the test meshes (prep.test_meshes() order), centroids removed.
 struct MethodOutputs {
   std::string label;       // Table 1 row name, e.g. "Ours w/o DR"
-  std::string kind;        // "network", "bilinear", "linear", "pca"
+  std::string kind;        // "network", "bilinear", "linear", "pca", "flame"
   std::string source;      // run directory, or the baseline's description
   bool decomposes = true;  // false for the autoencoders (MeshAE) and PCA: no identity / expression meshes
   nlohmann::json config;   // what the method was configured with (run config, ranks)
@@ -91,6 +91,10 @@ MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector
                                int rank_exp);
 MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id,
                              int rank_exp);
+// The FLAME-style model (docs/baselines.md) trained on train_ids with ranks (rank_id, rank_exp),
+// clamped; each test mesh fitted (beta, psi, theta). Labelled "FLAME-style (trained here) (r_id x r_exp)".
+MethodOutputs flame_outputs(const data::PreparedData& prep, const std::vector<int>& train_ids, int rank_id,
+                            int rank_exp);
 // Whole-face PCA of every training mesh (all expressions of train_ids) with `rank` components,
 // clamped to the meshes - 1; each test mesh projected onto it. Labelled "PCA (k)" with the rank
 // used, decomposes = false.

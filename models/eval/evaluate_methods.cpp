@@ -1,4 +1,4 @@
-// The methods of Table 1 on the test meshes: trained runs and the three baselines (docs/baselines.md, docs/evaluation.md).
+// The methods of Table 1 on the test meshes: trained runs and the baselines (docs/baselines.md, docs/evaluation.md).
 #include <algorithm>
 #include <filesystem>
 #include <functional>
@@ -9,6 +9,7 @@
 #include "autograd/base/error.hpp"
 #include "autograd/base/json_file.hpp"
 #include "models/baselines/bilinear_model.hpp"
+#include "models/baselines/flame_model.hpp"
 #include "models/eval/evaluate.hpp"
 #include "models/infer/latent_ops.hpp"
 #include "models/baselines/linear_model.hpp"
@@ -226,6 +227,57 @@ MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<i
   m.kind = "linear";
   m.source = "PCA of training neutrals + PCA of expression residuals, joint least squares per test mesh";
   m.config = ranks(l->rank_id, l->rank_exp, rank_id, rank_exp, ids.size(), prep.expressions());
+  return m;
+}
+
+MethodOutputs flame_outputs(const data::PreparedData& prep, const std::vector<int>& ids, int rank_id, int rank_exp) {
+  baselines::FlameOptions o;
+  o.rank_id = rank_id;
+  o.rank_exp = rank_exp;
+  const Eigen::MatrixXd T = training_tensor(prep, ids);
+  const int expressions = ids.empty() ? 0 : int(T.cols() / Eigen::Index(ids.size()));
+  auto f = std::make_shared<const baselines::FlameModel>(
+      baselines::train_flame(T, int(ids.size()), expressions, prep.faces(), o));
+  // The adapter's two weight vectors: identity = (beta, global rotation, neck, translation), the
+  // target's head pose staying with its identity in a transfer; expression = (psi, jaw), FLAME's
+  // expression parameters and its jaw pose.
+  const int nb = f->rank_id, ne = f->rank_exp;
+  auto pose = [nb, ne](const Eigen::VectorXd& id, const Eigen::VectorXd& exp) {
+    baselines::FlamePose p;
+    p.root = id.segment<3>(nb);
+    p.neck = id.segment<3>(nb + 3);
+    p.translation = id.segment<3>(nb + 6);
+    p.jaw = exp.segment<3>(ne);
+    return p;
+  };
+  BaselineFace face;
+  face.fit = [f, nb, ne](const Eigen::VectorXd& x) {
+    const baselines::FlameFit r = baselines::fit_flame_mesh(*f, x);
+    Eigen::VectorXd id(nb + 9), exp(ne + 3);
+    id << r.beta, r.theta.root, r.theta.neck, r.theta.translation;
+    exp << r.psi, r.theta.jaw;
+    return BaselineFace::Weights{id, exp};
+  };
+  face.compose = [f, nb, ne, pose](const Eigen::VectorXd& id, const Eigen::VectorXd& exp) {
+    return baselines::flame_vertices(*f, id.head(nb), exp.head(ne), pose(id, exp));
+  };
+  face.identity = [f, nb](const Eigen::VectorXd& id) { return baselines::flame_identity_mesh(*f, id.head(nb)); };
+  face.expression = [f, nb, ne, pose](const Eigen::VectorXd& exp) {
+    return baselines::flame_expression_mesh(*f, exp.head(ne), pose(Eigen::VectorXd::Zero(nb + 9), exp));
+  };
+  MethodOutputs m = baseline_outputs(prep, face);
+  m.label = rank_label("FLAME-style (trained here)", f->rank_id, f->rank_exp);
+  m.kind = "flame";
+  m.source =
+      "FLAME-style model trained on the training identities: template + identity and expression blendshapes + "
+      "LBS over root/neck/jaw with learnt skinning weights; Levenberg-Marquardt fit per test mesh";
+  m.config = ranks(f->rank_id, f->rank_exp, rank_id, rank_exp, ids.size(), expressions);
+  m.config["rounds"] = o.rounds;
+  m.config["weight_steps"] = o.weight_steps;
+  m.config["smoothness"] = o.smoothness;
+  m.config["fit_iterations"] = f->fit_iterations;
+  m.config["training_pose_rms_mm"] = f->pose_rms;
+  m.config["training_weights_rms_mm"] = f->weights_rms;
   return m;
 }
 

@@ -71,8 +71,8 @@ int pca_rank(const std::vector<std::string>& runs, std::string* from) {
 nlohmann::json run_eval(const EvalOptions& opt) {
   if (opt.runs.empty()) throw UsageError("eval: at least one --run is required");
   for (auto& b : opt.baselines)
-    if (b != "bilinear" && b != "linear" && b != "pca")
-      throw UsageError(msg("eval: --baselines: unknown baseline '", b, "' (expected bilinear, linear, pca)"));
+    if (b != "bilinear" && b != "linear" && b != "pca" && b != "flame")
+      throw UsageError(msg("eval: --baselines: unknown baseline '", b, "' (expected bilinear, linear, pca, flame)"));
   std::vector<std::string> labels;
   for (auto& r : opt.runs) labels.push_back(run_label(r));  // validates every run before any work
   const std::string prep_dir = opt.prep.empty() ? recorded_prep(opt.runs[0]) : opt.prep;
@@ -110,6 +110,7 @@ nlohmann::json run_eval(const EvalOptions& opt) {
     progress.update(double(methods.size()) / double(opt.runs.size() + opt.baselines.size()), msg("baseline ", b));
     if (b == "bilinear") methods.push_back(bilinear_outputs(prep, fit_ids, rid, rexp));
     else if (b == "linear") methods.push_back(linear_outputs(prep, fit_ids, rid, rexp));
+    else if (b == "flame") methods.push_back(flame_outputs(prep, fit_ids, rid, rexp));
     else {
       methods.push_back(pca_outputs(prep, fit_ids, rpca));
       methods.back().config["requested_from"] = pca_from;
@@ -142,7 +143,12 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   } else {
     metrics["linearity"] = nullptr;
   }
-  metrics["flame"] = "FLAME (Li et al. 2017) is not evaluated: its model is licence-gated and not available here.";
+  const bool flame_style =
+      std::any_of(methods.begin(), methods.end(), [](const MethodOutputs& m) { return m.kind == "flame"; });
+  metrics["flame"] = flame_style ? "FLAME (Li et al. 2017) itself is licence-gated and not available here; its row is "
+                                   "the FLAME-style model trained on the baselines' identities (docs/baselines.md)."
+                                 : "FLAME (Li et al. 2017) is not evaluated: its model is licence-gated and not "
+                                   "available here (--baselines flame trains a FLAME-style stand-in).";
   nlohmann::json runs = nlohmann::json::array();
   for (size_t i = 0; i < opt.runs.size(); ++i)
     runs.push_back({{"run", opt.runs[i]}, {"label", methods[i].label}, {"curves", training_curves(opt.runs[i])}});

@@ -60,9 +60,15 @@ void table1(std::ostream& r, const json& metrics, const std::string& protocol) {
     for (const char* k : kMetrics) r << cells(x.at(k));
     r << "\n";
   }
-  r << "| FLAME |";
-  for (int c = 0; c < 12; ++c) r << " n/a |";
-  r << "\n\n";
+  // FLAME itself is licence-gated: its row says n/a unless the FLAME-style model stands in for it.
+  bool flame_style = false;
+  for (auto& m : metrics.at("methods")) flame_style = flame_style || m.at("kind") == "flame";
+  if (!flame_style) {
+    r << "| FLAME |";
+    for (int c = 0; c < 12; ++c) r << " n/a |";
+    r << "\n";
+  }
+  r << "\n";
   const json& d = p.at(protocol);
   r << "- E_avd: " << d.at("E_avd").get<std::string>() << "\n- E_sed: " << d.at("E_sed").get<std::string>()
     << "\n- E_id / E_exp: " << d.at("E_id_E_exp").get<std::string>() << "\n\n";

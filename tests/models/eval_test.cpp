@@ -158,7 +158,7 @@ TEST_CASE("eval: metrics of `meshgrad eval --baselines pca`: the rank rule, and 
                                test::models_tmp() + "/eval-pca --baselines pca,pcb --quiet");
   CHECK(WIFEXITED(rc));
   CHECK(WEXITSTATUS(rc) == 2);
-  CHECK(test::cli_log().find("unknown baseline 'pcb' (expected bilinear, linear, pca)") != std::string::npos);
+  CHECK(test::cli_log().find("unknown baseline 'pcb' (expected bilinear, linear, pca, flame)") != std::string::npos);
 }
 
 TEST_CASE("eval: report verdict follows the numbers in metrics.json, with the intervals") {
