@@ -1,5 +1,6 @@
 // meshgrad prepare: a dataset folder -> PREP (DR features, split, targets, augmentation, statistics).
 #include <cstdio>
+#include <sstream>
 
 #include "autograd/base/error.hpp"
 #include "models/cli/args.hpp"
@@ -14,6 +15,7 @@ const char* kUsage =
     "                        [--augment-m M] [--augment-signs positive|random] [--vertices T] [--seed S]\n"
     "                        [--threads T] [--quiet]\n"
     "                        [--coma-neutral SUBJECT=SEQUENCE/FRAME ...] [--coma-frame-step S]\n"
+    "                        [--test-expressions SEQ[,SEQ..]]\n"
     "Reads every mesh (one topology), splits identities (the last 10 %, at least 2, are test), builds\n"
     "the reference (mean training neutral), the triplets (M, M_id, M_exp), the DR of every mesh, the\n"
     "augmented identities and the normalisation statistics (training split only), and writes PREP\n"
@@ -25,7 +27,9 @@ const char* kUsage =
     "                 random sign per coefficient, so augmented identities fill the training span\n"
     "  --vertices T   decimate the first mesh to <= T vertices and apply the same subset to all\n"
     "  --seed S       augmentation draws (default 1)            --threads T    OpenMP threads\n"
-    "  --coma-neutral S=Q/F  subject S's identity mesh (default: first frame of its first sequence)\n";
+    "  --coma-neutral S=Q/F  subject S's identity mesh (default: first frame of its first sequence)\n"
+    "  --test-expressions SEQ,..  coma: these sequences of every subject are the test meshes and every\n"
+    "                 subject trains on the others (Table 2's folds; instead of --test-identities)\n";
 
 int run(int argc, char** argv) {
   mg::cli::Args a(argc, argv, kUsage);
@@ -51,6 +55,13 @@ int run(int argc, char** argv) {
     o.coma_neutral[v.substr(0, eq)] = v.substr(eq + 1);
   }
   o.coma_frame_step = a.get_int32("--coma-frame-step", 1);
+  for (const std::string& list : a.get_all("--test-expressions")) {
+    std::stringstream ss(list);
+    std::string item;
+    while (std::getline(ss, item, ','))
+      if (!item.empty()) o.test_expressions.push_back(item);
+    if (o.test_expressions.empty()) throw mg::UsageError("meshgrad prepare: --test-expressions expects SEQ[,SEQ..]");
+  }
   a.finish();
   auto r = mg::data::prepare(o);
   if (!o.quiet)

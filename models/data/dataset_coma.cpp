@@ -61,11 +61,17 @@ FaceDataset read_coma(const std::string& root, const ComaOptions& coma, const Da
         throw UsageError(msg(root, "/", subject, "/", neutral, ": the neutral frame chosen for subject '", subject,
                              "' does not exist"));
     }
+    auto held_out = [&](const std::string& seq) {
+      return std::find(coma.test_sequences.begin(), coma.test_sequences.end(), seq) != coma.test_sequences.end();
+    };
+    if (!neutral.empty() && held_out(neutral.substr(0, neutral.find('/'))))
+      throw UsageError(msg(root, "/", subject, "/", neutral, ": the neutral frame chosen for subject '", subject,
+                           "' is in a test sequence (the identity mesh must be a training mesh)"));
     bool found_neutral = false;
     for (auto& seq : sequences) {
       auto frames = sorted_entries(fs::path(root) / subject / seq, false, ".ply");
       if (frames.empty()) throw Error(msg(root, "/", subject, "/", seq, ": no .ply frames"));
-      if (neutral.empty()) neutral = seq + "/" + frames[0];
+      if (neutral.empty() && !held_out(seq)) neutral = seq + "/" + frames[0];
       labels.push_back(seq);
       for (size_t f = 0; f < frames.size(); ++f) {
         std::string rel = seq + "/" + frames[f];
@@ -75,6 +81,8 @@ FaceDataset read_coma(const std::string& root, const ComaOptions& coma, const Da
         entries.push_back({s, seq, subject + "/" + rel, is_neutral});
       }
     }
+    if (neutral.empty())
+      throw UsageError(msg(root, "/", subject, ": every sequence is a test sequence (--test-expressions); at least one must train"));
     if (!found_neutral)
       throw Error(msg(root, "/", subject, "/", neutral, ": neutral frame not found among the frames"));
   }
@@ -91,6 +99,12 @@ FaceDataset read_coma(const std::string& root, const ComaOptions& coma, const Da
         throw Error(msg(root, "/", d.identities[s], "/", seq, ": missing sequence (", d.identities[other],
                         " has it; every subject needs every sequence)"));
       }
+  for (auto& seq : coma.test_sequences)
+    if (!std::binary_search(labels.begin(), labels.end(), seq, natural_less))
+      throw UsageError(msg(root, ": --test-expressions names '", printable(seq), "', not a sequence of the data (",
+                           labels.size(), " sequences: ", labels.front(), " .. ", labels.back(), ")"));
+  if (coma.test_sequences.size() >= labels.size())
+    throw UsageError(msg(root, ": --test-expressions holds out all ", labels.size(), " sequences; at least one must train"));
   d.expressions = labels;
   d.identity_mesh.assign(d.identities.size(), -1);
   for (auto& e : entries) {

@@ -5,6 +5,7 @@
 // a COMA mesh is, is decided by `prepare` (docs/data.md, "COMA").
 #include <map>
 #include <string>
+#include <vector>
 
 #include "models/data/dataset.hpp"
 
@@ -15,6 +16,9 @@ struct ComaOptions {
   // Default for a subject not listed: the first frame (natural order) of its first sequence.
   std::map<std::string, std::string> neutral;
   int frame_step = 1;  // keep every frame_step-th frame of each sequence (the neutral is always kept)
+  // Sequences held out as test (prepare --test-expressions): the default neutral is the first frame
+  // of the first sequence NOT among them, and a neutral chosen inside one is refused.
+  std::vector<std::string> test_sequences;
 };
 
 // Subjects, sequences and frames in natural order (natural_less); identities = subjects,

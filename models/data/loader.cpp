@@ -134,6 +134,15 @@ PreparedData PreparedData::open(const std::string& dir) {
   p.test_ids_ = split.required<std::vector<int>>("test");
   check_indices(p.train_ids_, N, "split.train", m.path);
   check_indices(p.test_ids_, N, "split.test", m.path);
+  if (split.has("test_expressions")) {
+    for (const std::string& e : split.required<std::vector<std::string>>("test_expressions")) {
+      auto it = std::find(p.expression_names_.begin(), p.expression_names_.end(), e);
+      if (it == p.expression_names_.end())
+        throw Error(msg(m.path, ": split.test_expressions names '", e, "', which is not in 'expressions'"));
+      p.test_expressions_.push_back(int(it - p.expression_names_.begin()));
+    }
+    std::sort(p.test_expressions_.begin(), p.test_expressions_.end());
+  }
 
   auto faces = m.array<int32_t>(dir, "faces", "<i4", {F, 3});
   p.faces_ = Eigen::Map<mesh::Faces>(faces.data(), F, 3);
@@ -161,13 +170,18 @@ PreparedData PreparedData::open(const std::string& dir) {
 
   p.front_face_ = front_face_mask(m, dir, V);
 
-  for (int k = 0; k < int(M); ++k)
-    (p.is_test_identity(p.mesh_identity_[size_t(k)]) ? p.test_meshes_ : p.train_meshes_).push_back(k);
+  for (int k = 0; k < int(M); ++k) (p.is_test_mesh(k) ? p.test_meshes_ : p.train_meshes_).push_back(k);
   return p;
 }
 
 bool PreparedData::is_test_identity(int identity) const {
   return std::binary_search(test_ids_.begin(), test_ids_.end(), identity);
+}
+
+bool PreparedData::is_test_mesh(int k) const {
+  if (!test_expressions_.empty())
+    return std::binary_search(test_expressions_.begin(), test_expressions_.end(), mesh_expression_[size_t(k)]);
+  return is_test_identity(mesh_identity_[size_t(k)]);
 }
 
 mesh::Vertices PreparedData::mesh(int k) const {

@@ -57,12 +57,16 @@ class PreparedData {
   const std::vector<std::string>& identity_names() const { return identity_names_; }
   const std::vector<std::string>& expression_names() const { return expression_names_; }
 
-  // Split (docs/data.md, `meshgrad prepare` step 2): identity indices, ascending; meshes of those identities, ascending.
+  // Split (docs/data.md, `meshgrad prepare` step 2): identity indices, ascending; meshes of those
+  // identities, ascending. With an expression split (prepare --test-expressions) every identity is
+  // in both lists and the test meshes are those of the held-out expressions.
   const std::vector<int>& train_identities() const { return train_ids_; }
   const std::vector<int>& test_identities() const { return test_ids_; }
   const std::vector<int>& train_meshes() const { return train_meshes_; }
   const std::vector<int>& test_meshes() const { return test_meshes_; }
   bool is_test_identity(int identity) const;
+  bool is_test_mesh(int k) const;
+  const std::vector<int>& test_expressions() const { return test_expressions_; }  // held-out labels; empty: identity split
   // A copy whose test split is `ids` (valid identity indices; sorted here), the training split,
   // normalisation and targets unchanged: `eval --identities train` evaluates on identities the
   // network was trained on, a diagnostic of fit against generalisation (docs/evaluation.md).
@@ -70,6 +74,9 @@ class PreparedData {
     std::sort(ids.begin(), ids.end());
     for (int i : ids)
       if (i < 0 || i >= identities()) throw Error(msg(dir_, ": identity index ", i, " out of range"));
+    if (!test_expressions_.empty())
+      throw UsageError(msg(dir_, ": an expression split (prepare --test-expressions) trains on every identity; "
+                                 "its test meshes are the held-out expressions"));
     PreparedData p = *this;
     p.test_ids_ = std::move(ids);
     p.test_meshes_.clear();
@@ -115,7 +122,7 @@ class PreparedData {
   size_t row_ = 0;  // V·9
   bool grid_ = false;
   std::vector<std::string> identity_names_, expression_names_;
-  std::vector<int> train_ids_, test_ids_, train_meshes_, test_meshes_;
+  std::vector<int> train_ids_, test_ids_, train_meshes_, test_meshes_, test_expressions_;
   std::vector<int> mesh_identity_, mesh_expression_, identity_mesh_, mesh_exp_target_, front_face_;
   mesh::Vertices reference_;
   mesh::Faces faces_;

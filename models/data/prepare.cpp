@@ -118,15 +118,32 @@ void check_options(const PrepareOptions& o) {
   if (o.vertices < 0 || (o.vertices > 0 && o.vertices < 100))
     throw UsageError(msg("prepare: --vertices must be 0 (full) or >= 100, got ", o.vertices));
   if (o.threads < 0) throw UsageError(msg("prepare: --threads must be >= 0, got ", o.threads));
+  if (!o.test_expressions.empty() && o.layout != "coma")
+    throw UsageError("prepare: --test-expressions needs --layout coma (an fwh expression target is a mean over "
+                     "identities, which would carry the held-out meshes into training)");
+  if (!o.test_expressions.empty() && o.test_identities >= 0)
+    throw UsageError("prepare: --test-expressions and --test-identities are two different splits; give one");
 }
 
 // The steps of docs/data.md, "meshgrad prepare", each filling its arrays of `a`.
 
-// Step 2: the last identities are the test split, the others train.
-void split(PrepArrays& a, int test_identities) {
+// Step 2: the last identities are the test split, the others train; or, with --test-expressions,
+// every identity trains and tests, and the held-out sequences are the test meshes.
+void split(PrepArrays& a, const PrepareOptions& o) {
   const int N = int(a.data.identities.size());
-  a.test_ids = test_split(N, test_identities);
-  for (int i = 0; i < N - int(a.test_ids.size()); ++i) a.train_ids.push_back(i);
+  if (o.test_expressions.empty()) {
+    a.test_ids = test_split(N, o.test_identities);
+    for (int i = 0; i < N - int(a.test_ids.size()); ++i) a.train_ids.push_back(i);
+    return;
+  }
+  if (N < 2) throw UsageError(msg("prepare: ", o.data, " has ", N, " identity; the statistics need at least 2"));
+  for (int i = 0; i < N; ++i) a.train_ids.push_back(i);
+  a.test_ids = a.train_ids;
+  const auto& labels = a.data.expressions;
+  for (const std::string& e : o.test_expressions)
+    a.test_expressions.push_back(int(std::find(labels.begin(), labels.end(), e) - labels.begin()));  // read_coma checked them
+  std::sort(a.test_expressions.begin(), a.test_expressions.end());
+  a.test_expressions.erase(std::unique(a.test_expressions.begin(), a.test_expressions.end()), a.test_expressions.end());
 }
 
 // Step 3: the DR reference is the mean neutral of the training identities.
@@ -217,25 +234,33 @@ void augment(PrepArrays& a, const PrepareOptions& o, const mesh::DrReference& re
 void normalisation_statistics(PrepArrays& a, int augmented) {
   const FaceDataset& d = a.data;
   const size_t row = a.dr_mean.size();
-  std::vector<bool> is_train(d.identities.size(), false);
-  for (int i : a.train_ids) is_train[size_t(i)] = true;
   a.norm_min.assign(row, std::numeric_limits<double>::infinity());
   a.norm_max.assign(row, -std::numeric_limits<double>::infinity());
   std::vector<int> train_meshes, train_targets;
+  std::vector<bool> is_train_target(a.exp_target_identity.size(), false);
   for (int k = 0; k < int(d.items.size()); ++k)
-    if (is_train[size_t(d.items[size_t(k)].identity)]) train_meshes.push_back(k);
-  for (int t = 0; t < int(a.exp_target_identity.size()); ++t) {
-    int id = a.exp_target_identity[size_t(t)];
-    if (id < 0 || is_train[size_t(id)]) train_targets.push_back(t);
-  }
+    if (a.is_train_mesh(k)) {
+      train_meshes.push_back(k);
+      is_train_target[size_t(a.mesh_exp_target[size_t(k)])] = true;
+    }
+  // The targets training meshes are supervised with (fwh: every M_exp, built from training
+  // identities; coma: each training mesh's own residual).
+  for (int t = 0; t < int(is_train_target.size()); ++t)
+    if (is_train_target[size_t(t)]) train_targets.push_back(t);
   extend_min_max(a.dr, train_meshes, row, a.norm_min, a.norm_max);
   extend_min_max(a.dr_exp, train_targets, row, a.norm_min, a.norm_max);
   extend_min_max(a.dr_mean, {0}, row, a.norm_min, a.norm_max);
   extend_min_max(a.dr_aug, iota(augmented), row, a.norm_min, a.norm_max);
-  a.stats_from = {"dr[train meshes]", "dr_exp[targets of training identities]", "dr_mean", "dr_aug[all]"};
+  a.stats_from = {"dr[train meshes]", "dr_exp[targets of training meshes]", "dr_mean", "dr_aug[all]"};
 }
 
 }  // namespace
+
+bool PrepArrays::is_train_mesh(int k) const {
+  const auto& item = data.items[size_t(k)];
+  return std::binary_search(train_ids.begin(), train_ids.end(), item.identity) &&
+         !std::binary_search(test_expressions.begin(), test_expressions.end(), item.expression);
+}
 
 PrepareResult prepare(const PrepareOptions& o) {
   check_options(o);
@@ -244,9 +269,10 @@ PrepareResult prepare(const PrepareOptions& o) {
 
   PrepArrays a;
   DatasetOptions read{o.vertices, o.threads, o.quiet};
-  a.data = o.layout == "fwh" ? read_fwh(o.data, read) : read_coma(o.data, {o.coma_neutral, o.coma_frame_step}, read);
+  a.data = o.layout == "fwh" ? read_fwh(o.data, read)
+                             : read_coma(o.data, {o.coma_neutral, o.coma_frame_step, o.test_expressions}, read);
   a.front_face = read_front_face(o.data, a.data, a.front_face_listed);
-  split(a, o.test_identities);
+  split(a, o);
   mean_neutral(a);
   const mesh::DrReference ref = mesh::make_dr_reference(a.reference, a.data.F);
   const mesh::DrDecoder decoder(ref);

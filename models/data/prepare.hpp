@@ -26,6 +26,9 @@ struct PrepareOptions {
   bool quiet = false;
   std::map<std::string, std::string> coma_neutral;  // coma: subject -> "sequence/frame"
   int coma_frame_step = 1;                          // coma: keep every n-th frame
+  // coma: sequences held out as the test split instead of identities (Table 2's folds, docs/data.md
+  // "Expression split"); every identity then trains.
+  std::vector<std::string> test_expressions;
   std::vector<std::string> command_line;            // recorded in the manifest
 };
 

@@ -11,6 +11,10 @@ namespace mg::data {
 struct PrepArrays {
   FaceDataset data;
   std::vector<int> train_ids, test_ids;  // identity indices, ascending
+  // Expression labels held out (prepare --test-expressions, coma only), ascending: then every
+  // identity is in train_ids and test_ids, and a mesh is test iff its label is one of these.
+  std::vector<int> test_expressions;
+  bool is_train_mesh(int k) const;
   mesh::Vertices reference;              // V × 3: mean neutral of the training identities (mm)
   std::vector<float> dr;                 // M × V × 9: G of every mesh
   std::vector<float> dr_exp;             // T × V × 9: G_exp targets

@@ -10,6 +10,25 @@ namespace mg::data {
 
 namespace {
 
+// The manifest's split: identities (the paper's rule or --test-identities), or with
+// --test-expressions the held-out expression labels (every identity in both lists).
+nlohmann::json split_section(const PrepArrays& a, const PrepareOptions& o) {
+  nlohmann::json s = {{"train", a.train_ids}, {"test", a.test_ids}};
+  if (!a.test_expressions.empty()) {
+    std::vector<std::string> names;
+    for (int e : a.test_expressions) names.push_back(a.data.expressions[size_t(e)]);
+    s["test_expressions"] = names;
+    s["rule"] = "--test-expressions: meshes of these expressions are test, every other mesh trains (docs/data.md, "
+                "Expression split)";
+  } else {
+    s["rule"] = o.test_identities < 0
+                    ? "the paper's split (docs/data.md, Split): the last max(2, floor(N/10)) identities are test"
+                    : "--test-identities K: the last K identities are test";
+  }
+  return s;
+}
+
+
 using json = nlohmann::json;
 
 template <typename T>
@@ -102,12 +121,7 @@ void write_prep(const std::string& dir, const PrepArrays& a, const PrepareOption
       {"grid", d.grid},
       {"identities", d.identities},
       {"expressions", d.expressions},
-      {"split",
-       {{"train", a.train_ids},
-        {"test", a.test_ids},
-        {"rule", o.test_identities < 0
-                     ? "the paper's split (docs/data.md, Split): the last max(2, floor(N/10)) identities are test"
-                     : "--test-identities K: the last K identities are test"}}},
+      {"split", split_section(a, o)},
       {"source_files", files},
       {"reference",
        {{"vertices", "reference.npy"},

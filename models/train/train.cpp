@@ -21,6 +21,23 @@ std::vector<int> validation_identities(const std::vector<int>& train_ids, double
   return std::vector<int>(train_ids.end() - k, train_ids.end());
 }
 
+ValidationSplit validation_split(const data::PreparedData& prep, double fraction) {
+  ValidationSplit v;
+  if (prep.test_expressions().empty()) {
+    v.identities = validation_identities(prep.train_identities(), fraction);
+    return v;
+  }
+  std::vector<int> train;
+  for (int e = 0; e < prep.expressions(); ++e)
+    if (!std::binary_search(prep.test_expressions().begin(), prep.test_expressions().end(), e)) train.push_back(e);
+  const int n = int(train.size());
+  if (n < 2)
+    throw UsageError(msg(prep.dir(), ": an expression split needs at least 2 training expressions (1 for validation), it has ", n));
+  const int k = std::max(1, std::min(int(std::ceil(fraction * n)), n - 1));
+  v.expressions.assign(train.end() - k, train.end());
+  return v;
+}
+
 std::vector<StageSummary> train(const TrainOptions& opt) {
   if (opt.prep.empty() || opt.config_path.empty() || opt.out.empty())
     throw UsageError("train: --prep, --config and --out are required");

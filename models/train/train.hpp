@@ -6,6 +6,7 @@
 // (L_total, eq. 6); branch_vae and coma: ae. Each stage starts from the previous stage's best.
 // Validation ("best"): the last ceil(validation_fraction · N_train) training identities (at least
 // 1, leaving at least 1) are held out of the gradient steps; the test identities are never used.
+// On an expression split, training expressions instead (validation_split below).
 // Randomness: epoch e of stage s draws its shuffle and its VAE noise from Rng(seed).split(s).split(e)
 // only, so a resumed stage repeats exactly what an uninterrupted one would have done.
 #include <cstdint>
@@ -13,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "models/data/loader.hpp"
 #include "models/net/model_config.hpp"
 
 namespace mg::model {
@@ -44,5 +46,15 @@ std::vector<StageSummary> train(const TrainOptions& opt);
 
 // The validation identities for a training split (ascending identity indices), as described above.
 std::vector<int> validation_identities(const std::vector<int>& train_identities, double fraction);
+
+// What training holds out for validation: on an identity split the validation identities (above);
+// on an expression split (prepare --test-expressions), where every subject is tested and so must
+// train, the last ceil(fraction * n) of the n training expressions instead (at least 1, at most
+// n - 1), every subject's meshes of them: model selection on expressions the network has not seen,
+// as the test is.
+struct ValidationSplit {
+  std::vector<int> identities, expressions;  // ascending; one of the two is empty
+};
+ValidationSplit validation_split(const data::PreparedData& prep, double fraction);
 
 }  // namespace mg::model

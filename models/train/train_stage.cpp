@@ -7,10 +7,13 @@
 
 namespace mg::model {
 
-StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int>& validation_ids, bool augmented) {
+StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int>& validation_ids, bool augmented,
+                           const std::vector<int>& validation_expressions) {
   StageSamples s;
   for (int k : prep.train_meshes()) {
-    const bool val = std::binary_search(validation_ids.begin(), validation_ids.end(), prep.mesh_identity(k));
+    const bool val =
+        std::binary_search(validation_ids.begin(), validation_ids.end(), prep.mesh_identity(k)) ||
+        std::binary_search(validation_expressions.begin(), validation_expressions.end(), prep.mesh_expression(k));
     (val ? s.validation : s.train).push_back({false, k});
   }
   if (augmented)

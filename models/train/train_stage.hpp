@@ -27,9 +27,10 @@ struct StageSamples {
 };
 
 // train: the training meshes of the non-validation identities (+ the augmented identities when
-// `augmented`, i.e. the stage is listed in train.augmented); validation: every mesh of the
-// validation identities.
-StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int>& validation_ids, bool augmented);
+// `augmented`, i.e. the stage is listed in train.augmented); validation: every training mesh of the
+// validation identities or of the validation expressions (model::ValidationSplit).
+StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int>& validation_ids, bool augmented,
+                           const std::vector<int>& validation_expressions = {});
 
 // The epoch's expression for every augmented sample: a uniformly drawn non-augmented sample of
 // `samples` (a training mesh, so expressions come in the training data's proportions). Draws only

@@ -115,7 +115,7 @@ Trainer::Trainer(const data::PreparedData& prep, const Config& cfg, std::string 
                      : nullptr),
       net_(cfg.model, make_cheb_graph<float>(prep.vertices(), prep.faces()), cfg.train,
            hierarchy_ ? ComaGraphs<float>::from(*hierarchy_) : nullptr),
-      val_ids_(validation_identities(prep.train_identities(), cfg.train.validation_fraction)),
+      val_(validation_split(prep, cfg.train.validation_fraction)),
       ranks_(ranks) {
   if (cfg.train.raw_loss) {
     const std::vector<float> s = src_.normalisation().scale();
@@ -344,7 +344,8 @@ StageSummary Trainer::run(const std::string& name, size_t index, bool resume) {
       if (rec.epoch < r.epoch) log_lines.push_back(rec.text);
 
   const auto& aug = cfg_.train.augmented;
-  const StageSamples samples = stage_samples(prep_, val_ids_, std::find(aug.begin(), aug.end(), name) != aug.end());
+  const StageSamples samples =
+      stage_samples(prep_, val_.identities, std::find(aug.begin(), aug.end(), name) != aug.end(), val_.expressions);
   if (samples.train.empty()) throw UsageError(msg("stage ", name, ": no training samples"));
   nn::StepDecay decay{sc.lr, sc.gamma, sc.every};
   Progress progress("train " + name, quiet_);

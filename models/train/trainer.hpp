@@ -66,7 +66,7 @@ class Trainer {
   FeatureSource src_;
   std::shared_ptr<const mesh::MeshHierarchy> hierarchy_;  // the coma variant's (run_hierarchy.hpp)
   DrNet<float> net_;
-  std::vector<int> val_ids_;
+  ValidationSplit val_;
   RankOptions ranks_;
   std::unique_ptr<nn::dist::GradSync> sync_;  // when there is more than one rank
 };
