@@ -16,7 +16,7 @@ const char* kUsage =
     "usage: meshgrad eval --run RUN [--run RUN2 ...] [--prep PREP] [--baselines bilinear,linear,pca,flame]\n"
     "                     [--out DIR] [--figure-meshes N] [--fit-codes N]\n"
     "                     [--fit-loss features|vertices|both] [--fit-lr LR] [--fit-prior W]\n"
-    "                     [--identities test|train]\n"
+    "                     [--identities test|train] [--baseline-ranks ID,EXP]\n"
     "                     [--quiet]\n"
     "Evaluates every run (the first is the trained model, the others ablations, each labelled from its\n"
     "config) and the baselines (fitted on the identities the first run trains on, its latent sizes as\n"
@@ -30,7 +30,8 @@ const char* kUsage =
     "the autoencoders); flame: a FLAME-style model (template, identity and expression blendshapes,\n"
     "skinning over root / neck / jaw with learnt weights) trained on the same identities with the\n"
     "same ranks, each test mesh fitted by Levenberg-Marquardt (docs/baselines.md); --baselines none\n"
-    "skips them.\n"
+    "skips them. --baseline-ranks ID,EXP gives the identity x\n"
+    "expression baselines these ranks instead of the first run's latent sizes.\n"
     "--fit-codes N (1..10000) also evaluates the first run with each test mesh's codes refined by N\n"
     "Adam steps (learning rate --fit-lr, default 0.02) on its reconstruction, as ALS fits the bilinear\n"
     "weights to each mesh (a row of its own): on the training losses' L1 to the mesh's features\n"
@@ -55,6 +56,7 @@ int run(int argc, char** argv) {
   o.fit_lr = a.get_double("--fit-lr", 0.02);
   o.fit_prior = a.get_double("--fit-prior", 0.0);
   o.on_training = a.get_choice("--identities", "test", {"test", "train"}) == "train";
+  const std::string br = a.get("--baseline-ranks", "");
   o.quiet = a.flag("--quiet");
   o.html = mg::cli::report_assets();
   a.finish();
@@ -66,6 +68,20 @@ int run(int argc, char** argv) {
   if (!(o.fit_lr > 0) || !(o.fit_lr <= 10)) throw mg::UsageError("meshgrad eval: --fit-lr must be in (0, 10]");
   if (!(o.fit_prior >= 0) || !(o.fit_prior <= 1e6))
     throw mg::UsageError("meshgrad eval: --fit-prior must be in [0, 1e6]");
+  if (!br.empty()) {
+    const auto comma = br.find(',');
+    try {
+      size_t n1 = 0, n2 = 0;
+      o.baseline_rank_id = std::stoi(br.substr(0, comma), &n1);
+      o.baseline_rank_exp = comma == std::string::npos ? 0 : std::stoi(br.substr(comma + 1), &n2);
+      if (n1 != comma || n2 != br.size() - comma - 1) o.baseline_rank_id = 0;
+    } catch (const std::exception&) {
+      o.baseline_rank_id = 0;
+    }
+    if (o.baseline_rank_id < 1 || o.baseline_rank_exp < 1 || o.baseline_rank_id > 10000 || o.baseline_rank_exp > 10000)
+      throw mg::UsageError(mg::msg("meshgrad eval: --baseline-ranks expects ID,EXP (two integers in 1..10000), got '",
+                                   mg::printable(br), "'"));
+  }
   if (b != "none") {
     std::stringstream ss(b);
     std::string item;

@@ -42,6 +42,9 @@ struct EvalOptions {
   std::vector<std::string> runs;       // the first is "the trained model"; the rest are ablations
   std::string prep;                    // empty: the prep recorded in the first run
   std::vector<std::string> baselines;  // "bilinear", "linear", "pca", "flame" (docs/baselines.md)
+  // The identity x expression baselines' ranks; 0: the first run's latent sizes (Table 2 gives the
+  // linear models 8 + 8 beside a network of 4 + 4, as the paper's §4.4).
+  int baseline_rank_id = 0, baseline_rank_exp = 0;
   std::string out;                     // empty: RUN/eval of the first run
   int figure_meshes = 4;               // test meshes shown in the decomposition / error figures
   int fit_codes = 0;                   // > 0: also the first run with codes fitted per test mesh (Adam steps)
@@ -109,8 +112,11 @@ int pca_rank(const std::vector<std::string>& runs, std::string* from = nullptr);
 std::vector<int> baseline_identities(const data::PreparedData& prep, double validation_fraction);
 
 // Training tensor of the baselines, 3V by (|ids| * E): column i * E + j = mesh (ids[i], expression
-// j), flattened x0 y0 z0 x1 ... (mm). Throws mg::Error unless prep is a full grid (fwh layout).
+// j), flattened x0 y0 z0 x1 ... (mm). fwh: E = the expressions. coma (no grid): column i * E is
+// identity i's neutral and the next E - 1 its other training meshes in PREP order; throws mg::Error
+// naming two identities with different numbers of training meshes.
 Eigen::MatrixXd training_tensor(const data::PreparedData& prep, const std::vector<int>& ids);
+int tensor_expressions(const Eigen::MatrixXd& T, size_t identities);  // E of a training_tensor
 
 // Bootstrap intervals (docs/evaluation.md): test identities resampled with replacement, the same
 // draws for every metric and method, percentile interval at `level`.

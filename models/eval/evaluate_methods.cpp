@@ -48,18 +48,40 @@ mesh::Vertices unflat(const Eigen::VectorXd& x) { return Eigen::Map<const mesh::
 }  // namespace
 
 Eigen::MatrixXd training_tensor(const data::PreparedData& prep, const std::vector<int>& ids) {
-  if (!prep.grid())
-    throw Error(msg(prep.dir(), ": the baselines need every expression of every identity (an fwh-layout prep)"));
-  const int E = prep.expressions(), V = prep.vertices();
+  const int V = prep.vertices();
+  if (prep.grid()) {
+    const int E = prep.expressions();
+    Eigen::MatrixXd T(3 * V, int(ids.size()) * E);
+    for (size_t i = 0; i < ids.size(); ++i)
+      for (int j = 0; j < E; ++j) T.col(int(i) * E + j) = flat(prep.mesh(ids[i] * E + j));
+    return T;
+  }
+  // No grid (coma): identity i's columns are its neutral (M_id, column 0 as the baselines expect)
+  // and then its other training meshes in PREP order, the same number for every identity (synth's
+  // sequences; real COMA subjects differ in frame counts, and are refused naming two).
+  std::vector<std::vector<int>> slots(ids.size());
+  for (size_t i = 0; i < ids.size(); ++i) {
+    slots[i].push_back(prep.identity_mesh(ids[i]));
+    for (int k : prep.train_meshes())
+      if (prep.mesh_identity(k) == ids[i] && k != slots[i][0]) slots[i].push_back(k);
+    if (slots[i].size() != slots[0].size())
+      throw Error(msg(prep.dir(), ": the baselines need as many training meshes of each identity, but ",
+                      prep.identity_names()[size_t(ids[0])], " has ", slots[0].size(), " and ",
+                      prep.identity_names()[size_t(ids[i])], " has ", slots[i].size()));
+  }
+  const int E = ids.empty() ? 0 : int(slots[0].size());
   Eigen::MatrixXd T(3 * V, int(ids.size()) * E);
   for (size_t i = 0; i < ids.size(); ++i)
-    for (int j = 0; j < E; ++j) T.col(int(i) * E + j) = flat(prep.mesh(ids[i] * E + j));
+    for (int j = 0; j < E; ++j) T.col(int(i) * E + j) = flat(prep.mesh(slots[i][size_t(j)]));
   return T;
 }
 
+int tensor_expressions(const Eigen::MatrixXd& T, size_t n) { return n ? int(T.cols() / Eigen::Index(n)) : 0; }
+
 std::vector<int> baseline_identities(const data::PreparedData& prep, double validation_fraction) {
   const auto& train = prep.train_identities();
-  const std::vector<int> val = model::validation_identities(train, validation_fraction);
+  // An expression split holds out expressions, not identities, for validation: every identity trains.
+  const std::vector<int> val = model::validation_split(prep, validation_fraction).identities;
   std::vector<int> out;
   for (int i : train)
     if (std::find(val.begin(), val.end(), i) == val.end()) out.push_back(i);
@@ -198,8 +220,9 @@ MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector
   baselines::BilinearOptions o;
   o.rank_id = rank_id;
   o.rank_exp = rank_exp;
+  const Eigen::MatrixXd T = training_tensor(prep, ids);
   auto b = std::make_shared<const baselines::BilinearModel>(
-      baselines::fit_bilinear(training_tensor(prep, ids), int(ids.size()), prep.expressions(), o));
+      baselines::fit_bilinear(T, int(ids.size()), tensor_expressions(T, ids.size()), o));
   using baselines::BilinearFit;
   MethodOutputs m =
       baseline_outputs(prep, face_of(b, &baselines::fit_bilinear_mesh, &BilinearFit::alpha_id, &BilinearFit::alpha_exp,
@@ -208,7 +231,7 @@ MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector
   m.label = rank_label("Bilinear", b->rank_id, b->rank_exp);
   m.kind = "bilinear";
   m.source = "HOSVD of the training identities x expressions, ALS fit per test mesh";
-  m.config = ranks(b->rank_id, b->rank_exp, rank_id, rank_exp, ids.size(), prep.expressions());
+  m.config = ranks(b->rank_id, b->rank_exp, rank_id, rank_exp, ids.size(), tensor_expressions(T, ids.size()));
   m.config["max_iterations"] = b->max_iterations;
   return m;
 }
@@ -217,8 +240,9 @@ MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<i
   baselines::LinearOptions o;
   o.rank_id = rank_id;
   o.rank_exp = rank_exp;
+  const Eigen::MatrixXd T = training_tensor(prep, ids);
   auto l = std::make_shared<const baselines::LinearModel>(
-      baselines::fit_linear(training_tensor(prep, ids), int(ids.size()), prep.expressions(), o));
+      baselines::fit_linear(T, int(ids.size()), tensor_expressions(T, ids.size()), o));
   using baselines::LinearFit;
   MethodOutputs m = baseline_outputs(
       prep, face_of(l, &baselines::fit_linear_mesh, &LinearFit::a, &LinearFit::b, &baselines::linear_reconstruct,
@@ -226,7 +250,7 @@ MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<i
   m.label = rank_label("Linear composite", l->rank_id, l->rank_exp);
   m.kind = "linear";
   m.source = "PCA of training neutrals + PCA of expression residuals, joint least squares per test mesh";
-  m.config = ranks(l->rank_id, l->rank_exp, rank_id, rank_exp, ids.size(), prep.expressions());
+  m.config = ranks(l->rank_id, l->rank_exp, rank_id, rank_exp, ids.size(), tensor_expressions(T, ids.size()));
   return m;
 }
 

@@ -23,6 +23,8 @@ nlohmann::json data_description(const data::PreparedData& prep) {
   std::vector<std::string> train, test;
   for (int i : prep.train_identities()) train.push_back(prep.identity_names()[size_t(i)]);
   for (int i : prep.test_identities()) test.push_back(prep.identity_names()[size_t(i)]);
+  std::vector<std::string> held_out;
+  for (int e : prep.test_expressions()) held_out.push_back(prep.expression_names()[size_t(e)]);
   return {{"prep", fs::absolute(prep.dir()).lexically_normal().string()},
           {"layout", prep.layout()},
           {"identities", prep.identities()},
@@ -30,6 +32,7 @@ nlohmann::json data_description(const data::PreparedData& prep) {
           {"meshes", prep.meshes()},
           {"train_identities", train},
           {"test_identities", test},
+          {"test_expressions", held_out},  // empty: an identity split; else these expressions are the test meshes
           {"train_meshes", prep.train_meshes().size()},
           {"test_meshes", prep.test_meshes().size()},
           {"augmented_identities", prep.augmented()},
@@ -102,8 +105,10 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   // Baselines on equal terms: the first run's latent sizes as ranks (Table 1: 50 / 25 for all
   // methods; PCA: pca_rank) and exactly the identities its gradient steps saw (training minus
   // validation).
-  const int rid = c0.model.autoencoder() ? 50 : c0.model.latent_id;
-  const int rexp = c0.model.autoencoder() ? 25 : c0.model.latent_exp;
+  const int rid = opt.baseline_rank_id > 0 ? opt.baseline_rank_id : c0.model.autoencoder() ? 50 : c0.model.latent_id;
+  const int rexp = opt.baseline_rank_exp > 0 ? opt.baseline_rank_exp
+                   : c0.model.autoencoder()  ? 25
+                                             : c0.model.latent_exp;
   std::string pca_from;
   const int rpca = pca_rank(opt.runs, &pca_from);
   for (auto& b : opt.baselines) {
@@ -126,7 +131,9 @@ nlohmann::json run_eval(const EvalOptions& opt) {
   nlohmann::json metrics = {{"data", data_description(prep)},
                             {"protocols", protocol_description(prep, boot)},
                             {"methods", nlohmann::json::array()}};
-  metrics["data"]["evaluated_on"] = opt.on_training ? "training identities" : "test identities";
+  metrics["data"]["evaluated_on"] = opt.on_training                   ? "training identities"
+                                    : prep.test_expressions().empty() ? "test identities"
+                                                                      : "held-out expressions";
   for (auto& m : methods) metrics["methods"].push_back(method_metrics(m, prep, boot));
   std::vector<std::string> fit_names;
   for (int i : fit_ids) fit_names.push_back(prep.identity_names()[size_t(i)]);
