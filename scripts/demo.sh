@@ -17,11 +17,7 @@ while [ $# -gt 0 ]; do
 done
 
 start=$(date +%s)
-scripts/install-deps.sh
-generator=()
-[ -f build/CMakeCache.txt ] || generator=(-G Ninja)  # as scripts/test.sh: Ninja for a new folder
-cmake -S . -B build "${generator[@]}" -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build build -j "$(nproc)" --target meshgrad_cli
+scripts/build-cli.sh
 mg=build/bin/meshgrad
 mkdir -p "$out"
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
