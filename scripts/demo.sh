@@ -61,8 +61,9 @@ if "$mg" eval --help >/dev/null 2>&1; then
   # --fit-codes 50 --fit-lr 0.4 --fit-loss both: also our model with its codes fitted to each test
   # mesh, as the baselines fit theirs, with the authors' fitting step: once on the features (the
   # authors' objective), once on the vertices (ALS's) (docs/evaluation.md, "Fitted codes").
-  # --baselines pca: a whole-face PCA with as many components as MeshAE's latent (COMA's own comparison).
-  "$mg" eval "${runs[@]}" --prep "$out/prep" --baselines bilinear,linear,pca --fit-codes 50 --fit-lr 0.4 \
+  # --baselines pca: a whole-face PCA with as many components as MeshAE's latent (COMA's own comparison);
+  # flame: the FLAME-style model trained on the same meshes (docs/baselines.md).
+  "$mg" eval "${runs[@]}" --prep "$out/prep" --baselines bilinear,linear,pca,flame --fit-codes 50 --fit-lr 0.4 \
     --fit-loss both --out "$out/report"
   echo "demo: report at $out/report/report.md"
 else

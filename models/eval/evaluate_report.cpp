@@ -56,9 +56,16 @@ void introduction(std::ostream& r, const json& d) {
     r << "**Evaluated on the training identities** (`eval --identities train`): the identities the network "
          "and the baselines were fitted to, a diagnostic of fit, not of generalisation. Below, \"test meshes\" "
          "and \"test identities\" are these.\n\n";
-  r << "Test identities of `" << d.at("prep").get<std::string>() << "` (" << d.at("layout").get<std::string>()
-    << " layout): " << d.at("test_meshes").get<int>() << " test meshes of " << d.at("test_identities").size()
-    << " identities, " << d.at("vertices").get<int>() << " vertices. All methods use the same split.\n\n";
+  const json held = d.value("test_expressions", json::array());
+  if (!held.empty())  // an expression split: every identity trains, the held-out sequences are tested
+    r << "Held-out expressions " << held.dump() << " of `" << d.at("prep").get<std::string>() << "` ("
+      << d.at("layout").get<std::string>() << " layout; every identity trains on its other expressions): "
+      << d.at("test_meshes").get<int>() << " test meshes of " << d.at("test_identities").size() << " identities, "
+      << d.at("vertices").get<int>() << " vertices. All methods use the same split.\n\n";
+  else
+    r << "Test identities of `" << d.at("prep").get<std::string>() << "` (" << d.at("layout").get<std::string>()
+      << " layout): " << d.at("test_meshes").get<int>() << " test meshes of " << d.at("test_identities").size()
+      << " identities, " << d.at("vertices").get<int>() << " vertices. All methods use the same split.\n\n";
 }
 
 void transfer_section(std::ostream& r, const json& transfer) {

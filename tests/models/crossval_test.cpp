@@ -48,7 +48,7 @@ std::string fold_prep(const std::string& seq) {
   return out;
 }
 
-// The fold's eval folder: a 1-epoch tiny network, the linear composite at 2 + 2.
+// The fold's eval folder: a 1-epoch tiny network, the linear composite and the FLAME-style model at 2 + 2.
 std::string fold_eval(const std::string& seq) {
   const std::string base = test::models_tmp() + "/cv-fold-" + seq;
   if (fs::exists(base + "/eval/metrics.json")) return base + "/eval";
@@ -56,7 +56,7 @@ std::string fold_eval(const std::string& seq) {
   REQUIRE_MESSAGE(
       test::run_cli("train --prep " + fold_prep(seq) + " --config " + c + " --out " + base + "/run --quiet") == 0,
       test::cli_log());
-  REQUIRE_MESSAGE(test::run_cli("eval --run " + base + "/run --baselines linear --baseline-ranks 2,2 --out " + base +
+  REQUIRE_MESSAGE(test::run_cli("eval --run " + base + "/run --baselines linear,flame --baseline-ranks 2,2 --out " + base +
                                 "/eval --quiet") == 0,
                   test::cli_log());
   return base + "/eval";
@@ -133,6 +133,9 @@ TEST_CASE("crossval: the pooled table is the folds' own per-mesh numbers, with s
   CHECK(fs::file_size(out + "/table2_folds.png") > 1000);
   const std::string md = read_file(out + "/table2.md");
   CHECK(md.find("| Ours |") != std::string::npos);
+  // The baselines at the ranks asked for, fitted on every subject's training meshes of the fold.
+  CHECK(md.find("| Linear composite (2 x 2) |") != std::string::npos);
+  CHECK(md.find("| FLAME-style (trained here) (2 x 2) |") != std::string::npos);
   CHECK(md.find("| bareteeth | 12 |") != std::string::npos);
   REQUIRE(t.at("folds").size() == 2);
   CHECK(t.at("subjects") == 3);
