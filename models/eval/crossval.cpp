@@ -81,13 +81,15 @@ std::string fold_figure(const std::vector<Fold>& folds, const std::vector<std::s
                                       {214, 39, 40},  {148, 103, 189}, {140, 86, 75}};
   std::vector<plot::Series> series;
   for (size_t i = 0; i < labels.size(); ++i) {
-    plot::Series s{labels[i], {}, colours[i % 6]};
+    // The legend shares the top row with the title: the label without its parenthesised details.
+    plot::Series s{labels[i].substr(0, labels[i].find(" (")), {}, colours[i % 6]};
     for (const Fold& f : folds) s.y.push_back(f.methods.at(labels[i]).at("mean").get<double>());
     series.push_back(std::move(s));
   }
   plot::PlotOptions po;
-  po.width = 640;
-  po.title = "Table 2 per fold: mean vertex distance (mm) on the held-out sequence";
+  po.width = 720;
+  po.height = 360;
+  po.title = "Table 2 per fold (mm)";
   po.x_label = "fold (held-out sequence, in table2.md's order)";
   po.log_y = false;
   mesh::write_png(out + "/table2_folds.png", plot::line_plot(series, po));
