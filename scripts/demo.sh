@@ -65,6 +65,8 @@ if "$mg" eval --help >/dev/null 2>&1; then
   # flame: the FLAME-style model trained on the same meshes (docs/baselines.md).
   "$mg" eval "${runs[@]}" --prep "$out/prep" --baselines bilinear,linear,pca,flame --fit-codes 50 --fit-lr 0.4 \
     --fit-loss both --out "$out/report"
+  # Table 1 itself (authors' protocol, means, medians and intervals), so the result is on the screen.
+  sed -n '/^## Table 1 (authors/,/^- E_avd/p' "$out/report/report.md" | grep '^|' || true
   echo "demo: report at $out/report/report.md"
 else
   echo "demo: (meshgrad eval is not built yet; final validation losses per stage are in $out/run/<stage>/log.jsonl)"
