@@ -221,8 +221,8 @@ MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector
   o.rank_id = rank_id;
   o.rank_exp = rank_exp;
   const Eigen::MatrixXd T = training_tensor(prep, ids);
-  auto b = std::make_shared<const baselines::BilinearModel>(
-      baselines::fit_bilinear(T, int(ids.size()), tensor_expressions(T, ids.size()), o));
+  const int expressions = tensor_expressions(T, ids.size());
+  auto b = std::make_shared<const baselines::BilinearModel>(baselines::fit_bilinear(T, int(ids.size()), expressions, o));
   using baselines::BilinearFit;
   MethodOutputs m =
       baseline_outputs(prep, face_of(b, &baselines::fit_bilinear_mesh, &BilinearFit::alpha_id, &BilinearFit::alpha_exp,
@@ -231,7 +231,7 @@ MethodOutputs bilinear_outputs(const data::PreparedData& prep, const std::vector
   m.label = rank_label("Bilinear", b->rank_id, b->rank_exp);
   m.kind = "bilinear";
   m.source = "HOSVD of the training identities x expressions, ALS fit per test mesh";
-  m.config = ranks(b->rank_id, b->rank_exp, rank_id, rank_exp, ids.size(), tensor_expressions(T, ids.size()));
+  m.config = ranks(b->rank_id, b->rank_exp, rank_id, rank_exp, ids.size(), expressions);
   m.config["max_iterations"] = b->max_iterations;
   return m;
 }
@@ -241,8 +241,8 @@ MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<i
   o.rank_id = rank_id;
   o.rank_exp = rank_exp;
   const Eigen::MatrixXd T = training_tensor(prep, ids);
-  auto l = std::make_shared<const baselines::LinearModel>(
-      baselines::fit_linear(T, int(ids.size()), tensor_expressions(T, ids.size()), o));
+  const int expressions = tensor_expressions(T, ids.size());
+  auto l = std::make_shared<const baselines::LinearModel>(baselines::fit_linear(T, int(ids.size()), expressions, o));
   using baselines::LinearFit;
   MethodOutputs m = baseline_outputs(
       prep, face_of(l, &baselines::fit_linear_mesh, &LinearFit::a, &LinearFit::b, &baselines::linear_reconstruct,
@@ -250,7 +250,7 @@ MethodOutputs linear_outputs(const data::PreparedData& prep, const std::vector<i
   m.label = rank_label("Linear composite", l->rank_id, l->rank_exp);
   m.kind = "linear";
   m.source = "PCA of training neutrals + PCA of expression residuals, joint least squares per test mesh";
-  m.config = ranks(l->rank_id, l->rank_exp, rank_id, rank_exp, ids.size(), tensor_expressions(T, ids.size()));
+  m.config = ranks(l->rank_id, l->rank_exp, rank_id, rank_exp, ids.size(), expressions);
   return m;
 }
 
@@ -259,7 +259,7 @@ MethodOutputs flame_outputs(const data::PreparedData& prep, const std::vector<in
   o.rank_id = rank_id;
   o.rank_exp = rank_exp;
   const Eigen::MatrixXd T = training_tensor(prep, ids);
-  const int expressions = ids.empty() ? 0 : int(T.cols() / Eigen::Index(ids.size()));
+  const int expressions = tensor_expressions(T, ids.size());
   auto f = std::make_shared<const baselines::FlameModel>(
       baselines::train_flame(T, int(ids.size()), expressions, prep.faces(), o));
   // The adapter's two weight vectors: identity = (beta, global rotation, neck, translation), the
