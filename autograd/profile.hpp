@@ -15,6 +15,15 @@
 // shows each op's GEMM rate against the machine's (bench/RESULTS.md, roofline). The FLOP counter
 // is process-wide (gemm may run inside another op's parallel region, on a worker thread that has
 // no profile of its own), so profile one thread at a time when reading FLOPs.
+//
+// Bytes, for the roofline bound (bench/README.md, "Roofline bound"), two kinds per op:
+//   - moved: what a kernel says it must move (the sparse Chebyshev and pooling kernels, the
+//     ChebConv output pass, the optimiser, zero_grad report it through add_bytes, process-wide
+//     and attributed like the FLOPs);
+//   - estimated: from the tensor sizes alone, for every op: forward its inputs read and its output
+//     written; backward the output's gradient read and each input's gradient read and written
+//     (not the values a backward re-reads, so it is the least such an op can move).
+// charge(name) attributes work outside the tape (the optimiser's step) as if it were an op.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -32,6 +41,7 @@ class OpProfile {
   struct Stat {
     int64_t calls = 0;
     double forward_s = 0, backward_s = 0, output_mb = 0, gflop = 0;
+    double moved_mb = 0, estimated_mb = 0;  // reported by kernels / from tensor sizes
   };
 
   static void start() {
@@ -41,6 +51,7 @@ class OpProfile {
     p.mark_ = Clock::now();
     if (!p.counting_) ++counting_threads(), p.counting_ = true;
     take_flops();
+    take_bytes();
   }
   static void stop() {
     auto& p = self();
@@ -48,10 +59,12 @@ class OpProfile {
     if (p.counting_) --counting_threads(), p.counting_ = false;
   }
   static bool on() { return self().on_; }
+  // True while any thread profiles: add_flops / add_bytes then count (for a count that costs a loop).
+  static bool counting() { return counting_threads().load(std::memory_order_relaxed) > 0; }
   static const std::map<std::string, Stat>& stats() { return self().stats_; }
 
-  // Called by make_result after the op's value exists.
-  static void forward_done(const char* op, double output_bytes) {
+  // Called by make_result after the op's value exists (input_bytes: its inputs' values).
+  static void forward_done(const char* op, double output_bytes, double input_bytes = 0) {
     auto& p = self();
     if (!p.on_) return;
     const auto now = Clock::now();
@@ -59,7 +72,8 @@ class OpProfile {
     ++s.calls;
     s.forward_s += seconds(p.mark_, now);
     s.output_mb += output_bytes / 1e6;
-    s.gflop += take_flops() / 1e9;
+    s.estimated_mb += (input_bytes + output_bytes) / 1e6;
+    take_counters(s);
     p.mark_ = now;
   }
   // Any thread; one relaxed load when no profile is on.
@@ -67,18 +81,37 @@ class OpProfile {
     if (counting_threads().load(std::memory_order_relaxed) > 0)
       flop_counter().fetch_add(int64_t(flops), std::memory_order_relaxed);
   }
-  static void backward_done(const char* op, Clock::time_point begun) {
+  static void add_bytes(double bytes) {
+    if (counting_threads().load(std::memory_order_relaxed) > 0)
+      byte_counter().fetch_add(int64_t(bytes), std::memory_order_relaxed);
+  }
+  // estimated_bytes: the gradients this backward reads and writes, from their sizes.
+  static void backward_done(const char* op, Clock::time_point begun, double estimated_bytes = 0) {
     auto& p = self();
     if (!p.on_) return;
     const auto now = Clock::now();
     Stat& s = p.stats_[op];
     s.backward_s += seconds(begun, now);
-    s.gflop += take_flops() / 1e9;
+    s.estimated_mb += estimated_bytes / 1e6;
+    take_counters(s);
+    p.mark_ = now;
+  }
+  // The FLOPs and bytes reported since the last op, and the time since its mark, go to `name` as
+  // one call: work that is no op on the tape (zero_grad, the optimiser's step) is then its own row.
+  static void charge(const char* name) {
+    auto& p = self();
+    if (!p.on_) return;
+    const auto now = Clock::now();
+    Stat& s = p.stats_[name];
+    ++s.calls;
+    s.forward_s += seconds(p.mark_, now);
+    take_counters(s);
     p.mark_ = now;
   }
   static void reset_mark() {
     self().mark_ = Clock::now();
     take_flops();
+    take_bytes();
   }
 
   // Markdown: op, calls, forward s, backward s, share of the total, MB of outputs, GEMM GFLOP and
@@ -123,7 +156,16 @@ class OpProfile {
     static std::atomic<int64_t> n{0};
     return n;
   }
+  static std::atomic<int64_t>& byte_counter() {
+    static std::atomic<int64_t> n{0};
+    return n;
+  }
   static double take_flops() { return double(flop_counter().exchange(0, std::memory_order_relaxed)); }
+  static double take_bytes() { return double(byte_counter().exchange(0, std::memory_order_relaxed)); }
+  static void take_counters(Stat& s) {
+    s.gflop += take_flops() / 1e9;
+    s.moved_mb += take_bytes() / 1e6;
+  }
 
   bool on_ = false;
   Clock::time_point mark_{};

@@ -152,6 +152,16 @@ Var<T> constant(Tensor<T> value) {
 }
 
 namespace detail {
+// For the profile's byte estimate of a backward: the output's gradient read, and each input's
+// gradient that needs one read and written (accumulated).
+template <typename T>
+double grad_bytes(const Node<T>& n) {
+  double b = double(n.grad.numel());
+  for (auto& in : n.inputs)
+    if (in->requires_grad) b += 2.0 * double(in->value.numel());
+  return b * sizeof(T);
+}
+
 template <typename T>
 bool any_requires_grad(const std::vector<Var<T>>& inputs) {
   if (!grad_enabled()) return false;
@@ -166,7 +176,12 @@ bool any_requires_grad(const std::vector<Var<T>>& inputs) {
 // result is a plain constant and nothing is recorded.
 template <typename T, typename F>
 Var<T> make_result(const char* op, Tensor<T> value, const std::vector<Var<T>>& inputs, F&& backward) {
-  OpProfile::forward_done(op, double(value.numel()) * sizeof(T));
+  if (OpProfile::on()) {
+    double in_bytes = 0;
+    for (auto& v : inputs)
+      if (v.defined()) in_bytes += double(v.value().numel()) * sizeof(T);
+    OpProfile::forward_done(op, double(value.numel()) * sizeof(T), in_bytes);
+  }
   auto n = std::make_shared<Node<T>>();
   n->value = std::move(value);
   n->op = op;
@@ -228,7 +243,7 @@ void backward(const Var<T>& loss, const std::function<void(size_t)>& after_node 
         if (!n.backward) throw Error(msg("backward: op '", n.op, "' has no backward (it cannot be differentiated)"));
         const auto begun = OpProfile::on() ? OpProfile::Clock::now() : OpProfile::Clock::time_point{};
         n.backward(n);
-        OpProfile::backward_done(n.op, begun);
+        if (OpProfile::on()) OpProfile::backward_done(n.op, begun, detail::grad_bytes(n));
       }
       n.backward = nullptr;
       n.inputs.clear();

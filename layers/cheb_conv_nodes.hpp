@@ -95,6 +95,8 @@ template <typename T>
 void finish_cheb(T* dst, const T* src, int64_t stride, const Var<T>& bias, BiasKind kind, ChebAct<T> act,
                  int64_t meshes, int64_t V, int64_t Fout) {
   const T* bv = kind == BiasKind::None ? nullptr : bias.value().data();
+  if (act.leaky || kind != BiasKind::None || src != dst)  // src read, dst written (autograd/profile.hpp)
+    ag::OpProfile::add_bytes(2.0 * double(meshes * V * Fout) * sizeof(T));
   if (act.leaky) finish_rows<true>(src, stride, dst, bv, kind, meshes, V, Fout, act.slope);
   else if (kind != BiasKind::None || src != dst)
     finish_rows<false>(src, stride, dst, bv, kind, meshes, V, Fout, act.slope);
@@ -139,6 +141,8 @@ ag::Tensor<T> cheb_output_grad(const ag::Tensor<T>& gy, const ag::Tensor<T>& y, 
   // Without the activation the result is a view of gy (a Tensor copy would copy the data).
   ag::Tensor<T> gpre =
       act.leaky ? ag::Tensor<T>::uninit(gy.shape()) : ag::Tensor<T>::view(const_cast<T*>(gy.data()), gy.shape());
+  // The sweep reads gy, and with the activation y too, writing the gradient before it (profile.hpp).
+  if (act.leaky || bias) ag::OpProfile::add_bytes((act.leaky ? 3.0 : 1.0) * double(B * V * Fout) * sizeof(T));
   if (!act.leaky && !bias) return gpre;
   const T* g = gy.data();
   const T* yv = y.data();

@@ -9,6 +9,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "autograd/profile.hpp"
 #include "layers/vec_lanes.hpp"
 
 namespace mg::nn {
@@ -185,6 +186,21 @@ void set_cheb_plain_kernels(bool on) { plain_kernels.store(on); }
 void set_cheb_group_bytes(int64_t bytes) { group_bytes.store(bytes > 0 ? bytes : kChebGroupBytes); }
 }  // namespace detail
 
+namespace {
+// What the kernels must move, for the profile's roofline count (autograd/profile.hpp): `passes`
+// whole slots of a layout streamed once each (neighbour gathers counted once), and the CSR arrays
+// once per sparse product of a whole batch (not once per chunk: chunking is our choice).
+template <typename T>
+void count_slots(const Csr<T>& L, const ChebLayout& lay, int passes) {
+  ag::OpProfile::add_bytes(double(passes) * double(L.rows * lay.batch * lay.width) * sizeof(T));
+}
+template <typename T>
+void count_csr(const Csr<T>& L, int64_t products) {
+  ag::OpProfile::add_bytes(double(products) *
+                           (double(L.nnz()) * (sizeof(int32_t) + sizeof(T)) + double(L.rows + 1) * sizeof(int64_t)));
+}
+}  // namespace
+
 int64_t cheb_group(int64_t B, int64_t V, int64_t KF, int64_t elem_bytes) {
   const int64_t per = V * KF * elem_bytes, limit = group_bytes.load(std::memory_order_relaxed);
   const int64_t g = std::max<int64_t>(1, std::min<int64_t>(B, per > 0 ? limit / per : B));
@@ -194,6 +210,7 @@ int64_t cheb_group(int64_t B, int64_t V, int64_t KF, int64_t elem_bytes) {
 
 template <typename T>
 void cheb_clenshaw_step(const Csr<T>& L, const T* in, const T* add, const T* sub, T* out, T a, const ChebLayout& lay) {
+  count_slots(L, lay, 2 + (add ? 1 : 0) + (sub ? 1 : 0));  // in, out, and add / sub when given
   // The emits are generic over X = T (plain path) or Vec<T> (blocked path) and spell the same
   // arithmetic, so both paths contract it into the same FMAs.
   if (add && sub)
@@ -221,6 +238,7 @@ void cheb_forward_step(const Csr<T>& L, const T* in, const T* prev, T* out, T a,
 
 template <typename T>
 void cheb_backward_step(const Csr<T>& Lt, const T* g_k, T* g_lower, T* g_lower2, T a, const ChebLayout& lay) {
+  count_slots(Lt, lay, 3 + (g_lower2 ? 2 : 0));  // g_k read, g_lower (and g_lower2) read and written
   if (g_lower2)
     // Row v of g_k is only read here and by neighbours' gathers, never written: no race.
     sweep_rows(Lt, g_k, lay, [=](int64_t off, auto ac) {
@@ -242,6 +260,7 @@ void cheb_backward_step(const Csr<T>& Lt, const T* g_k, T* g_lower, T* g_lower2,
 // Each value is still computed by the same row product, so chunking changes no result.
 template <typename T>
 void cheb_forward(const ChebGraph<T>& g, T* tcat, int64_t B, int64_t K, int64_t F) {
+  count_csr(*g.op, K - 1);
   const int64_t chunk = cheb_chunk(B, F);
   for (int64_t b0 = 0; b0 < B; b0 += chunk) {
     ChebLayout lay = ChebLayout::tcat(B, K, F);
@@ -258,6 +277,7 @@ void cheb_forward(const ChebGraph<T>& g, T* tcat, int64_t B, int64_t K, int64_t 
 // G_(k-1) += a_k L^T G_k and G_(k-2) -= G_k, from the highest order down.
 template <typename T>
 void cheb_backward(const ChebGraph<T>& g, T* gtcat, int64_t B, int64_t K, int64_t F) {
+  count_csr(*g.transpose, K - 1);
   const int64_t chunk = cheb_chunk(B, F);
   for (int64_t b0 = 0; b0 < B; b0 += chunk) {
     ChebLayout lay = ChebLayout::tcat(B, K, F);
@@ -275,6 +295,7 @@ void cheb_backward(const ChebGraph<T>& g, T* gtcat, int64_t B, int64_t K, int64_
 template <typename T>
 void cheb_clenshaw(const ChebGraph<T>& g, T* u, int64_t B, int64_t K, int64_t F) {
   if (K == 1) return;  // y = U_0, already in slot 0
+  count_csr(*g.op, K - 1);
   const int64_t V = g.vertices(), KF = K * F, chunk = cheb_chunk(B, F);
   for (int64_t b0 = 0; b0 < B; b0 += chunk) {
     const ChebLayout lay = ChebLayout::interleaved(std::min(chunk, B - b0), V, K, F);
@@ -291,6 +312,8 @@ void cheb_clenshaw(const ChebGraph<T>& g, T* u, int64_t B, int64_t K, int64_t F)
 template <typename T>
 void cheb_transposed_interleaved(const ChebGraph<T>& g, const T* g0, T* out, int64_t B, int64_t K, int64_t F) {
   const int64_t V = g.vertices(), KF = K * F;
+  ag::OpProfile::add_bytes(2.0 * double(B * V * F) * sizeof(T));  // the copy of g0 into slot 0
+  count_csr(*g.transpose, K - 1);
 #pragma omp parallel for schedule(static) if (B * V * F >= kChebParallelMin)
   for (int64_t r = 0; r < B * V; ++r) std::copy(g0 + r * F, g0 + (r + 1) * F, out + r * KF);
   const int64_t chunk = cheb_chunk(B, F);
@@ -305,6 +328,7 @@ void cheb_transposed_interleaved(const ChebGraph<T>& g, const T* g0, T* out, int
 
 template <typename T>
 void cheb_pack(const T* x, T* tcat, int64_t B, int64_t V, int64_t K, int64_t F) {
+  ag::OpProfile::add_bytes(2.0 * double(B * V * F) * sizeof(T));  // x read, slot 0 written
 #pragma omp parallel for schedule(static) if (V * B * F >= kChebParallelMin)
   for (int64_t v = 0; v < V; ++v)
     for (int64_t b = 0; b < B; ++b) std::copy(x + (b * V + v) * F, x + (b * V + v + 1) * F, tcat + (v * B + b) * K * F);
@@ -312,6 +336,7 @@ void cheb_pack(const T* x, T* tcat, int64_t B, int64_t V, int64_t K, int64_t F) 
 
 template <typename T>
 void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int64_t F) {
+  ag::OpProfile::add_bytes(3.0 * double(B * V * F) * sizeof(T));  // slot 0 read, dx read and written
 #pragma omp parallel for schedule(static) if (V * B * F >= kChebParallelMin)
   for (int64_t v = 0; v < V; ++v)
     for (int64_t b = 0; b < B; ++b) {

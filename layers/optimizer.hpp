@@ -138,6 +138,7 @@ class Optimizer {
     const T step_size = T(cfg_.lr / bc1), inv_sqrt_bc2 = T(1.0 / std::sqrt(bc2));
     T *pp = store_.values() + off, *mm = m_.data() + (off - shard_begin_), *vv = v_.data() + (off - shard_begin_);
     const T* gg = store_.grads() + off;
+    ag::OpProfile::add_bytes(7.0 * double(n) * sizeof(T));  // p, g, m, v read; p, m, v written (profile.hpp)
 #pragma omp parallel for simd schedule(static) if (n > 32768)
     for (int64_t j = 0; j < n; ++j) {
       const T gj = gg[j] + wd * pp[j];
@@ -151,6 +152,8 @@ class Optimizer {
     const T wd = T(weight_decay_[i]), mu = T(cfg_.momentum), lr = T(cfg_.lr);
     T *pp = store_.values() + off, *buf = m_.data() + (off - shard_begin_);
     const T* gg = store_.grads() + off;
+    // p, g (and from the second step the buffer) read; p and the buffer written (profile.hpp)
+    ag::OpProfile::add_bytes((t == 1 ? 4.0 : 5.0) * double(n) * sizeof(T));
     if (t == 1) {  // the buffer starts as the gradient (torch.optim.SGD), not as mu * 0 + g
 #pragma omp parallel for simd schedule(static) if (n > 32768)
       for (int64_t j = 0; j < n; ++j) {

@@ -103,6 +103,7 @@ class ParamStore {
   void zero_grad() {
     impl_->allocate();
     impl_->grads.zero();
+    ag::OpProfile::add_bytes(double(impl_->grads.numel()) * sizeof(T));  // the arena written (profile.hpp)
   }
 
   static int64_t round_up(int64_t n) {

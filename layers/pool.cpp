@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 
+#include "autograd/profile.hpp"
 #include "layers/cheb_kernels.hpp"
 #include "layers/vec_lanes.hpp"
 
@@ -95,6 +96,17 @@ PoolMatrix<T>::PoolMatrix(Csr<T> M) {
 template <typename T>
 void pool_rows(const Csr<T>& A, const T* in, T* out, int64_t B, int64_t F, bool accumulate) {
   const int64_t R = A.rows, C = A.cols, N = B * R;
+  if (ag::OpProfile::counting()) {  // the roofline count (autograd/profile.hpp): what the product must move
+    // Reads: the input rows the non-zeros gather (all C, or as many as there are non-zeros when
+    // fewer: a down-sampling selects); writes: every output row, or, accumulating, each non-empty
+    // row read and written (an empty row is not touched); the CSR once.
+    int64_t touched = R;
+    if (accumulate)
+      for (int64_t r = 0; r < R; ++r) touched -= A.row_ptr[size_t(r)] == A.row_ptr[size_t(r) + 1];
+    const double in_rows = double(std::min<int64_t>(C, A.nnz())), out_rows = double(accumulate ? 2 * touched : R);
+    ag::OpProfile::add_bytes(double(B * F) * (in_rows + out_rows) * sizeof(T) +
+                             double(A.nnz()) * (sizeof(int32_t) + sizeof(T)) + double(R + 1) * sizeof(int64_t));
+  }
   // Each (mesh, row) pair is one iteration: at B = 16 the 2353 rows of COMA's coarsest levels
   // become 37 648, enough to split evenly over the threads.
 #pragma omp parallel for schedule(static) if (N * F >= parallel_min.load(std::memory_order_relaxed))

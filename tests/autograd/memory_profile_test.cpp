@@ -78,9 +78,32 @@ TEST_CASE("profile: every op of a forward and backward is counted and timed by n
   // GEMM FLOPs: forward x w is 2*2*3*2 = 24 per call; backward adds dx = g w^T and dw = x^T g (24 each).
   CHECK(s.at("matmul").gflop == doctest::Approx(3 * 72 / 1e9));
   CHECK(s.at("tanh").gflop == 0.0);
+  // Bytes estimated from sizes (the roofline count): tanh's forward reads 4 doubles and writes 4,
+  // its backward reads the output's gradient (4) and reads and writes its input's (8): 20 a call.
+  CHECK(s.at("tanh").estimated_mb == doctest::Approx(3 * 20 * 8 / 1e6));
+  CHECK(s.at("tanh").moved_mb == 0.0);
   const std::string table = OpProfile::table();
   CHECK(table.find("| matmul | 3 |") != std::string::npos);
   // Stopped: nothing more is recorded.
   backward(sum(tanh(matmul(x, w))));
   CHECK(OpProfile::stats().at("matmul").calls == 3);
+}
+
+TEST_CASE("profile: bytes a kernel reports go to the next op, or to a charged row of their own") {
+  auto x = parameter(Tensor<double>::from({2}, {0.1, -0.2}));
+  OpProfile::start();
+  OpProfile::add_bytes(1000);
+  CHECK(tanh(x).value().numel() == 2);
+  OpProfile::add_bytes(2e6);
+  OpProfile::charge("optimizer step");
+  const auto& s = OpProfile::stats();
+  CHECK(s.at("tanh").moved_mb == doctest::Approx(1e-3));
+  CHECK(s.at("optimizer step").moved_mb == doctest::Approx(2.0));
+  CHECK(s.at("optimizer step").calls == 1);
+  OpProfile::stop();
+  OpProfile::add_bytes(5e6);  // not counting: dropped, not carried into the next profile
+  OpProfile::start();
+  OpProfile::charge("after");
+  CHECK(OpProfile::stats().at("after").moved_mb == 0.0);
+  OpProfile::stop();
 }
