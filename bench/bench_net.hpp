@@ -108,6 +108,28 @@ inline nn::Adam<float> make_adam(Setup& s, model::Stage stage, int64_t shard_beg
   return adam;
 }
 
+// The cheb case: one ChebConv fin -> fout (K = 3, per-channel bias) forward + backward, x needing a
+// grad too, as inside a network; the loss is sum(y * w). No optimiser.
+struct ChebCase {
+  nn::ParamStore<float> store;
+  ag::Rng rng{3};
+  nn::ChebConv<float> conv;
+  ag::Var<float> x;
+  ag::Tensor<float> w;
+
+  ChebCase(const Graph& g, int64_t B, int64_t fin, int64_t fout)
+      : conv(store, "bench.cheb", g.cheb, fin, fout, 3, nn::BiasKind::PerChannel, rng) {
+    store.allocate();
+    x = ag::parameter(ag::randn<float>({B, g.V, fin}, rng));
+    w = ag::randn<float>({B, g.V, fout}, rng);
+  }
+  void step() {
+    store.zero_grad();
+    x.zero_grad();
+    ag::backward(ag::sum(ag::mul(conv(x), ag::constant(w))));
+  }
+};
+
 // The coma case (COMA, Ranjan et al. 2018; models/net/coma.hpp) as COMA trains it: vertex positions
 // (d = 3), ChebConv K = 6, filters 16, 16, 16, 32, latent 8, SGD with momentum 0.9, learning rate
 // 8e-3, on the hierarchy of the graph's mesh, `levels` down-samplings by `factor`.

@@ -12,13 +12,22 @@
 //   - the same theta-first kernels with banded operators (row v's non-zeros within h rows of v,
 //     h = 0, 1, 3, 6): what the slot passes alone cost (h = 0) and how the time grows with the
 //     non-zeros a row when every gather hits L1.
+//   - the roofline bound of every bench/compare.sh case (bench/roofline_bounds.hpp): the step's
+//     own GEMM FLOPs at the 2-thread GEMM 2048^3 rate + the bytes it must move at the 2-thread triad.
 // Writes the "roofline" section of bench/RESULTS.md.
 //   build-bench/bench/bench_roofline [--reps N] [--no-write]
+// --bounds FILE measures only the triad and GEMM rates on --threads and writes the cases' bounds
+// as JSON lines (FILE "-": stdout) for bench/compare.sh and compare_table.py, and no RESULTS.md:
+//   bench_roofline --bounds FILE [--cases "id exp fusion e2e cheb coma"] [--vertices "0 2000"]
+//                  [--batches "1 16"] [--threads 2] [--reps N]
 #include <omp.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <fstream>
+#include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -29,6 +38,7 @@
 #include "mesh/graph.hpp"
 #include "mesh/io.hpp"
 #include "results_md.hpp"
+#include "roofline_bounds.hpp"
 
 using namespace mg;
 
@@ -97,32 +107,91 @@ std::string fmt(const char* f, double a, double b = 0, double c = 0, double d = 
   return buf;
 }
 
+// "a b,c" -> {a, b, c}: the lists compare.sh passes.
+std::vector<std::string> words(std::string s) {
+  std::replace(s.begin(), s.end(), ',', ' ');
+  std::istringstream in(s);
+  std::vector<std::string> out;
+  for (std::string w; in >> w;) out.push_back(w);
+  return out;
+}
+std::vector<int> ints(const std::string& s) {
+  std::vector<int> out;
+  for (const std::string& w : words(s)) out.push_back(std::stoi(w));
+  return out;
+}
+
+// The triad's best GB/s on `threads` threads (512 MiB double arrays, first touched by triad_gbs).
+double measure_triad(int threads, int reps, int64_t n) {
+  std::unique_ptr<double[]> a(new double[size_t(n)]), b(new double[size_t(n)]), c(new double[size_t(n)]);
+  return triad_gbs(threads, reps, n, a.get(), b.get(), c.get());
+}
+
+// --bounds: the two limits on `threads`, then each case's bound, as JSON lines into `path`.
+int write_bounds(const std::string& path, const std::vector<std::string>& cases, const std::vector<int>& vertices,
+                 const std::vector<int>& batches, int threads, int reps) {
+  const double spin = bench::spin_check_ratio();
+  const int64_t n = int64_t(512) * 1024 * 1024 / int64_t(sizeof(double));
+  bench::Limits m;
+  m.threads = threads;
+  m.triad_gbs = measure_triad(threads, reps, n);
+  m.gemm_gflops = gemm_gflops(threads, reps, 2048, 2048, 2048, false);
+  std::fprintf(stderr, "bounds: spin %.2f, triad %.1f GB/s, GEMM 2048^3 %.1f GFLOP/s, %d thread(s)\n", spin,
+               m.triad_gbs, m.gemm_gflops, threads);
+  omp_set_num_threads(threads);
+  std::vector<nlohmann::json> lines{{{"roofline_machine", true},
+                                     {"threads", threads},
+                                     {"reps", reps},
+                                     {"bound_spin", spin},
+                                     {"peak_gflops", m.gemm_gflops},
+                                     {"triad_gbs", m.triad_gbs},
+                                     {"machine", bench::machine_description()},
+                                     {"date", bench::utc_stamp()}}};
+  for (auto& j : bench::case_bounds(cases, vertices, batches, m)) lines.push_back(std::move(j));
+  std::ofstream file;
+  if (path != "-") file.open(path);
+  std::ostream& out = path == "-" ? std::cout : file;
+  for (const auto& j : lines) out << j.dump() << "\n";
+  out.flush();
+  if (!out) {
+    std::fprintf(stderr, "bench_roofline: cannot write %s\n", path.c_str());
+    return 1;
+  }
+  return 0;
+}
+
 }  // namespace
 
-int main(int argc, char** argv) {
-  int reps = 5;
+int main(int argc, char** argv) try {
+  int reps = 5, threads = 2;
   bool write = true;
+  std::string bounds, cases = "id exp fusion e2e cheb coma", vertices = "0 2000", batches = "1 16";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--reps" && i + 1 < argc) reps = std::max(1, std::atoi(argv[++i]));
+    const bool has = i + 1 < argc;
+    if (a == "--reps" && has) reps = std::max(1, std::atoi(argv[++i]));
     else if (a == "--no-write") write = false;
+    else if (a == "--bounds" && has) bounds = argv[++i];
+    else if (a == "--cases" && has) cases = argv[++i];
+    else if (a == "--vertices" && has) vertices = argv[++i];
+    else if (a == "--batches" && has) batches = argv[++i];
+    else if (a == "--threads" && has) threads = std::max(1, std::atoi(argv[++i]));
     else {
-      std::fprintf(stderr, "usage: bench_roofline [--reps N] [--no-write]\n");
+      std::fprintf(stderr, "usage: bench_roofline [--reps N] [--no-write]\n"
+                           "       bench_roofline --bounds FILE [--cases LIST] [--vertices LIST] [--batches LIST] "
+                           "[--threads T] [--reps N]\n");
       return 2;
     }
   }
+  if (!bounds.empty()) return write_bounds(bounds, words(cases), ints(vertices), ints(batches), threads, reps);
   const double spin = bench::spin_check_ratio();
   std::printf("spin check (2T/1T rate): %.2f\n", spin);
 
   const int64_t n = int64_t(512) * 1024 * 1024 / int64_t(sizeof(double));
   double triad[3] = {0, 0, 0};
-  {
-    // Uninitialised (new[]), so that the first touch is triad_gbs's parallel one.
-    std::unique_ptr<double[]> a(new double[size_t(n)]), b(new double[size_t(n)]), c(new double[size_t(n)]);
-    for (int th : {1, 2}) {
-      triad[th] = triad_gbs(th, reps, n, a.get(), b.get(), c.get());
-      std::printf("triad %d thread(s): %.1f GB/s\n", th, triad[th]);
-    }
+  for (int th : {1, 2}) {
+    triad[th] = measure_triad(th, reps, n);
+    std::printf("triad %d thread(s): %.1f GB/s\n", th, triad[th]);
   }
 
   struct G {
@@ -222,6 +291,29 @@ int main(int argc, char** argv) {
           fmt(" | %g | %g | %.3f | %.1f | %.0f %% |\n", double(2 * c.half + 1), double(c.F), 1e3 * t.seconds, t.gbs(),
               100.0 * t.gbs() / triad[2]);
   }
+
+  // Each compare.sh case's bound from its own step's counts, at the 2-thread limits above.
+  omp_set_num_threads(2);
+  const bench::Limits lim{gemm[0][2], triad[2], 2};
+  md += "\nThe roofline bound of each bench/compare.sh case (bench/README.md, \"Roofline bound\"): one step's GEMM "
+        "FLOPs (ag::gemm's count) at " +
+        fmt("%.1f", lim.gemm_gflops) +
+        " GFLOP/s (GEMM 2048^3, 2 threads) + the bytes its kernels report they must move, the other ops' bytes "
+        "estimated from their tensor sizes, and zero_grad + the optimiser's state traffic, at " +
+        fmt("%.1f", lim.triad_gbs) +
+        " GB/s (the 2-thread triad):\n\n"
+        "| case | V | B | GEMM GFLOP | kernel GB | estimated GB | optimiser GB | GEMM s | memory s | bound s |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& j : bench::case_bounds(words(cases), ints(vertices), ints(batches), lim)) {
+    auto d = [&](const char* k) { return j[k].get<double>(); };
+    md += "| " + j["case"].get<std::string>() + " | " + std::to_string(j["V"].get<int64_t>()) + " | " +
+          std::to_string(j["B"].get<int64_t>()) +
+          fmt(" | %.2f | %.3f | %.3f | %.4f", d("gemm_gflop"), d("kernel_gb"), d("estimated_gb"), d("optimizer_gb")) +
+          fmt(" | %.4f | %.4f | %.4f |\n", d("gemm_s"), d("memory_s"), d("bound_s"));
+  }
   if (write) bench::update_results_section(std::string(MESHGRAD_SOURCE_DIR) + "/bench/RESULTS.md", "roofline", md);
   return 0;
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "bench_roofline: %s\n", e.what());
+  return 1;
 }

@@ -245,21 +245,10 @@ json run_coma(const Options& o, const Graph& g) {
   return j;
 }
 
-// Seconds of each timed ChebConv fin -> fout forward + backward (x needs a grad too, as inside a
-// network; the loss is sum(y * w)).
+// Seconds of each timed ChebConv fin -> fout forward + backward (bench_net.hpp ChebCase).
 std::vector<double> time_cheb(const Options& o, const Graph& g, int64_t fin, int64_t fout) {
-  const int64_t K = 3, B = o.batch;
-  nn::ParamStore<float> store;
-  ag::Rng rng(3);
-  nn::ChebConv<float> conv(store, "bench.cheb", g.cheb, fin, fout, K, nn::BiasKind::PerChannel, rng);
-  store.allocate();
-  ag::Var<float> x = ag::parameter(ag::randn<float>({B, g.V, fin}, rng));
-  ag::Tensor<float> w = ag::randn<float>({B, g.V, fout}, rng);
-  return bench::time_runs(o.warmup, o.steps, [&] {
-    store.zero_grad();
-    x.zero_grad();
-    ag::backward(ag::sum(ag::mul(conv(x), ag::constant(w))));
-  });
+  bench::ChebCase c(g, o.batch, fin, fout);
+  return bench::time_runs(o.warmup, o.steps, [&] { c.step(); });
 }
 
 // ChebConv 128 -> 128 alone.

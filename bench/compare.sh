@@ -6,19 +6,21 @@
 #
 #   bench/compare.sh [--install] [--reps N] [--cases "id exp fusion e2e cheb coma"] [--vertices "0 2000"]
 #                    [--batches "1 16"] [--threads 2] [--warmup W] [--steps S] [--no-memory]
-#                    [--roofline] [--no-write] [--out DIR]
+#                    [--roofline] [--no-bounds] [--no-write] [--out DIR]
 #   bench/compare.sh --check     the peers are the same networks: first-step losses, gradient norms
 #                                and the loss after one optimiser step, ours vs torch (exit 1 if not)
 # --vertices: 0 = the ICT face graph (9409), N = decimated to about N vertices.
 # --install: scripts/install-deps.sh --bench first. Without torch the peer is skipped (said so).
 # Default cases: the first five; coma only when asked. The memory rows (e2e) are skipped when
-# coma is the only case.
+# coma is the only case. After the cases, bench_roofline --bounds measures the GEMM and triad rates
+# and each case's roofline bound from its own step's counts; the table gives ours / bound beside the
+# peer's ratio (bench/README.md, "Roofline bound"; --no-bounds skips it).
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
 cmd="bench/compare.sh $*"
 install=0 reps=3 cases="id exp fusion e2e cheb" vertices="0 2000" batches="1 16" threads=2
-warmup=2 steps=5 memory=1 roofline=0 write=1 out="" check=0
+warmup=2 steps=5 memory=1 roofline=0 bounds=1 write=1 out="" check=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --install) install=1 ;;
@@ -31,10 +33,11 @@ while [ $# -gt 0 ]; do
     --steps) steps=$2; shift ;;
     --no-memory) memory=0 ;;
     --roofline) roofline=1 ;;
+    --no-bounds) bounds=0 ;;
     --no-write) write=0 ;;
     --out) out=$2; shift ;;
     --check) check=1 ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
     *) echo "compare.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
@@ -45,7 +48,7 @@ done
 build="$root/build-bench"
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DMESHGRAD_BUILD_BENCH=ON >/dev/null
 targets="bench_step"
-[ $roofline = 1 ] && targets="$targets bench_roofline"
+if [ $roofline = 1 ] || [ $bounds = 1 ]; then targets="$targets bench_roofline"; fi
 nice cmake --build "$build" -j2 --target $targets >/dev/null
 ours="$build/bench/bench_step"
 
@@ -131,6 +134,12 @@ if [ $memory = 1 ]; then  # peak RSS of an end-to-end step at the full face grap
       run_peer --graph "$graph" --case e2e --batch "$b" --warmup 1 --steps 2 --memory | sed 's/}$/, "memory": true}/' | tee -a "$log" >&2
     fi
   done
+fi
+
+if [ $bounds = 1 ]; then  # each case's roofline bound from its own step's counts (bench/README.md)
+  env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE OMP_NUM_THREADS="$threads" "$build/bench/bench_roofline" \
+    --bounds "$work/bounds.jsonl" --cases "$cases" --vertices "$vertices" --batches "$batches" --threads "$threads" --reps "$reps"
+  cat "$work/bounds.jsonl" >>"$log"
 fi
 
 if [ $roofline = 1 ]; then

@@ -8,6 +8,8 @@ replace the DrNet table), with the section convention of bench/results_md.hpp, a
 
 Per case: ours and torch = the median over repetitions of each run's median s/step; the ratio
 is the median over repetitions of the PAIRED ratio torch_r / ours_r (runs r alternate A B A B).
+With bench_roofline --bounds lines (bench/README.md, "Roofline bound"): the case's bound in
+s/step and ours / bound, ours' median over the bound.
 """
 import json
 import os
@@ -19,7 +21,8 @@ SPIN_OK = 1.6  # a 2-thread/1-thread spin rate below this means the second core 
 
 
 def load(path):
-    head, blas, spins, runs, mem, extra = {}, {}, {}, defaultdict(dict), [], {"coma": {}, "sparse": {}, "chosen": {}}
+    head, blas, spins, runs, mem = {}, {}, {}, defaultdict(dict), []
+    extra = {"coma": {}, "sparse": {}, "chosen": {}, "bounds": {}, "bound_machine": {}}
     for line in open(path):
         line = line.strip()
         if not line.startswith("{"):
@@ -31,6 +34,10 @@ def load(path):
             blas = j
         elif "spin_check" in j:
             spins.setdefault(j["before"], []).append(j["spin_check"])
+        elif "roofline_machine" in j:
+            extra["bound_machine"] = j
+        elif "bound_s" in j:
+            extra["bounds"][(j["case"], j["V"], j["B"])] = j
         elif j.get("memory"):
             mem.append(j)
         elif "median_s" in j:
@@ -74,8 +81,20 @@ def table(head, blas, spins, runs, mem, extra):
     lines += ["", "Step = zero grad + forward (stage losses) + backward + Adam step (coma: SGD with momentum 0.9); "
               "median seconds per step. "
               "Spin = 2-thread/1-thread FMA rate just before the case (about 2 = both cores free; below "
-              f"{SPIN_OK} the row is marked noisy and should be rerun).", "",
-              "| case | V | B | ours s/step | torch s/step | torch / ours | spin |", "|---|---|---|---|---|---|---|"]
+              f"{SPIN_OK} the row is marked noisy and should be rerun).", ""]
+    bounds, bm = extra["bounds"], extra["bound_machine"]
+    if bounds:
+        bspin = bm.get("bound_spin", 0)
+        noisy = ", noisy: the rates are low and the bound high, rerun" if bspin < SPIN_OK else ""
+        lines += [f"Bound = the roofline bound of the case's step (bench_roofline --bounds; bench/README.md, "
+                  f"\"Roofline bound\"): its GEMM FLOPs at {bm.get('peak_gflops', 0):.1f} GFLOP/s (GEMM 2048^3) "
+                  f"+ the bytes it must move at {bm.get('triad_gbs', 0):.1f} GB/s (the triad), "
+                  f"{bm.get('threads', '?')} threads, measured after the cases (spin {bspin:.2f}{noisy}); "
+                  "ours / bound = how many times the bound ours takes.", ""]
+        lines += ["| case | V | B | ours s/step | torch s/step | torch / ours | bound s/step | ours / bound | spin |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+    else:
+        lines += ["| case | V | B | ours s/step | torch s/step | torch / ours | spin |", "|---|---|---|---|---|---|---|"]
     headline = []
     for key in sorted(runs, key=lambda k: (-k[1], order.get(k[0], 9), k[2])):
         c, V, B = key
@@ -88,12 +107,16 @@ def table(head, blas, spins, runs, mem, extra):
         spin_s = ", ".join(f"{s:.2f}" for s in spin) if spin else "?"
         noisy = any(s < SPIN_OK for s in spin)
         rs = "—" if ratio is None else f"{ratio:.2f}" + (f" ({min(pairs):.2f}–{max(pairs):.2f})" if len(pairs) > 1 else "")
-        lines.append(f"| {names.get(c, c)} | {V} | {B} | {sec(om)} | {sec(tm)} | {rs} | "
+        bound = bounds.get(key, {}).get("bound_s")
+        bs = f"{sec(bound)} | {om / bound:.2f} | " if bound and om else "— | — | "
+        lines.append(f"| {names.get(c, c)} | {V} | {B} | {sec(om)} | {sec(tm)} | {rs} | {bs if bounds else ''}"
                      f"{spin_s}{' noisy' if noisy else ''} |")
-        if c == "e2e" and ratio is not None:
-            headline.append(f"V {V} B {B}: {ratio:.2f}x")
+        if c == "e2e" and (ratio is not None or (bound and om)):
+            peer = f"{ratio:.2f}x" if ratio is not None else "—"
+            headline.append(f"V {V} B {B}: {peer}" + (f", ours {om / bound:.2f}x the bound" if bound and om else ""))
     if headline:
-        lines += ["", "Headline (end to end, torch / ours): " + "; ".join(headline) + "."]
+        lines += ["", "Headline (end to end, torch / ours" + (", and ours / bound" if bounds else "") + "): "
+                  + "; ".join(headline) + "."]
     for V, (c, params) in sorted(extra["coma"].items(), reverse=True):
         lines += ["", f"COMA at V {V}: {c['levels']} down-samplings by {c['factor']} (vertices "
                   f"{' -> '.join(map(str, c['vertices']))}), filters {c['filters']}, K {c['K']}, latent {c['latent']}, "
