@@ -128,7 +128,8 @@ StageConfig parse_stage(JsonFields f, const StageConfig& d, const std::vector<st
   s.optimizer = opt == "sgd" ? OptimizerKind::Sgd : OptimizerKind::Adam;
   s.momentum = f.get("momentum", d.momentum);
   f.check(s.momentum >= 0 && s.momentum < 1, "momentum", "a momentum in [0, 1)");
-  f.check(s.optimizer == OptimizerKind::Sgd || !f.has("momentum"), "momentum", "absent unless \"optimizer\" is \"sgd\"");
+  f.check(s.optimizer == OptimizerKind::Sgd || !f.has("momentum"), "momentum",
+          "absent unless \"optimizer\" is \"sgd\"");
   s.vertex_loss = f.get("vertex_loss", 0.0);
   f.check(s.vertex_loss >= 0 && s.vertex_loss <= 1e6, "vertex_loss", "a weight in [0, 1e6]");
   f.check(s.vertex_loss == 0 || dr, "vertex_loss",
@@ -166,6 +167,10 @@ TrainConfig parse_train(JsonFields f, const ModelConfig& m) {
               "true, false or a list of this model's stage names");
   }
   t.augmented_expressions = f.get("augmented_expressions", t.augmented_expressions);
+  const std::string offset = f.get<std::string>("augmented_expression_offset", "mean_face");
+  f.check(offset == "mean_face" || offset == "own_neutral", "augmented_expression_offset",
+          "\"mean_face\" or \"own_neutral\"");
+  t.augmented_offset_own = offset == "own_neutral";
   const std::string units = f.get<std::string>("loss_units", "normalised");
   f.check(units == "normalised" || units == "raw", "loss_units", "\"normalised\" or \"raw\"");
   t.raw_loss = units == "raw";
@@ -246,6 +251,7 @@ nlohmann::json to_json(const Config& c) {
                           {"on_nonfinite", t.skip_nonfinite ? "skip" : "stop"},
                           {"augmented", t.augmented},
                           {"augmented_expressions", t.augmented_expressions},
+                          {"augmented_expression_offset", t.augmented_offset_own ? "own_neutral" : "mean_face"},
                           {"loss_units", t.raw_loss ? "raw" : "normalised"},
                           {"adam", {{"beta1", t.beta1}, {"beta2", t.beta2}, {"eps", t.eps}}},
                           {"stages", stages}};

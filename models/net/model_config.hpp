@@ -14,7 +14,8 @@
 //                "coma_filters": [16, 16, 16, 32], "sampling_factor": 4 },
 //     "train": { "seed": 1, "batch": 1, "validation_fraction": 0.1, "alpha_id_kld": 1e-5,
 //                "alpha_exp_kld": 1e-5, "on_nonfinite": "stop" | "skip", "augmented": ["id"],
-//                "augmented_expressions": true, "loss_units": "normalised" | "raw",
+//                "augmented_expressions": true, "augmented_expression_offset": "mean_face" | "own_neutral",
+//                "loss_units": "normalised" | "raw",
 //                "adam": { "beta1": 0.9, "beta2": 0.999, "eps": 1e-8 },
 //                "stages": { "id": {"epochs": 50, "lr": 1e-4, "gamma": 0.6, "every": 10, "batch": 1,
 //                                   "weight_decay": {"id": 0}, "vertex_loss": 0,
@@ -129,6 +130,12 @@ struct TrainConfig {
   // DR + M_exp − Ḡ of a random training mesh's expression target), its neutral as the target, as
   // the authors train the identity branch; false: shown as a neutral face (input = target).
   bool augmented_expressions = true;
+  // "augmented_expression_offset": which DR offset carries that expression. "mean_face" (the
+  // default, the authors'): M_exp − Ḡ of the drawn training mesh k, one offset per expression;
+  // "own_neutral": G(k) − G_id(k), mesh k's own offset from its identity's neutral, so the
+  // augmented identities see the training performers' own variation of every expression
+  // (docs/model.md "Identity stage"; measured in docs/evaluation.md "Sweep").
+  bool augmented_offset_own = false;
   // "loss_units": "normalised" (L1 of the [−0.9, 0.9] features) or "raw" (L1 in the features'
   // own units, DR units or mm, as the authors' losses; docs/model.md "Loss units").
   bool raw_loss = false;

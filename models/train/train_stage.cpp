@@ -21,13 +21,16 @@ StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int
   return s;
 }
 
-std::vector<Sample> with_augmented_expressions(std::vector<Sample> samples, ag::Rng& rng) {
+std::vector<Sample> with_augmented_expressions(std::vector<Sample> samples, ag::Rng& rng, bool own_offset) {
   std::vector<int> meshes;
   for (const Sample& s : samples)
     if (!s.augmented) meshes.push_back(s.index);
   if (meshes.empty()) throw Error("augmented expressions: the stage has no training mesh to take an expression from");
   for (Sample& s : samples)
-    if (s.augmented) s.expression = meshes[size_t(rng.uniform() * double(meshes.size())) % meshes.size()];
+    if (s.augmented) {
+      s.expression = meshes[size_t(rng.uniform() * double(meshes.size())) % meshes.size()];
+      s.own_offset = own_offset;
+    }
   return samples;
 }
 
@@ -52,7 +55,13 @@ void pack_batch(const FeatureSource& src, const std::vector<Sample>& samples, co
     const Sample& s = samples[order[first + i]];
     float *g = b.G.data() + int64_t(i) * row, *gi = b.G_id.data() + int64_t(i) * row,
           *ge = b.G_exp.data() + int64_t(i) * row;
-    if (s.augmented && s.expression >= 0) {  // a new identity with a training expression: G_aug + G_exp − Ḡ
+    if (s.augmented && s.own_offset) {  // a new identity with a training mesh's own offset: G_aug + G(k) − G_id(k)
+      src.G_aug(s.index, gi);
+      src.G(s.expression, g);
+      src.G_id(s.expression, ge);
+      for (int64_t v = 0; v < row; ++v) g[v] = gi[v] + (g[v] - ge[v]);
+      src.G_exp(s.expression, ge);
+    } else if (s.augmented && s.expression >= 0) {  // a new identity with a training expression: G_aug + G_exp − Ḡ
       src.G_aug(s.index, gi);
       src.G_exp(s.expression, ge);
       if (mean.empty()) {

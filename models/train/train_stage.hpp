@@ -18,8 +18,9 @@ namespace mg::model {
 // (DR offsets add; docs/model.md "Identity stage").
 struct Sample {
   bool augmented = false;
-  int index = 0;        // mesh index, or augmented index
-  int expression = -1;  // augmented only: the prepared training mesh whose expression target is added
+  int index = 0;            // mesh index, or augmented index
+  int expression = -1;      // augmented only: the prepared training mesh whose expression is added
+  bool own_offset = false;  // with it, that mesh's offset from its own neutral, else M_exp − Ḡ
 };
 
 struct StageSamples {
@@ -34,8 +35,9 @@ StageSamples stage_samples(const data::PreparedData& prep, const std::vector<int
 
 // The epoch's expression for every augmented sample: a uniformly drawn non-augmented sample of
 // `samples` (a training mesh, so expressions come in the training data's proportions). Draws only
-// from rng, one per augmented sample in list order.
-std::vector<Sample> with_augmented_expressions(std::vector<Sample> samples, ag::Rng& rng);
+// from rng, one per augmented sample in list order. own_offset: pack_batch adds the mesh's own
+// offset from its identity's neutral instead of its expression target's offset from the mean face.
+std::vector<Sample> with_augmented_expressions(std::vector<Sample> samples, ag::Rng& rng, bool own_offset = false);
 
 // The order an epoch steps over n samples: 0 .. n-1 shuffled (Fisher–Yates) with draws from rng
 // only, so epoch e's order depends on its own generator and not on the epochs before it.

@@ -219,7 +219,8 @@ Trainer::Epoch Trainer::train_epoch(const std::string& name, size_t index, int e
       cfg_.train.augmented_expressions &&
       std::any_of(samples.train.begin(), samples.train.end(), [](const Sample& s) { return s.augmented; });
   const std::vector<Sample> epoch_samples =
-      augmented_expressions ? with_augmented_expressions(samples.train, expression_rng) : samples.train;
+      augmented_expressions ? with_augmented_expressions(samples.train, expression_rng, cfg_.train.augmented_offset_own)
+                            : samples.train;
   const std::vector<size_t> order = epoch_order(samples.train.size(), rng);
   const size_t B = size_t(sc.batch);
   Epoch e;

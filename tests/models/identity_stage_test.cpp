@@ -1,4 +1,4 @@
-// The fusion output's −Ḡ offset, the identity stage's augmented expressions, and the per-module
+// The fusion output's −Ḡ offset, the identity stage's augmented expressions (both offsets), and the per-module
 // weight decay of the training configuration (docs/model.md "Fusion output", "Identity stage",
 // "Weight decay").
 #include <doctest/doctest.h>
@@ -98,6 +98,45 @@ TEST_CASE("models: augmented identities are shown with a training expression and
   CHECK(moved > 0.01);  // the input really carries an expression
 }
 
+TEST_CASE("models: with own-neutral offsets an augmented identity carries a training mesh's offset from its neutral") {
+  const data::PreparedData prep = data::PreparedData::open(test::tiny_prep());
+  const FeatureSource src(prep, FeatureKind::DR);
+  const StageSamples s = stage_samples(prep, validation_identities(prep.train_identities(), 0.1), true);
+  ag::Rng r1(11), r2(11);
+  const auto mean_face = with_augmented_expressions(s.train, r1), own = with_augmented_expressions(s.train, r2, true);
+  std::vector<size_t> order;
+  for (size_t i = 0; i < own.size(); ++i) {
+    CHECK(own[i].expression == mean_face[i].expression);  // the same draws, only the offset differs
+    CHECK(own[i].own_offset == own[i].augmented);
+    if (own[i].augmented && prep.mesh_expression(own[i].expression) != 0) order.push_back(i);
+  }
+  REQUIRE(order.size() >= 2);
+  Batch<float> batch;
+  pack_batch(src, own, order, 0, 2, batch);
+  const int64_t row = src.row();
+  const size_t n = static_cast<size_t>(row);
+  std::vector<float> aug(n), g(n), gid(n), ex(n), mean(n);
+  src.G_mean(mean.data());
+  double worst = 0, apart = 0;
+  for (size_t i = 0; i < 2; ++i) {
+    const Sample& smp = own[order[i]];
+    src.G_aug(smp.index, aug.data());
+    src.G(smp.expression, g.data());
+    src.G_id(smp.expression, gid.data());
+    src.G_exp(smp.expression, ex.data());
+    for (int64_t v = 0; v < row; ++v) {
+      const int64_t k = int64_t(i) * row + v;
+      const size_t u = size_t(v);
+      CHECK(batch.G_id[k] == aug[u]);  // target: the augmented neutral
+      CHECK(batch.G_exp[k] == ex[u]);  // the expression target is the drawn mesh's, as with mean-face offsets
+      worst = std::max(worst, double(std::abs(batch.G[k] - (aug[u] + (g[u] - gid[u])))));
+      apart = std::max(apart, double(std::abs(batch.G[k] - (aug[u] + (ex[u] - mean[u])))));
+    }
+  }
+  CHECK(worst == 0.0);
+  CHECK(apart > 1e-3);  // a performer's own offset is not its expression's offset on the mean face
+}
+
 TEST_CASE("models: weight decay, augmented stages and loss units are configured, and name the key when wrong") {
   auto j = test::tiny_config(1);
   j["train"]["stages"]["e2e"]["weight_decay"] = {{"id", 3e-5}, {"exp", 1e-6}, {"fusion", 1e-5}};
@@ -110,6 +149,10 @@ TEST_CASE("models: weight decay, augmented stages and loss units are configured,
   CHECK(c.train.augmented_expressions);
   j["train"]["augmented_expressions"] = false;
   CHECK_FALSE(parse_config(j, "wd.json").train.augmented_expressions);
+  CHECK_FALSE(c.train.augmented_offset_own);
+  j["train"]["augmented_expression_offset"] = "own_neutral";
+  CHECK(parse_config(to_json(parse_config(j, "wd.json")), "again.json").train.augmented_offset_own);
+  j["train"].erase("augmented_expression_offset");
 
   CHECK(c.train.augmented == std::vector<std::string>{"id"});
   j["train"]["augmented"] = {"id", "e2e"};
@@ -130,6 +173,10 @@ TEST_CASE("models: weight decay, augmented stages and loss units are configured,
   bad = test::tiny_config(1);
   bad["train"]["loss_units"] = "mm";
   CHECK_THROWS_WITH_AS(parse_config(bad, "wd.json"), doctest::Contains("train.loss_units"), UsageError);
+  bad = test::tiny_config(1);
+  bad["train"]["augmented_expression_offset"] = "own";
+  CHECK_THROWS_WITH_AS(parse_config(bad, "wd.json"), doctest::Contains("train.augmented_expression_offset"),
+                       UsageError);
   bad = test::tiny_config(1);
   bad["train"]["stages"]["id"]["weight_decay"] = {{"id", -1e-5}};
   CHECK_THROWS_WITH_AS(parse_config(bad, "wd.json"), doctest::Contains("train.stages.id.weight_decay.id"), UsageError);
