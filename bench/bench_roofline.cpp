@@ -33,6 +33,7 @@
 
 #include "autograd/tensor.hpp"
 #include "bench_sparse.hpp"
+#include "fma_peak.hpp"
 #include "bench_util.hpp"
 #include "layers/cheb_conv.hpp"
 #include "mesh/graph.hpp"
@@ -135,15 +136,17 @@ int write_bounds(const std::string& path, const std::vector<std::string>& cases,
   bench::Limits m;
   m.threads = threads;
   m.triad_gbs = measure_triad(threads, reps, n);
-  m.gemm_gflops = gemm_gflops(threads, reps, 2048, 2048, 2048, false);
-  std::fprintf(stderr, "bounds: spin %.2f, triad %.1f GB/s, GEMM 2048^3 %.1f GFLOP/s, %d thread(s)\n", spin,
-               m.triad_gbs, m.gemm_gflops, threads);
+  m.peak_gflops = bench::fma_peak_gflops(threads, reps);
+  const double gemm2048 = gemm_gflops(threads, reps, 2048, 2048, 2048, false);
+  std::fprintf(stderr, "bounds: spin %.2f, triad %.1f GB/s, FMA peak %.1f GFLOP/s (GEMM 2048^3 %.1f), %d thread(s)\n",
+               spin, m.triad_gbs, m.peak_gflops, gemm2048, threads);
   omp_set_num_threads(threads);
   std::vector<nlohmann::json> lines{{{"roofline_machine", true},
                                      {"threads", threads},
                                      {"reps", reps},
                                      {"bound_spin", spin},
-                                     {"peak_gflops", m.gemm_gflops},
+                                     {"peak_gflops", m.peak_gflops},
+                                     {"gemm_2048_gflops", gemm2048},
                                      {"triad_gbs", m.triad_gbs},
                                      {"machine", bench::machine_description()},
                                      {"date", bench::utc_stamp()}}};
@@ -294,11 +297,12 @@ int main(int argc, char** argv) try {
 
   // Each compare.sh case's bound from its own step's counts, at the 2-thread limits above.
   omp_set_num_threads(2);
-  const bench::Limits lim{gemm[0][2], triad[2], 2};
+  const bench::Limits lim{bench::fma_peak_gflops(2, reps), triad[2], 2};
   md += "\nThe roofline bound of each bench/compare.sh case (bench/README.md, \"Roofline bound\"): one step's GEMM "
         "FLOPs (ag::gemm's count) at " +
-        fmt("%.1f", lim.gemm_gflops) +
-        " GFLOP/s (GEMM 2048^3, 2 threads) + the bytes its kernels report they must move, the other ops' bytes "
+        fmt("%.1f", lim.peak_gflops) + " GFLOP/s (the FP32 FMA peak, 2 threads; GEMM 2048^3 reaches " +
+        fmt("%.1f", gemm[0][2]) +
+        ") + the bytes its kernels report they must move, the other ops' bytes "
         "estimated from their tensor sizes, and zero_grad + the optimiser's state traffic, at " +
         fmt("%.1f", lim.triad_gbs) +
         " GB/s (the 2-thread triad):\n\n"

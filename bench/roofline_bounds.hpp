@@ -94,13 +94,13 @@ inline StepCount count_case(const std::string& kase, const Graph& g, int64_t B) 
 
 // The machine limits the bound divides by.
 struct Limits {
-  double gemm_gflops = 0, triad_gbs = 0;
+  double peak_gflops = 0, triad_gbs = 0;  // FP32 FMA peak (fma_peak.hpp), 2-thread triad
   int threads = 2;
 };
 
 // One JSON line of a case's bound (compare_table.py reads "bound_s").
 inline nlohmann::json bound_json(const std::string& kase, int64_t V, int64_t B, const StepCount& c, const Limits& m) {
-  const double gemm_s = c.gemm_flop / (m.gemm_gflops * 1e9), memory_s = c.bytes() / (m.triad_gbs * 1e9);
+  const double gemm_s = c.gemm_flop / (m.peak_gflops * 1e9), memory_s = c.bytes() / (m.triad_gbs * 1e9);
   nlohmann::json ops = nlohmann::json::object();
   for (const auto& [name, v] : c.ops) ops[name] = {{"gemm_gflop", v.first}, {"gb", v.second}};
   return {{"impl", "bound"},
@@ -112,7 +112,7 @@ inline nlohmann::json bound_json(const std::string& kase, int64_t V, int64_t B, 
           {"kernel_gb", c.kernel_bytes / 1e9},
           {"estimated_gb", c.estimated_bytes / 1e9},
           {"optimizer_gb", c.optimizer_bytes / 1e9},
-          {"peak_gflops", m.gemm_gflops},
+          {"peak_gflops", m.peak_gflops},
           {"triad_gbs", m.triad_gbs},
           {"gemm_s", gemm_s},
           {"memory_s", memory_s},
