@@ -67,14 +67,10 @@ class OpProfile {
   static void forward_done(const char* op, double output_bytes, double input_bytes = 0) {
     auto& p = self();
     if (!p.on_) return;
-    const auto now = Clock::now();
     Stat& s = p.stats_[op];
-    ++s.calls;
-    s.forward_s += seconds(p.mark_, now);
     s.output_mb += output_bytes / 1e6;
     s.estimated_mb += (input_bytes + output_bytes) / 1e6;
-    take_counters(s);
-    p.mark_ = now;
+    charge(op);  // the call, its time since the last mark and the counters
   }
   // Any thread; one relaxed load when no profile is on.
   static void add_flops(double flops) {
