@@ -5,8 +5,11 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cstdlib>
+#include <cstring>
 #include <vector>
 
+#include "autograd/gemm_kernels.hpp"
 #include "autograd/profile.hpp"
 
 #ifdef MESHGRAD_OPENBLAS
@@ -74,6 +77,50 @@ bool blas_gemm(const GemmOperand<T>& d, const GemmOperand<const T>& a, const Gem
 }
 #endif
 
+// Which serial FP32 product a slab gets (docs/autograd.md, "Our GEMM"): ours (gemm_kernels.hpp)
+// where it is at least as fast as OpenBLAS on the slab (bench/README.md, "Our GEMM"), else BLAS
+// (or Eigen). MESHGRAD_GEMM=blas in the environment keeps every product on BLAS / Eigen, so that a
+// benchmark can compare the two in one binary; =ours gives ours every shape it takes.
+enum class GemmChoice { Auto, Blas, Ours };
+GemmChoice gemm_choice() {
+  static const GemmChoice c = [] {
+    const char* e = std::getenv("MESHGRAD_GEMM");
+    if (e && std::strcmp(e, "blas") == 0) return GemmChoice::Blas;
+    if (e && std::strcmp(e, "ours") == 0) return GemmChoice::Ours;
+    return GemmChoice::Auto;
+  }();
+  return c;
+}
+
+// dst (+)= a * b by our kernel, if it takes the shape: row-major dst of m x n with m >= 48, n >= 16
+// and an inner dimension of at least 32 (a column-major dst is its transpose, B^T A^T). Thinner
+// products are a pass over the weights, which packing B would only lengthen, or over C (a Dense
+// layer's weight gradient from a batch of 16 rows ran at half OpenBLAS's rate). Where OpenBLAS is there, a product of few rows from a deep
+// inner dimension (x^T dU) stays with it: 0.8-0.93x there.
+bool ours_gemm(const GemmOperand<float>& d, const GemmOperand<const float>& a, const GemmOperand<const float>& b,
+               bool accumulate) {
+  if (gemm_choice() == GemmChoice::Blas) return false;
+  auto rs = [](const GemmOperand<const float>& x) { return x.row_major ? x.outer : int64_t(1); };
+  auto cs = [](const GemmOperand<const float>& x) { return x.row_major ? int64_t(1) : x.outer; };
+  int64_t m = d.rows, n = d.cols;
+  const int64_t k = a.cols;
+  const float *pa = a.data, *pb = b.data;
+  int64_t ars = rs(a), acs = cs(a), brs = rs(b), bcs = cs(b);
+  if (!d.row_major) {  // C^T = B^T A^T: B^T's (i, p) is B's (p, i)
+    std::swap(m, n);
+    std::swap(pa, pb);
+    const int64_t ars2 = bcs, acs2 = brs, brs2 = acs, bcs2 = ars;
+    ars = ars2, acs = acs2, brs = brs2, bcs = bcs2;
+  }
+  if (gemm_choice() == GemmChoice::Auto) {
+    if (m < 48 || n < 16 || k < 32) return false;
+#ifdef MESHGRAD_OPENBLAS
+    if (m <= 256 && k > 1024) return false;
+#endif
+  }
+  return detail::packed_sgemm(m, n, k, pa, ars, acs, pb, brs, bcs, d.data, d.outer, accumulate);
+}
+
 // dst (+)= a * b on the calling thread, on maps in the three operands' storage orders. Eigen's
 // coefficient-based product only for tiny products: with a deep inner dimension or a transposed
 // operand it is 10-40x slower than GEMM (bench/README.md, "Coefficient-based products").
@@ -88,6 +135,9 @@ void serial_in_orders(const GemmOperand<T>& d, const GemmOperand<const T>& a, co
     if (accumulate) dst.noalias() += am.lazyProduct(bm);
     else dst.noalias() = am.lazyProduct(bm);
     return;
+  }
+  if constexpr (std::is_same_v<T, float>) {
+    if (ours_gemm(d, a, b, accumulate)) return;
   }
 #ifdef MESHGRAD_OPENBLAS
   if (blas_gemm(d, a, b, accumulate)) return;

@@ -1,0 +1,271 @@
+// Our single-threaded FP32 GEMM (gemm_kernels.hpp): B packed into NR-column strips, A read in place,
+// an MR x NR register tile per micro-kernel call, AVX-512 or AVX2 chosen at run time.
+#include "autograd/gemm_kernels.hpp"
+
+#include <immintrin.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstring>
+#include <string>
+#include <vector>
+
+namespace mg::ag::detail {
+
+namespace {
+
+// Where a micro-kernel reads its MR rows of A: RowsApart = row-major (row i at a + i * ars, its
+// values contiguous), else the MR values of one inner index side by side (a + p * acs + i), as a
+// column-major operand, a transposed view and the zero-padded tail panel all are.
+enum class ALayout { RowsApart, Columns };
+
+// One MR x NR tile: C[0..rows)[0..cols) (+)= A-panel * B-strip over kc inner indices. The B strip
+// holds kc rows of NR packed values. `overwrite` writes the sums (C is not read, so NaN in it is
+// ignored); otherwise they are added to C.
+struct Tile {
+  int64_t kc;
+  const float* a;
+  int64_t ars, acs;
+  const float* b;
+  float* c;
+  int64_t ldc;
+  int rows, cols;
+  bool overwrite;
+  int64_t c_row = 0;  // the tile's first row of C (the macro loop's bookkeeping)
+};
+
+constexpr int kMrZmm = 12, kNrZmm = 32;
+constexpr int kMrYmm = 6, kNrYmm = 16;
+
+// C's rows of the tile are fetched while the tile is computed: a layer's dx is read and written
+// from memory (77 MB at batch 16), and waiting for it at the end of each short tile (an inner
+// dimension of 192) left the kernel at 0.85x OpenBLAS's rate.
+inline void prefetch_c(const Tile& t, int lanes_per_line, int nr) {
+  for (int i = 0; i < t.rows; ++i)
+    for (int j = 0; j < nr; j += lanes_per_line) _mm_prefetch(reinterpret_cast<const char*>(t.c + i * t.ldc + j), _MM_HINT_T0);
+}
+
+template <ALayout L>
+__attribute__((target("avx512f"))) void tile_zmm(const Tile& t) {
+  prefetch_c(t, 16, kNrZmm);
+  __m512 c0[kMrZmm], c1[kMrZmm];
+  for (int i = 0; i < kMrZmm; ++i) c0[i] = c1[i] = _mm512_setzero_ps();
+  const float* bp = t.b;
+  if constexpr (L == ALayout::Columns) {
+    const float* ap = t.a;
+    for (int64_t p = 0; p < t.kc; ++p, ap += t.acs, bp += kNrZmm) {
+      const __m512 b0 = _mm512_loadu_ps(bp), b1 = _mm512_loadu_ps(bp + 16);
+#pragma GCC unroll 12
+      for (int i = 0; i < kMrZmm; ++i) {
+        const __m512 ai = _mm512_set1_ps(ap[i]);
+        c0[i] = _mm512_fmadd_ps(ai, b0, c0[i]);
+        c1[i] = _mm512_fmadd_ps(ai, b1, c1[i]);
+      }
+    }
+  } else {
+    const float* ar[kMrZmm];
+    for (int i = 0; i < kMrZmm; ++i) ar[i] = t.a + i * t.ars;
+    for (int64_t p = 0; p < t.kc; ++p, bp += kNrZmm) {
+      const __m512 b0 = _mm512_loadu_ps(bp), b1 = _mm512_loadu_ps(bp + 16);
+#pragma GCC unroll 12
+      for (int i = 0; i < kMrZmm; ++i) {
+        const __m512 ai = _mm512_set1_ps(ar[i][p]);
+        c0[i] = _mm512_fmadd_ps(ai, b0, c0[i]);
+        c1[i] = _mm512_fmadd_ps(ai, b1, c1[i]);
+      }
+    }
+  }
+  const __mmask16 m0 = __mmask16(t.cols >= 16 ? 0xFFFFu : (1u << t.cols) - 1u);
+  const __mmask16 m1 = __mmask16(t.cols >= 32 ? 0xFFFFu : t.cols > 16 ? (1u << (t.cols - 16)) - 1u : 0u);
+  for (int i = 0; i < t.rows; ++i) {
+    float* ci = t.c + i * t.ldc;
+    if (t.overwrite) {
+      _mm512_mask_storeu_ps(ci, m0, c0[i]);
+      _mm512_mask_storeu_ps(ci + 16, m1, c1[i]);
+    } else {
+      _mm512_mask_storeu_ps(ci, m0, _mm512_add_ps(_mm512_maskz_loadu_ps(m0, ci), c0[i]));
+      _mm512_mask_storeu_ps(ci + 16, m1, _mm512_add_ps(_mm512_maskz_loadu_ps(m1, ci + 16), c1[i]));
+    }
+  }
+}
+
+template <ALayout L>
+__attribute__((target("avx2,fma"))) void tile_ymm(const Tile& t) {
+  prefetch_c(t, 16, kNrYmm);
+  __m256 c0[kMrYmm], c1[kMrYmm];
+  for (int i = 0; i < kMrYmm; ++i) c0[i] = c1[i] = _mm256_setzero_ps();
+  const float* bp = t.b;
+  for (int64_t p = 0; p < t.kc; ++p, bp += kNrYmm) {
+    const __m256 b0 = _mm256_loadu_ps(bp), b1 = _mm256_loadu_ps(bp + 8);
+#pragma GCC unroll 6
+    for (int i = 0; i < kMrYmm; ++i) {
+      const float av = L == ALayout::Columns ? t.a[p * t.acs + i] : t.a[i * t.ars + p];
+      const __m256 ai = _mm256_set1_ps(av);
+      c0[i] = _mm256_fmadd_ps(ai, b0, c0[i]);
+      c1[i] = _mm256_fmadd_ps(ai, b1, c1[i]);
+    }
+  }
+  alignas(32) float tile[kMrYmm][kNrYmm];
+  for (int i = 0; i < kMrYmm; ++i) {
+    _mm256_store_ps(tile[i], c0[i]);
+    _mm256_store_ps(tile[i] + 8, c1[i]);
+  }
+  for (int i = 0; i < t.rows; ++i) {
+    float* ci = t.c + i * t.ldc;
+    if (t.overwrite) std::memcpy(ci, tile[i], size_t(t.cols) * sizeof(float));
+    else
+      for (int j = 0; j < t.cols; ++j) ci[j] += tile[i][j];
+  }
+}
+
+struct Isa {
+  int mr = 0, nr = 0;
+  void (*rows_apart)(const Tile&) = nullptr;
+  void (*columns)(const Tile&) = nullptr;
+  const char* name = "";
+};
+
+Isa isa_named(const std::string& name) {
+  __builtin_cpu_init();
+  const bool zmm = __builtin_cpu_supports("avx512f");
+  const bool ymm = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  if ((name == "avx512" || name.empty()) && zmm)
+    return {kMrZmm, kNrZmm, tile_zmm<ALayout::RowsApart>, tile_zmm<ALayout::Columns>, "avx512"};
+  if ((name == "avx2" || name.empty()) && ymm)
+    return {kMrYmm, kNrYmm, tile_ymm<ALayout::RowsApart>, tile_ymm<ALayout::Columns>, "avx2"};
+  return {};
+}
+
+// The widest kernel the CPU runs, unless a test has chosen another (use_packed_sgemm_isa).
+std::atomic<const Isa*> chosen{nullptr};
+const Isa& isa() {
+  static const Isa widest = isa_named("");
+  const Isa* c = chosen.load(std::memory_order_acquire);
+  return c ? *c : widest;
+}
+
+// A thread's packed B block (kc x nc), its copied A panels and their tiles, kept between calls: a
+// step allocates nothing.
+std::vector<float>& b_buffer() {
+  thread_local std::vector<float> buf;
+  return buf;
+}
+std::vector<float>& a_buffer() {
+  thread_local std::vector<float> buf;
+  return buf;
+}
+std::vector<Tile>& tile_buffer() {
+  thread_local std::vector<Tile> buf;
+  return buf;
+}
+
+// B[p0 .. p0+kc)[j0 .. j0+nc) into strips of nr columns: strip s holds, for each p, the nr values
+// B(p, j0 + s*nr + 0..nr), zero past nc. Row by row, so that a row-major B is read in order (the
+// deep products' B comes from memory once; read strip by strip it ran 10 % slower).
+void pack_b(const float* b, int64_t brs, int64_t bcs, int64_t kc, int64_t nc, int nr, float* out) {
+  const int64_t strips = (nc + nr - 1) / nr;
+  for (int64_t p = 0; p < kc; ++p) {
+    const float* row = b + p * brs;
+    for (int64_t s = 0; s < strips; ++s) {
+      const int64_t w = std::min<int64_t>(nr, nc - s * nr);
+      float* o = out + (s * kc + p) * nr;
+      const float* r = row + s * nr * bcs;
+      if (bcs == 1) std::memcpy(o, r, size_t(w) * sizeof(float));
+      else
+        for (int64_t j = 0; j < w; ++j) o[j] = r[j * bcs];
+      for (int64_t j = w; j < nr; ++j) o[j] = 0.0f;
+    }
+  }
+}
+
+}  // namespace
+
+const char* packed_sgemm_isa() { return isa().name; }
+
+bool use_packed_sgemm_isa(const char* name) {
+  static const Isa zmm = isa_named("avx512"), ymm = isa_named("avx2"), widest = isa_named("");
+  const std::string n = name ? name : "";
+  const Isa* s = n.empty() ? &widest : n == "avx512" ? &zmm : n == "avx2" ? &ymm : nullptr;
+  if (!s || (!n.empty() && !s->mr)) return false;
+  chosen.store(s, std::memory_order_release);
+  return true;
+}
+
+bool packed_sgemm(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, int64_t acs, const float* b,
+                  int64_t brs, int64_t bcs, float* c, int64_t ldc, bool accumulate) {
+  const Isa& s = isa();
+  if (!s.mr) return false;
+  if (m <= 0 || n <= 0) return true;
+  if (k <= 0) {
+    if (!accumulate)
+      for (int64_t i = 0; i < m; ++i) std::fill(c + i * ldc, c + i * ldc + n, 0.0f);
+    return true;
+  }
+  const int mr = s.mr, nr = s.nr;
+  // An inner dimension up to 1024 is one block, so C is read and written once; a deeper one goes in
+  // blocks of 384. B's block is at most 1.5 MB: a deep product then packs its A panels once for
+  // all of a 768-wide B (with 512 KB blocks, A was re-read from memory per block: 0.7x the rate;
+  // bench/README.md, "Our GEMM").
+  const int64_t KC = k <= 1024 ? k : 384;
+  const int64_t budget = int64_t(1536) * 1024 / int64_t(sizeof(float));
+  const int64_t NC = std::max<int64_t>(nr, budget / KC / nr * nr);
+  std::vector<float>& bpack = b_buffer();
+  const int64_t need = KC * ((std::min(NC, n) + nr - 1) / nr * nr);
+  if (int64_t(bpack.size()) < need) bpack.resize(size_t(need));
+  // A few rows (a weight gradient x^T dU: Fin rows from a deep inner dimension) are packed whole
+  // for each inner block and each B strip then meets every panel while it is in L1; many rows are
+  // read in place, a panel at a time against every strip (its rows stay in L1).
+  const bool few_rows = m <= 256;
+  const int64_t panels = (m + mr - 1) / mr;
+  std::vector<float>& apack = a_buffer();
+  const int64_t a_need = few_rows ? panels * mr * KC : mr * KC;
+  if (int64_t(apack.size()) < a_need) apack.resize(size_t(a_need));
+  const bool rows_apart = acs == 1, columns = ars == 1;
+  for (int64_t jc = 0; jc < n; jc += NC) {
+    const int64_t nc = std::min(NC, n - jc);
+    for (int64_t pc = 0; pc < k; pc += KC) {
+      const int64_t kc = std::min(KC, k - pc);
+      pack_b(b + pc * brs + jc * bcs, brs, bcs, kc, nc, nr, bpack.data());
+      // Panel ic's tile: read in place when it has mr rows in a layout the kernel takes, else copied
+      // zero-padded with its columns side by side (into slot `slot` of the A buffer).
+      auto panel = [&](int64_t ic, int64_t slot) {
+        const int rows = int(std::min<int64_t>(mr, m - ic));
+        const float* a0 = a + ic * ars + pc * acs;
+        Tile t{kc, a0, ars, acs, nullptr, nullptr, ldc, rows, 0, !accumulate && pc == 0};
+        if (!few_rows && rows == mr && (rows_apart || columns)) return t;
+        float* dst = apack.data() + slot * mr * kc;
+        for (int64_t p = 0; p < kc; ++p)
+          for (int i = 0; i < mr; ++i) dst[p * mr + i] = i < rows ? a0[i * ars + p * acs] : 0.0f;
+        t.a = dst;
+        t.ars = 1;
+        t.acs = mr;
+        return t;
+      };
+      auto run = [&](Tile& t, int64_t jr) {
+        t.b = bpack.data() + (jr / nr) * kc * nr;
+        t.c = c + t.c_row * ldc + jc + jr;
+        t.cols = int(std::min<int64_t>(nr, nc - jr));
+        (t.acs == 1 ? s.rows_apart : s.columns)(t);
+      };
+      if (few_rows) {
+        std::vector<Tile>& tiles = tile_buffer();
+        tiles.clear();
+        for (int64_t q = 0; q < panels; ++q) {
+          tiles.push_back(panel(q * mr, q));
+          tiles.back().c_row = q * mr;
+        }
+        for (int64_t jr = 0; jr < nc; jr += nr)
+          for (Tile& t : tiles) run(t, jr);
+      } else {
+        for (int64_t ic = 0; ic < m; ic += mr) {
+          Tile t = panel(ic, 0);
+          t.c_row = ic;
+          for (int64_t jr = 0; jr < nc; jr += nr) run(t, jr);
+        }
+      }
+    }
+  }
+  return true;
+}
+
+}  // namespace mg::ag::detail
