@@ -34,28 +34,46 @@ t0=$(date +%s)
 "$mg" synth --out "$out/synth" --identities 60 --expressions 20 --vertices 1000 --seed "$seed" --quiet
 "$mg" prepare --data "$out/synth" --layout fwh --out "$out/prep" --test-identities 10 --augment 2000 --augment-signs random --seed "$seed" --quiet
 t1=$(date +%s)
-"$mg" train --prep "$out/prep" --config configs/demo.json --out "$out/run" --seed "$seed"
+# Table 1's learned rows: ours (configs/demo.json), then MeshAE (COMA's autoencoder,
+# configs/demo_coma.json) and the ablations with about a third of the main run's epochs
+# (configs/demo_wo_*.json). On this data a training step gains only 1.26x from a second thread
+# (docs/evaluation.md, "The demo's schedule"), so the runs go two at a time with the cores split
+# between them: ours in one lane, showing its progress, the other four one after another in the
+# other. Each run is deterministic for its thread count, which its run folder records.
+lanes=2
+threads=$(( $(nproc) / lanes ))
+[ "$threads" -ge 1 ] || threads=1
+train_row() {  # NAME CONFIG RUN_DIR [--quiet]
+  local ta
+  ta=$(date +%s)
+  OMP_NUM_THREADS=$threads "$mg" train --prep "$out/prep" --config "$2" --out "$3" --seed "$seed" "${@:4}" || return 1
+  echo "demo: $1 trained in $(( $(date +%s) - ta )) s ($threads thread(s))"
+}
+# Background jobs of a script ignore Ctrl-C: stop them with it.
+trap 'trap - INT TERM; kill 0 2>/dev/null; exit 130' INT TERM
+train_row ours configs/demo.json "$out/run" &
+ours_pid=$!
+(
+  for ab in coma wo_fusion wo_dr wo_both; do
+    train_row "$ab" "configs/demo_$ab.json" "$out/run_$ab" --quiet || exit 1
+  done
+) &
+rows_pid=$!
+if ! wait "$ours_pid"; then
+  pkill -TERM -P "$rows_pid" 2>/dev/null || true
+  kill "$rows_pid" 2>/dev/null || true
+  echo "demo: training ours failed (its message is above)" >&2
+  exit 1
+fi
+if ! wait "$rows_pid"; then
+  echo "demo: training a Table 1 row failed (its message is above)" >&2
+  exit 1
+fi
+trap - INT TERM
 t2=$(date +%s)
 echo "demo: data $((t1 - t0)) s, training $((t2 - t1)) s"
-
-# Table 1's other learned rows: MeshAE (COMA's autoencoder, configs/demo_coma.json, first: the
-# paper's comparison with a whole-face model), then the ablations with about a third of the main
-# run's epochs (configs/demo_wo_*.json). Each is trained only if its estimated time (main training
-# time x 32 %) still leaves ${eval_reserve}s for eval inside the 15-minute budget; skipped ones are
-# named here and are absent from the report's table.
-budget=${DEMO_BUDGET_SECONDS:-900} eval_reserve=180
 runs=(--run "$out/run")
-for ab in coma wo_fusion wo_dr wo_both; do
-  est=$(( (t2 - t1) * 32 / 100 ))
-  if [ $(( $(date +%s) - start + est + eval_reserve )) -lt "$budget" ]; then
-    ta=$(date +%s)
-    "$mg" train --prep "$out/prep" --config "configs/demo_$ab.json" --out "$out/run_$ab" --seed "$seed" --quiet
-    echo "demo: $ab trained in $(( $(date +%s) - ta )) s"
-    runs+=(--run "$out/run_$ab")
-  else
-    echo "demo: $ab skipped (estimated ${est}s would exceed the ${budget}s budget)"
-  fi
-done
+for ab in coma wo_fusion wo_dr wo_both; do runs+=(--run "$out/run_$ab"); done
 
 if "$mg" eval --help >/dev/null 2>&1; then
   # --fit-codes 50 --fit-lr 0.4 --fit-loss both: also our model with its codes fitted to each test
