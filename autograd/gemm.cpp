@@ -95,8 +95,7 @@ GemmChoice gemm_choice() {
 // dst (+)= a * b by our kernel, if it takes the shape: row-major dst of m x n with m >= 48, n >= 16
 // and an inner dimension of at least 32 (a column-major dst is its transpose, B^T A^T). Thinner
 // products are a pass over the weights, which packing B would only lengthen, or over C (a Dense
-// layer's weight gradient from a batch of 16 rows ran at half OpenBLAS's rate). Where OpenBLAS is there, a product of few rows from a deep
-// inner dimension (x^T dU) stays with it: 0.8-0.93x there.
+// layer's weight gradient from a batch of 16 rows ran at half OpenBLAS's rate).
 bool ours_gemm(const GemmOperand<float>& d, const GemmOperand<const float>& a, const GemmOperand<const float>& b,
                bool accumulate) {
   if (gemm_choice() == GemmChoice::Blas) return false;
@@ -114,9 +113,6 @@ bool ours_gemm(const GemmOperand<float>& d, const GemmOperand<const float>& a, c
   }
   if (gemm_choice() == GemmChoice::Auto) {
     if (m < 48 || n < 16 || k < 32) return false;
-#ifdef MESHGRAD_OPENBLAS
-    if (m <= 256 && k > 1024) return false;
-#endif
   }
   return detail::packed_sgemm(m, n, k, pa, ars, acs, pb, brs, bcs, d.data, d.outer, accumulate);
 }

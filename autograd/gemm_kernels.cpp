@@ -154,6 +154,10 @@ std::vector<float>& a_buffer() {
   thread_local std::vector<float> buf;
   return buf;
 }
+std::vector<float>& transposed_buffer() {
+  thread_local std::vector<float> buf;
+  return buf;
+}
 std::vector<Tile>& tile_buffer() {
   thread_local std::vector<Tile> buf;
   return buf;
@@ -191,15 +195,46 @@ bool use_packed_sgemm_isa(const char* name) {
   return true;
 }
 
+namespace {
+void blocked_sgemm(const Isa& s, int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, int64_t acs,
+                   const float* b, int64_t brs, int64_t bcs, float* c, int64_t ldc, bool accumulate, bool transposed);
+}  // namespace
+
 bool packed_sgemm(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, int64_t acs, const float* b,
                   int64_t brs, int64_t bcs, float* c, int64_t ldc, bool accumulate) {
   const Isa& s = isa();
   if (!s.mr) return false;
-  if (m <= 0 || n <= 0) return true;
+  blocked_sgemm(s, m, n, k, a, ars, acs, b, brs, bcs, c, ldc, accumulate, false);
+  return true;
+}
+
+namespace {
+// `transposed`: this is the C^T of a few-rows product (below), whose rows are always read in place.
+void blocked_sgemm(const Isa& s, int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, int64_t acs,
+                   const float* b, int64_t brs, int64_t bcs, float* c, int64_t ldc, bool accumulate, bool transposed) {
+  if (m <= 0 || n <= 0) return;
   if (k <= 0) {
     if (!accumulate)
       for (int64_t i = 0; i < m; ++i) std::fill(c + i * ldc, c + i * ldc + n, 0.0f);
-    return true;
+    return;
+  }
+  // Few rows from a deep inner dimension, wider than tall (a weight gradient x^T dU: 128 x 768 from
+  // 75 272 rows a thread): computed as its transpose C^T = B^T A^T, whose many rows are read in
+  // place against a small packed block of A, into a buffer then added to C transposed. Computed
+  // as it stands, the packed A panels and B strips do not both stay in cache: 161 against 199
+  // GFLOP/s on one core (bench/README.md, "Our GEMM").
+  if (!transposed && m <= 256 && k > 1024 && n > m) {
+    std::vector<float>& ct = transposed_buffer();
+    if (int64_t(ct.size()) < n * m) ct.resize(size_t(n * m));
+    blocked_sgemm(s, n, m, k, b, bcs, brs, a, acs, ars, ct.data(), m, false, true);
+    for (int64_t i = 0; i < m; ++i) {
+      float* ci = c + i * ldc;
+      if (accumulate)
+        for (int64_t j = 0; j < n; ++j) ci[j] += ct[size_t(j * m + i)];
+      else
+        for (int64_t j = 0; j < n; ++j) ci[j] = ct[size_t(j * m + i)];
+    }
+    return;
   }
   const int mr = s.mr, nr = s.nr;
   // An inner dimension up to 1024 is one block, so C is read and written once; a deeper one goes in
@@ -215,7 +250,7 @@ bool packed_sgemm(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, 
   // A few rows (a weight gradient x^T dU: Fin rows from a deep inner dimension) are packed whole
   // for each inner block and each B strip then meets every panel while it is in L1; many rows are
   // read in place, a panel at a time against every strip (its rows stay in L1).
-  const bool few_rows = m <= 256;
+  const bool few_rows = m <= 256 && !transposed;
   const int64_t panels = (m + mr - 1) / mr;
   std::vector<float>& apack = a_buffer();
   const int64_t a_need = few_rows ? panels * mr * KC : mr * KC;
@@ -265,7 +300,7 @@ bool packed_sgemm(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, 
       }
     }
   }
-  return true;
 }
+}  // namespace
 
 }  // namespace mg::ag::detail

@@ -24,6 +24,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -86,9 +87,9 @@ double gemm_gflops(int threads, int reps, int64_t m, int64_t k, int64_t n, bool 
 // Median GFLOP/s of the three products of one theta-first ChebConv Fin -> Fout (K = 3) forward +
 // backward, as layers/cheb_conv_nodes.hpp issues them: U = x [Theta_0|Theta_1|Theta_2] and
 // dx += dU W a group of meshes at a time (cheb_group), dTheta = x^T dU over the whole batch.
-double theta_first_gemm_gflops(int reps, int64_t V, int64_t B, int64_t Fin, int64_t Fout) {
+double theta_first_gemm_gflops(int reps, int64_t V, int64_t B, int64_t Fin, int64_t Fout, int64_t K = 3) {
   using CMap = Eigen::Map<const Mat>;
-  const int64_t KF = 3 * Fout, R = B * V, G = nn::cheb_group(B, V, KF, sizeof(float));
+  const int64_t KF = K * Fout, R = B * V, G = nn::cheb_group(B, V, KF, sizeof(float));
   Mat X = Mat::Random(R, Fin), DU = Mat::Random(R, KF), cat = Mat::Random(Fin, KF), W = Mat::Random(KF, Fin);
   Mat U(G * V, KF), dX = Mat::Zero(R, Fin), dT(Fin, KF);
   auto t = bench::time_runs(1, reps, [&] {
@@ -163,17 +164,35 @@ int write_bounds(const std::string& path, const std::vector<std::string>& cases,
   return 0;
 }
 
+// `bench_roofline --layers`: the theta-first ChebConv layers' three products at V 9409, B 16 on
+// `threads` threads against the FMA peak (issue 38's "products at >= 80 % of the FMA peak";
+// MESHGRAD_GEMM=blas in the environment measures OpenBLAS's instead of ours).
+int layer_products(int threads, int reps) {
+  omp_set_num_threads(threads);
+  const double peak = bench::fma_peak_gflops(threads, reps);
+  std::printf("FMA peak, %d threads: %.1f GFLOP/s; kernel %s\n", threads, peak,
+              std::getenv("MESHGRAD_GEMM") ? std::getenv("MESHGRAD_GEMM") : "auto");
+  const int64_t layers[][3] = {{128, 128, 6}, {128, 128, 3}, {128, 64, 3}, {64, 64, 3}, {256, 128, 3}};
+  for (const auto& l : layers) {
+    const double g = theta_first_gemm_gflops(reps, 9409, 16, l[0], l[1], l[2]);
+    std::printf("ChebConv %lld->%lld K %lld theta first, its 3 GEMMs, V 9409 B 16: %.1f GFLOP/s (%.0f %% of the FMA peak)\n",
+                (long long)l[0], (long long)l[1], (long long)l[2], g, 100.0 * g / peak);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) try {
   int reps = 5, threads = 2;
-  bool write = true;
+  bool write = true, layers = false;
   std::string bounds, cases = "id exp fusion e2e cheb coma", vertices = "0 2000", batches = "1 16";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has = i + 1 < argc;
     if (a == "--reps" && has) reps = std::max(1, std::atoi(argv[++i]));
     else if (a == "--no-write") write = false;
+    else if (a == "--layers") layers = true;
     else if (a == "--bounds" && has) bounds = argv[++i];
     else if (a == "--cases" && has) cases = argv[++i];
     else if (a == "--vertices" && has) vertices = argv[++i];
@@ -181,11 +200,13 @@ int main(int argc, char** argv) try {
     else if (a == "--threads" && has) threads = std::max(1, std::atoi(argv[++i]));
     else {
       std::fprintf(stderr, "usage: bench_roofline [--reps N] [--no-write]\n"
+                           "       bench_roofline --layers [--threads T] [--reps N]\n"
                            "       bench_roofline --bounds FILE [--cases LIST] [--vertices LIST] [--batches LIST] "
                            "[--threads T] [--reps N]\n");
       return 2;
     }
   }
+  if (layers) return layer_products(threads, reps);
   if (!bounds.empty()) return write_bounds(bounds, words(cases), ints(vertices), ints(batches), threads, reps);
   const double spin = bench::spin_check_ratio();
   std::printf("spin check (2T/1T rate): %.2f\n", spin);

@@ -96,7 +96,8 @@ TEST_CASE("gemm kernel: every micro-kernel agrees with a double product on every
         check_product(29, 37, 64, la, lb, true, rng);
       }
     // Past one inner block (1024): a few rows (packed panels) and many rows (read in place).
-    check_product(20, 40, 1100, 1, 0, false, rng);
+    check_product(20, 40, 1100, 1, 0, false, rng);  // few rows, wider than tall: computed as C^T
+    check_product(100, 40, 1100, 1, 2, true, rng);   // few rows, taller than wide: packed panels
     check_product(300, 40, 1100, 0, 0, true, rng);
     check_product(13, 1100, 1100, 1, 0, true, rng);  // B wider than one 1.5 MB block: two column blocks
   }
