@@ -197,6 +197,74 @@ void gemm_split_inner(const GemmOperand<T>& d, const GemmOperand<const T>& a, co
   }
 }
 
+// A product of at most 4 rows of A (a batch of one through a Dense layer, and its dx) is a pass over
+// the weight matrix B: BLAS packs B first, which reads it twice and writes it once (26-31 GB/s on
+// the decoders' 102 MB weights, bench/README.md, "Rows of one"). Here B is streamed once: stored
+// by rows, each thread adds a_p * B[p, block] for every p into a block of its columns held in
+// cache (each element summed over p in order); stored by columns, each output is one dot product
+// over B's contiguous column in 16 fixed lanes. Either way each output element is computed by one
+// thread in an order that depends on nothing else, so the result is the same for every thread
+// count. A's rows are first copied side by side.
+inline constexpr int64_t kRowsOfOne = 4;
+
+template <typename T>
+bool gemm_few_rows(const GemmOperand<T>& d, const GemmOperand<const T>& a, const GemmOperand<const T>& b,
+                   bool accumulate, int threads) {
+  const int64_t m = d.rows, n = d.cols, k = a.cols;
+  if (!d.row_major || m > kRowsOfOne || m < 1 || n < 64 || k < 64 || double(n) * double(k) < 65536.0) return false;
+  std::vector<T> as(size_t(m * k));
+  for (int64_t r = 0; r < m; ++r)
+    for (int64_t p = 0; p < k; ++p) as[size_t(r * k + p)] = a.row_major ? a.data[r * a.outer + p] : a.data[r + p * a.outer];
+  const int nt = double(n) * double(k) * double(m) < double(kGemmThreadedThinWork) ? 1 : threads;
+#pragma omp parallel num_threads(nt)
+  {
+    const int64_t T_ = omp_get_num_threads(), t = omp_get_thread_num();
+    const int64_t chunk = ((n + T_ - 1) / T_ + 15) / 16 * 16;
+    const int64_t j0 = std::min(n, t * chunk), j1 = std::min(n, j0 + chunk);
+    if (b.row_major) {
+      constexpr int64_t kBlock = 4096;  // columns of acc: 4 rows x 16 KB stay in L1/L2 while B streams
+      std::vector<T> acc(size_t(m * kBlock));
+      for (int64_t c0 = j0; c0 < j1; c0 += kBlock) {
+        const int64_t w = std::min(kBlock, j1 - c0);
+        for (int64_t r = 0; r < m; ++r) {
+          T* ar = acc.data() + r * kBlock;
+          const T* cr = d.data + r * d.outer + c0;
+          for (int64_t j = 0; j < w; ++j) ar[j] = accumulate ? cr[j] : T(0);
+        }
+        for (int64_t p = 0; p < k; ++p) {
+          const T* bp = b.data + p * b.outer + c0;
+          for (int64_t r = 0; r < m; ++r) {
+            const T ap = as[size_t(r * k + p)];
+            T* __restrict ar = acc.data() + r * kBlock;
+#pragma omp simd
+            for (int64_t j = 0; j < w; ++j) ar[j] += ap * bp[j];
+          }
+        }
+        for (int64_t r = 0; r < m; ++r) std::copy(acc.data() + r * kBlock, acc.data() + r * kBlock + w, d.data + r * d.outer + c0);
+      }
+    } else {
+      constexpr int64_t L = 16;
+      for (int64_t j = j0; j < j1; ++j) {
+        const T* bj = b.data + j * b.outer;  // column j of B, contiguous over p
+        for (int64_t r = 0; r < m; ++r) {
+          const T* ar = as.data() + r * k;
+          T lane[L] = {};
+          int64_t p = 0;
+          for (; p + L <= k; p += L)
+#pragma GCC unroll 16
+            for (int64_t i = 0; i < L; ++i) lane[i] += ar[p + i] * bj[p + i];
+          T sum = 0;
+          for (int64_t i = 0; i < L; ++i) sum += lane[i];
+          for (; p < k; ++p) sum += ar[p] * bj[p];
+          T& out = d.data[r * d.outer + j];
+          out = accumulate ? out + sum : sum;
+        }
+      }
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 // Small work runs on the calling thread; large work is split into one contiguous slab of the
@@ -211,6 +279,7 @@ void gemm_operands(const GemmOperand<T>& d, const GemmOperand<const T>& a, const
   const double work = double(R) * double(C) * double(a.cols);
   OpProfile::add_flops(2 * work);
   const int threads = omp_in_parallel() ? 1 : omp_get_max_threads();
+  if (gemm_few_rows(d, a, b, accumulate, threads)) return;
   const bool thin = std::min({R, C, a.cols}) <= 16;
   if (threads <= 1 || work < (thin ? kGemmThreadedThinWork : kGemmThreadedWork) || std::max(R, C) < 32) {
     gemm_serial(d, a, b, accumulate);

@@ -139,3 +139,31 @@ TEST_CASE("gemm: overwriting ignores what the destination held, NaN included, an
   }
   omp_set_num_threads(saved);
 }
+
+TEST_CASE("gemm: a product of at most four rows streams B once and gives the same bits on any thread count") {
+  // A batch of one through a Dense layer (y = x W) and its dx (dy W^T): B stored by rows and by
+  // columns, with and without accumulation, against a double product.
+  const int before = omp_get_max_threads();
+  for (int64_t m : {1, 3, 4})
+    for (auto [k, n] : {std::pair<int64_t, int64_t>{300, 9000}, {5000, 70}, {70, 5000}}) {
+      CAPTURE(m);
+      CAPTURE(k);
+      CAPTURE(n);
+      const Mat x = random_mat(m, k, 40 + uint64_t(m)), w = random_mat(k, n, 41), wt = random_mat(n, k, 42);
+      const Mat c0 = random_mat(m, n, 43);
+      const Eigen::MatrixXd xd = x.cast<double>();
+      Mat y1 = c0, y2 = c0, z1(m, n), z2(m, n);
+      for (int threads : {1, 2}) {
+        omp_set_num_threads(threads);
+        Mat& y = threads == 1 ? y1 : y2;
+        Mat& z = threads == 1 ? z1 : z2;
+        gemm(y, x, w, true);
+        gemm(z, x, wt.transpose(), false);
+      }
+      omp_set_num_threads(before);
+      CHECK(rel_diff(y1, c0.cast<double>() + xd * w.cast<double>()) < 1e-5);
+      CHECK(rel_diff(z1, xd * wt.cast<double>().transpose()) < 1e-5);
+      CHECK((y1.array() == y2.array()).all());
+      CHECK((z1.array() == z2.array()).all());
+    }
+}
