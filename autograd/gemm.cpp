@@ -212,10 +212,13 @@ bool gemm_few_rows(const GemmOperand<T>& d, const GemmOperand<const T>& a, const
                    bool accumulate, int threads) {
   const int64_t m = d.rows, n = d.cols, k = a.cols;
   if (!d.row_major || m > kRowsOfOne || m < 1 || n < 64 || k < 64 || double(n) * double(k) < 65536.0) return false;
-  std::vector<T> as(size_t(m * k));
+  // The copies live in thread-local buffers that grow once: a training step allocates nothing here.
+  thread_local std::vector<T> as;
+  if (as.size() < size_t(m * k)) as.resize(size_t(m * k));
   for (int64_t r = 0; r < m; ++r)
     for (int64_t p = 0; p < k; ++p) as[size_t(r * k + p)] = a.row_major ? a.data[r * a.outer + p] : a.data[r + p * a.outer];
   const int nt = double(n) * double(k) * double(m) < double(kGemmThreadedThinWork) ? 1 : threads;
+  const std::vector<T>& a_rows = as;
 #pragma omp parallel num_threads(nt)
   {
     const int64_t T_ = omp_get_num_threads(), t = omp_get_thread_num();
@@ -223,7 +226,8 @@ bool gemm_few_rows(const GemmOperand<T>& d, const GemmOperand<const T>& a, const
     const int64_t j0 = std::min(n, t * chunk), j1 = std::min(n, j0 + chunk);
     if (b.row_major) {
       constexpr int64_t kBlock = 4096;  // columns of acc: 4 rows x 16 KB stay in L1/L2 while B streams
-      std::vector<T> acc(size_t(m * kBlock));
+      thread_local std::vector<T> acc;
+      if (acc.size() < size_t(m * kBlock)) acc.resize(size_t(m * kBlock));
       for (int64_t c0 = j0; c0 < j1; c0 += kBlock) {
         const int64_t w = std::min(kBlock, j1 - c0);
         for (int64_t r = 0; r < m; ++r) {
@@ -234,7 +238,7 @@ bool gemm_few_rows(const GemmOperand<T>& d, const GemmOperand<const T>& a, const
         for (int64_t p = 0; p < k; ++p) {
           const T* bp = b.data + p * b.outer + c0;
           for (int64_t r = 0; r < m; ++r) {
-            const T ap = as[size_t(r * k + p)];
+            const T ap = a_rows[size_t(r * k + p)];
             T* __restrict ar = acc.data() + r * kBlock;
 #pragma omp simd
             for (int64_t j = 0; j < w; ++j) ar[j] += ap * bp[j];
@@ -247,7 +251,7 @@ bool gemm_few_rows(const GemmOperand<T>& d, const GemmOperand<const T>& a, const
       for (int64_t j = j0; j < j1; ++j) {
         const T* bj = b.data + j * b.outer;  // column j of B, contiguous over p
         for (int64_t r = 0; r < m; ++r) {
-          const T* ar = as.data() + r * k;
+          const T* ar = a_rows.data() + r * k;
           T lane[L] = {};
           int64_t p = 0;
           for (; p + L <= k; p += L)
