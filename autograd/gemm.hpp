@@ -48,8 +48,10 @@ inline constexpr double kGemmThreadedWork = double(1 << 21);  // multiply-adds
 // 1 MB matrix, where a compute-bound product is still too small to split.
 inline constexpr double kGemmThreadedThinWork = double(1 << 18);
 inline constexpr double kGemmLazyWork = 32768;  // below: coefficient-based product
-// A small output from a deep inner dimension is split over the inner dimension (gemm.cpp).
-inline constexpr int64_t kGemmSplitInner = 65536;
+// A small output from a deep inner dimension is split over the inner dimension (gemm.cpp): from
+// 8192 rows, so that a ChebConv's dTheta over one 9409-vertex mesh (the layer sums it a group of
+// meshes at a time) is split too (bench/README.md, "dTheta a group at a time").
+inline constexpr int64_t kGemmSplitInner = 8192;
 
 // A dense matrix operand as the compiled product sees it: element (i, j) is at
 // data[i * outer + j] when row_major, else data[i + j * outer]. Inner stride 1.

@@ -13,8 +13,8 @@
 // place (cheb_clenshaw), y landing in slot 0, which the output pass reads into the layer's y -- a
 // group of meshes at a time (cheb_group), so that each group's U is read from cache. Nothing but x
 // (already on the tape) is kept: backward runs the recurrence with L~^T on dY into an interleaved dU
-// [B][V][K][Fout], dU_k = T_k(L~)^T dY, then dTheta_k += x^T dU_k and dx += dU_k Theta_k^T as one
-// GEMM each (dx a group at a time). Sparse work on Fout channels, and the layer keeps no activation
+// [G][V][K][Fout], dU_k = T_k(L~)^T dY, a group of meshes at a time, then dTheta_k += x^T dU_k and
+// dx += dU_k Theta_k^T as one GEMM each for that group. Sparse work on Fout channels, and the layer keeps no activation
 // of its own -- the network's narrowing layers (128 -> 64, 64 -> 3, 256 -> 128) and its F -> F layers
 // do less sparse work and hold less memory.
 // The GEMM FLOPs are the same either way.
@@ -297,30 +297,29 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
     // dx += sum_k dU_k Theta_k^T = DU W, W = [Theta_0 | .. | Theta_(K-1)]^T (row-major, as BLAS takes it)
     ag::RowMatrix<T> W;
     if (gx) W = theta_side_by_side<T>(theta.value().mat(), K, Fin, Fout).transpose();
-    // dU_k = T_k(L~)^T dY, interleaved [B][V][K][Fout] (dU_0 = dY copied in): dTheta and dx are then
-    // one GEMM each over all K slots. Per slot, X^T was packed and streamed K times, and dTheta
-    // ran at 163 instead of 220 GFLOP/s (128 -> 128, 150 544 rows). dx is formed a group of meshes
-    // at a time, while that group's dU is in cache; dTheta needs all of dU (one deep product).
-    ag::Tensor<T> du;
-    const T* dup = gy.data();
+    // dU_k = T_k(L~)^T dY, interleaved [G][V][K][Fout] (dU_0 = dY copied in), a group of meshes at a
+    // time: dTheta and dx are then one GEMM each over all K slots while that group's dU is in cache
+    // (dTheta_k += X_g^T dU_k,g accumulated group by group in order). Per slot, X^T was packed and
+    // streamed K times, and dTheta ran at 163 instead of 220 GFLOP/s (128 -> 128, 150 544 rows);
+    // over the whole batch at once, dU was written to memory and read back (bench/README.md,
+    // "dTheta a group at a time").
+    const auto X = x.value().mat(R, Fin);
+    ag::RowMatrix<T> d;  // [Fin, K*Fout] = X^T DU, summed over the groups
+    if (gth) d.resize(Fin, KF);
     if (K > 1) {
-      du = ag::Tensor<T>::uninit({gth ? B : G, V, KF});
+      ag::Tensor<T> du = ag::Tensor<T>::uninit({G, V, KF});
       for (int64_t b0 = 0; b0 < B; b0 += G) {
         const int64_t nb = std::min(G, B - b0);
-        T* dg = du.data() + (gth ? b0 * V * KF : 0);
-        cheb_transposed_interleaved(*graph, gy.data() + b0 * V * Fout, dg, nb, K, Fout);
-        if (gx)
-          ag::gemm(gx->mat(R, Fin).middleRows(b0 * V, nb * V), Eigen::Map<const ag::RowMatrix<T>>(dg, nb * V, KF), W,
-                   true);
+        cheb_transposed_interleaved(*graph, gy.data() + b0 * V * Fout, du.data(), nb, K, Fout);
+        const Eigen::Map<const ag::RowMatrix<T>> DU(du.data(), nb * V, KF);
+        if (gx) ag::gemm(gx->mat(R, Fin).middleRows(b0 * V, nb * V), DU, W, true);
+        if (gth) ag::gemm(d, X.middleRows(b0 * V, nb * V).transpose(), DU, b0 > 0);
       }
-      dup = du.data();
-    } else if (gx) {
-      ag::gemm(gx->mat(R, Fin), gy.mat(R, Fout), W, true);
+    } else {
+      if (gx) ag::gemm(gx->mat(R, Fin), gy.mat(R, Fout), W, true);
+      if (gth) ag::gemm(d, X.transpose(), gy.mat(R, Fout), false);
     }
-    if (gth) {  // dTheta_k += X^T dU_k, as [Fin, K*Fout] = X^T DU
-      Eigen::Map<const ag::RowMatrix<T>> DU(dup, R, KF);
-      ag::RowMatrix<T> d(Fin, KF);
-      ag::gemm(d, x.value().mat(R, Fin).transpose(), DU, false);
+    if (gth) {
       auto gt = gth->mat(K * Fin, Fout);
       for (int64_t k = 0; k < K; ++k) gt.middleRows(k * Fin, Fin) += d.middleCols(k * Fout, Fout);
     }

@@ -121,10 +121,13 @@ TEST_CASE("cheb_conv: a fused LeakyReLU passes the gradient check in double, and
 // register tiles, and a group's GEMM starts at the group's first row); a grouping repeated gives the
 // same bits; a one-mesh grouping passes the gradient check.
 namespace {
-bool agrees(const Tensor<float>& a, const Tensor<float>& b) {
+// dTheta is summed over every row of the batch (1505 here), group by group or at once: float
+// rounding of such a sum reaches 1e-5 of it, so it is compared at 1e-4, which still catches a
+// group missing or counted twice (a fifth of the sum).
+bool agrees(const Tensor<float>& a, const Tensor<float>& b, float tol = 1e-5f) {
   if (a.shape() != b.shape()) return false;
   for (int64_t i = 0; i < a.numel(); ++i)
-    if (std::abs(a.data()[i] - b.data()[i]) > 1e-5f * (1.0f + std::abs(b.data()[i]))) return false;
+    if (std::abs(a.data()[i] - b.data()[i]) > tol * (1.0f + std::abs(b.data()[i]))) return false;
   return true;
 }
 }  // namespace
@@ -154,7 +157,7 @@ TEST_CASE("cheb_conv: theta first, a group of meshes at a time, agrees with the 
           nn::detail::set_cheb_group_bytes(0);
           CHECK(agrees(grouped.y, whole.y));
           CHECK(agrees(grouped.gx, whole.gx));
-          CHECK(agrees(grouped.gtheta, whole.gtheta));
+          CHECK(agrees(grouped.gtheta, whole.gtheta, 1e-4f));
           if (kind != nn::BiasKind::None) CHECK(agrees(grouped.gbias, whole.gbias));
           CHECK(same_bits(grouped.y, again.y));
           CHECK(same_bits(grouped.gx, again.gx));
