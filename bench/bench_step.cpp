@@ -10,6 +10,7 @@
 //   bench_step --check FILE --case coma [--vertices N] ...    the same for the coma case (no timing)
 //   bench_step --case ... --profile                             + one step split by op (stderr)
 //   bench_step --case shapes --shape 18:256                     only that ChebConv (any sizes)
+//   bench_step ... --group-bytes N                              the theta-first layers' group size (cheb_group)
 //   bench_step --spin                                          the 1- vs 2-thread FMA check
 // --vertices 0 (default) is the ICT face graph (9409); a smaller N decimates it to about N vertices,
 // a larger one is a triangulated grid stand-in of N vertices (bench_net.hpp).
@@ -70,6 +71,7 @@ Options parse(int argc, char** argv) {
     else if (a == "--memory") o.memory = true;
     else if (a == "--spin") o.spin = true;
     else if (a == "--profile") o.profile = true;
+    else if (a == "--group-bytes") nn::detail::set_cheb_group_bytes(std::stoll(value()));
     else if (a == "--shape") {
       const std::string v = value();
       const size_t c = v.find(':');
