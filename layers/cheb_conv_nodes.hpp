@@ -303,18 +303,24 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
     // streamed K times, and dTheta ran at 163 instead of 220 GFLOP/s (128 -> 128, 150 544 rows);
     // over the whole batch at once, dU was written to memory and read back (bench/README.md,
     // "dTheta a group at a time").
+    // A batch whose dU is small (the demo's 1000-vertex meshes) keeps it whole and forms dTheta as
+    // one deep product: there the per-group products were short and the demo's training 20 %
+    // slower.
     const auto X = x.value().mat(R, Fin);
     ag::RowMatrix<T> d;  // [Fin, K*Fout] = X^T DU, summed over the groups
     if (gth) d.resize(Fin, KF);
     if (K > 1) {
-      ag::Tensor<T> du = ag::Tensor<T>::uninit({G, V, KF});
+      const bool whole = gth && B * V * KF * int64_t(sizeof(T)) <= cheb_whole_du_bytes();
+      ag::Tensor<T> du = ag::Tensor<T>::uninit({whole ? B : G, V, KF});
       for (int64_t b0 = 0; b0 < B; b0 += G) {
         const int64_t nb = std::min(G, B - b0);
-        cheb_transposed_interleaved(*graph, gy.data() + b0 * V * Fout, du.data(), nb, K, Fout);
-        const Eigen::Map<const ag::RowMatrix<T>> DU(du.data(), nb * V, KF);
+        T* dg = du.data() + (whole ? b0 * V * KF : 0);
+        cheb_transposed_interleaved(*graph, gy.data() + b0 * V * Fout, dg, nb, K, Fout);
+        const Eigen::Map<const ag::RowMatrix<T>> DU(dg, nb * V, KF);
         if (gx) ag::gemm(gx->mat(R, Fin).middleRows(b0 * V, nb * V), DU, W, true);
-        if (gth) ag::gemm(d, X.middleRows(b0 * V, nb * V).transpose(), DU, b0 > 0);
+        if (gth && !whole) ag::gemm(d, X.middleRows(b0 * V, nb * V).transpose(), DU, b0 > 0);
       }
+      if (whole) ag::gemm(d, X.transpose(), Eigen::Map<const ag::RowMatrix<T>>(du.data(), R, KF), false);
     } else {
       if (gx) ag::gemm(gx->mat(R, Fin), gy.mat(R, Fout), W, true);
       if (gth) ag::gemm(d, X.transpose(), gy.mat(R, Fout), false);

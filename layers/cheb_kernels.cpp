@@ -42,6 +42,7 @@ namespace {
 
 std::atomic<bool> plain_kernels{false};
 std::atomic<int64_t> group_bytes{kChebGroupBytes};
+std::atomic<int64_t> whole_du_bytes{kChebWholeDuBytes};
 
 using detail::Lanes;
 using detail::load;
@@ -184,6 +185,8 @@ void sweep_rows(const Csr<T>& L, const T* in, const ChebLayout& lay, const Emit&
 namespace detail {
 void set_cheb_plain_kernels(bool on) { plain_kernels.store(on); }
 void set_cheb_group_bytes(int64_t bytes) { group_bytes.store(bytes > 0 ? bytes : kChebGroupBytes); }
+void set_cheb_whole_du_bytes(int64_t bytes) { whole_du_bytes.store(bytes >= 0 ? bytes : kChebWholeDuBytes); }
+int64_t cheb_whole_du_bytes() { return whole_du_bytes.load(std::memory_order_relaxed); }
 }  // namespace detail
 
 namespace {

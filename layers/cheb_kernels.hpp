@@ -47,6 +47,9 @@ inline int64_t cheb_chunk(int64_t B, int64_t F) {
 // (bench/README.md, "Chebyshev groups"). Narrow layers (K*F of a few channels) take
 // the whole batch at once, as the parallel passes over one small mesh would cost more than they do.
 inline constexpr int64_t kChebGroupBytes = int64_t(1) << 20;
+// Up to this many bytes of a batch's dU, the theta-first backward keeps all of it and forms dTheta
+// as one product over the batch; above, dTheta is summed a group at a time (cheb_conv_nodes.hpp).
+inline constexpr int64_t kChebWholeDuBytes = int64_t(32) << 20;
 int64_t cheb_group(int64_t B, int64_t V, int64_t KF, int64_t elem_bytes);
 
 // Where the rows of one Chebyshev slot live inside a [V][B][K][F]-style buffer: row v of mesh b is
@@ -131,6 +134,9 @@ void set_cheb_plain_kernels(bool on);
 // For tests: the group size limit of cheb_group in bytes (<= 0 restores kChebGroupBytes), so that
 // small test graphs also run the layer a mesh at a time. Not for concurrent use with kernels.
 void set_cheb_group_bytes(int64_t bytes);
+// For tests: the kChebWholeDuBytes limit (< 0 restores it; 0 sums dTheta a group at a time always).
+void set_cheb_whole_du_bytes(int64_t bytes);
+int64_t cheb_whole_du_bytes();
 }  // namespace detail
 
 // x [B][V][F] -> slot 0 of tcat [V][B][K][F].

@@ -135,9 +135,12 @@ bool agrees(const Tensor<float>& a, const Tensor<float>& b, float tol = 1e-5f) {
 TEST_CASE("cheb_conv: theta first, a group of meshes at a time, agrees with the whole batch at once") {
   auto g = std::make_shared<const nn::ChebGraph<float>>(test::small_mesh_graph(301, 200, 13).cast<float>());
   const int64_t V = g->vertices(), B = 5, K = 3;
+  for (int64_t whole_du : {int64_t(-1), int64_t(0)})  // dTheta over the batch here; a group at a time
   for (Sizes sz : {Sizes{64, 64}, Sizes{64, 9}, Sizes{16, 3}})
     for (nn::BiasKind kind : {nn::BiasKind::PerChannel, nn::BiasKind::PerVertex, nn::BiasKind::None})
       for (bool fused : {false, true}) {
+        nn::detail::set_cheb_whole_du_bytes(whole_du);
+        CAPTURE(whole_du);
         CAPTURE(sz.Fin);
         CAPTURE(sz.Fout);
         CAPTURE(int(kind));
@@ -163,6 +166,7 @@ TEST_CASE("cheb_conv: theta first, a group of meshes at a time, agrees with the 
           CHECK(same_bits(grouped.gx, again.gx));
           CHECK(same_bits(grouped.gtheta, again.gtheta));
         }
+        nn::detail::set_cheb_whole_du_bytes(-1);
       }
 }
 
