@@ -94,8 +94,9 @@ GemmChoice gemm_choice() {
 
 // dst (+)= a * b by our kernel, if it takes the shape: row-major dst of m x n with m >= 48, n >= 16
 // and an inner dimension of at least 32 (a column-major dst is its transpose, B^T A^T). Thinner
-// products are a pass over the weights, which packing B would only lengthen, or over C (a Dense
-// layer's weight gradient from a batch of 16 rows ran at half OpenBLAS's rate).
+// products are a pass over the weights, which packing B would only lengthen, or over C, which
+// OpenBLAS streams better (a Dense layer's weight gradient from 16 batch rows; bench/README.md,
+// "Our GEMM").
 bool ours_gemm(const GemmOperand<float>& d, const GemmOperand<const float>& a, const GemmOperand<const float>& b,
                bool accumulate) {
   if (gemm_choice() == GemmChoice::Blas) return false;
@@ -108,8 +109,8 @@ bool ours_gemm(const GemmOperand<float>& d, const GemmOperand<const float>& a, c
   if (!d.row_major) {  // C^T = B^T A^T: B^T's (i, p) is B's (p, i)
     std::swap(m, n);
     std::swap(pa, pb);
-    const int64_t ars2 = bcs, acs2 = brs, brs2 = acs, bcs2 = ars;
-    ars = ars2, acs = acs2, brs = brs2, bcs = bcs2;
+    std::swap(ars, bcs);
+    std::swap(acs, brs);
   }
   if (gemm_choice() == GemmChoice::Auto) {
     if (m < 48 || n < 16 || k < 32) return false;
@@ -198,8 +199,8 @@ void gemm_split_inner(const GemmOperand<T>& d, const GemmOperand<const T>& a, co
 }
 
 // A product of at most 4 rows of A (a batch of one through a Dense layer, and its dx) is a pass over
-// the weight matrix B: BLAS packs B first, which reads it twice and writes it once (26-31 GB/s on
-// the decoders' 102 MB weights, bench/README.md, "Rows of one"). Here B is streamed once: stored
+// the weight matrix B: BLAS packs B first, which reads it twice and writes it once (bench/README.md,
+// "Rows of one"). Here B is streamed once: stored
 // by rows, each thread adds a_p * B[p, block] for every p into a block of its columns held in
 // cache (each element summed over p in order); stored by columns, each output is one dot product
 // over B's contiguous column in 16 fixed lanes. Either way each output element is computed by one

@@ -38,8 +38,8 @@ constexpr int kMrZmm = 12, kNrZmm = 32;
 constexpr int kMrYmm = 6, kNrYmm = 16;
 
 // C's rows of the tile are fetched while the tile is computed: a layer's dx is read and written
-// from memory (77 MB at batch 16), and waiting for it at the end of each short tile (an inner
-// dimension of 192) left the kernel at 0.85x OpenBLAS's rate.
+// from memory (77 MB at batch 16), and a short tile (an inner dimension of 192) would otherwise
+// wait for it at its end (bench/README.md, "Our GEMM").
 inline void prefetch_c(const Tile& t, int lanes_per_line, int nr) {
   for (int i = 0; i < t.rows; ++i)
     for (int j = 0; j < nr; j += lanes_per_line) _mm_prefetch(reinterpret_cast<const char*>(t.c + i * t.ldc + j), _MM_HINT_T0);
@@ -144,17 +144,11 @@ const Isa& isa() {
   return c ? *c : widest;
 }
 
-// A thread's packed B block (kc x nc), its copied A panels and their tiles, kept between calls: a
-// step allocates nothing.
-std::vector<float>& b_buffer() {
-  thread_local std::vector<float> buf;
-  return buf;
-}
-std::vector<float>& a_buffer() {
-  thread_local std::vector<float> buf;
-  return buf;
-}
-std::vector<float>& transposed_buffer() {
+// A thread's scratch, kept between calls so that a step allocates nothing: its packed B block
+// (kc x nc), its copied A panels, a transposed product and the tiles of a call.
+enum class Scratch { B, A, Transposed };
+template <Scratch S>
+std::vector<float>& scratch() {
   thread_local std::vector<float> buf;
   return buf;
 }
@@ -164,8 +158,8 @@ std::vector<Tile>& tile_buffer() {
 }
 
 // B[p0 .. p0+kc)[j0 .. j0+nc) into strips of nr columns: strip s holds, for each p, the nr values
-// B(p, j0 + s*nr + 0..nr), zero past nc. Row by row, so that a row-major B is read in order (the
-// deep products' B comes from memory once; read strip by strip it ran 10 % slower).
+// B(p, j0 + s*nr + 0..nr), zero past nc. Row by row, so that a row-major B is read in order: the
+// deep products' B comes from memory once, and the prefetchers follow a row better than a strip.
 void pack_b(const float* b, int64_t brs, int64_t bcs, int64_t kc, int64_t nc, int nr, float* out) {
   const int64_t strips = (nc + nr - 1) / nr;
   for (int64_t p = 0; p < kc; ++p) {
@@ -221,10 +215,10 @@ void blocked_sgemm(const Isa& s, int64_t m, int64_t n, int64_t k, const float* a
   // Few rows from a deep inner dimension, wider than tall (a weight gradient x^T dU: 128 x 768 from
   // 75 272 rows a thread): computed as its transpose C^T = B^T A^T, whose many rows are read in
   // place against a small packed block of A, into a buffer then added to C transposed. Computed
-  // as it stands, the packed A panels and B strips do not both stay in cache: 161 against 199
-  // GFLOP/s on one core (bench/README.md, "Our GEMM").
+  // as it stands, its packed A panels and B strips do not both stay in cache (bench/README.md,
+  // "Our GEMM").
   if (!transposed && m <= 256 && k > 1024 && n > m) {
-    std::vector<float>& ct = transposed_buffer();
+    std::vector<float>& ct = scratch<Scratch::Transposed>();
     if (int64_t(ct.size()) < n * m) ct.resize(size_t(n * m));
     blocked_sgemm(s, n, m, k, b, bcs, brs, a, acs, ars, ct.data(), m, false, true);
     for (int64_t i = 0; i < m; ++i) {
@@ -239,12 +233,11 @@ void blocked_sgemm(const Isa& s, int64_t m, int64_t n, int64_t k, const float* a
   const int mr = s.mr, nr = s.nr;
   // An inner dimension up to 1024 is one block, so C is read and written once; a deeper one goes in
   // blocks of 384. B's block is at most 1.5 MB: a deep product then packs its A panels once for
-  // all of a 768-wide B (with 512 KB blocks, A was re-read from memory per block: 0.7x the rate;
-  // bench/README.md, "Our GEMM").
+  // all of a 768-wide B instead of re-reading A from memory per block (bench/README.md, "Our GEMM").
   const int64_t KC = k <= 1024 ? k : 384;
   const int64_t budget = int64_t(1536) * 1024 / int64_t(sizeof(float));
   const int64_t NC = std::max<int64_t>(nr, budget / KC / nr * nr);
-  std::vector<float>& bpack = b_buffer();
+  std::vector<float>& bpack = scratch<Scratch::B>();
   const int64_t need = KC * ((std::min(NC, n) + nr - 1) / nr * nr);
   if (int64_t(bpack.size()) < need) bpack.resize(size_t(need));
   // A few rows (a weight gradient x^T dU: Fin rows from a deep inner dimension) are packed whole
@@ -252,7 +245,7 @@ void blocked_sgemm(const Isa& s, int64_t m, int64_t n, int64_t k, const float* a
   // read in place, a panel at a time against every strip (its rows stay in L1).
   const bool few_rows = m <= 256 && !transposed;
   const int64_t panels = (m + mr - 1) / mr;
-  std::vector<float>& apack = a_buffer();
+  std::vector<float>& apack = scratch<Scratch::A>();
   const int64_t a_need = few_rows ? panels * mr * KC : mr * KC;
   if (int64_t(apack.size()) < a_need) apack.resize(size_t(a_need));
   const bool rows_apart = acs == 1, columns = ars == 1;

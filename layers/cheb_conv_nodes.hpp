@@ -299,13 +299,11 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
     if (gx) W = theta_side_by_side<T>(theta.value().mat(), K, Fin, Fout).transpose();
     // dU_k = T_k(L~)^T dY, interleaved [G][V][K][Fout] (dU_0 = dY copied in), a group of meshes at a
     // time: dTheta and dx are then one GEMM each over all K slots while that group's dU is in cache
-    // (dTheta_k += X_g^T dU_k,g accumulated group by group in order). Per slot, X^T was packed and
-    // streamed K times, and dTheta ran at 163 instead of 220 GFLOP/s (128 -> 128, 150 544 rows);
-    // over the whole batch at once, dU was written to memory and read back (bench/README.md,
-    // "dTheta a group at a time").
-    // A batch whose dU is small (the demo's 1000-vertex meshes) keeps it whole and forms dTheta as
-    // one deep product: there the per-group products were short and the demo's training 20 %
-    // slower.
+    // (dTheta_k += X_g^T dU_k,g accumulated group by group in order). One GEMM over all slots packs
+    // and streams X^T once, not K times; a group at a time, a large batch's dU never goes to memory
+    // and back. A batch whose dU is small (the demo's 1000-vertex meshes) keeps it whole and forms
+    // dTheta as one deep product, since per-group products of small meshes are short
+    // (bench/README.md, "dTheta a group at a time").
     const auto X = x.value().mat(R, Fin);
     ag::RowMatrix<T> d;  // [Fin, K*Fout] = X^T DU, summed over the groups
     if (gth) d.resize(Fin, KF);
