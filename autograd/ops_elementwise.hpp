@@ -3,9 +3,10 @@
 // leaky_relu. Each is y_i = f(x_i) (or f(a_i, b_i) on equal shapes); backward adds
 // grad_y_i * df/dx_i into each input's grad.
 #include <cmath>
+#include <type_traits>
 
 #include "autograd/parallel.hpp"
-#include "autograd/tape.hpp"
+#include "autograd/tape.hpp"  // and, through tensor.hpp, Eigen
 
 namespace mg::ag {
 
@@ -29,20 +30,37 @@ void write_or_add(T* d, bool fresh, int64_t n, Term term) {
   else for_each_index(n, [=](int64_t i) { d[i] += term(i); });
 }
 
-// y = f(x); backward: gx += gy * dfdx(x, y). Both closures see one element at a time.
-template <typename T, typename F, typename D>
-Var<T> unary(const char* op, const Var<T>& x, F f, D dfdx) {
+// y = forward(x) over the whole tensor (forward(x, y, n) writes y[0..n)); backward:
+// gx += gy * dfdx(x, y), one element at a time.
+template <typename T, typename Fwd, typename D>
+Var<T> unary_from(const char* op, const Var<T>& x, Fwd forward, D dfdx) {
   check_defined(op, x);
   const Tensor<T>& xv = x.value();
   auto y = Tensor<T>::uninit(xv.shape());
-  const T* xp = xv.data();
-  T* yp = y.data();
-  for_each_index(xv.numel(), [=](int64_t i) { yp[i] = f(xp[i]); });
+  forward(xv.data(), y.data(), xv.numel());
   return make_result(op, std::move(y), {x}, [dfdx](Node<T>& n) {
     const T *xp = n.in(0).data(), *yp = n.value.data(), *g = n.grad.data();
     bool fresh = false;
     T* gx = n.grad_in_for_write(0, &fresh)->data();
     write_or_add(gx, fresh, n.value.numel(), [=](int64_t i) { return g[i] * dfdx(xp[i], yp[i]); });
+  });
+}
+
+// y = f(x), f seeing one element at a time; backward as unary_from.
+template <typename T, typename F, typename D>
+Var<T> unary(const char* op, const Var<T>& x, F f, D dfdx) {
+  auto forward = [f](const T* xp, T* yp, int64_t n) { for_each_index(n, [=](int64_t i) { yp[i] = f(xp[i]); }); };
+  return unary_from(op, x, forward, dfdx);
+}
+
+// tanh over n floats by Eigen's vectorised rational approximation (a few ulp; std::tanh is scalar
+// and dominated the decoders' output pass: bench/README.md, "tanh"), a block at a time; NaN is
+// passed through explicitly, whatever the approximation's clamps do with it.
+inline void tanh_float(const float* x, float* y, int64_t n) {
+  for_each_block(n, kReduceBlock, [=](int64_t b, int64_t e) {
+    Eigen::Map<Eigen::ArrayXf>(y + b, e - b) = Eigen::Map<const Eigen::ArrayXf>(x + b, e - b).tanh();
+    for (int64_t i = b; i < e; ++i)
+      if (x[i] != x[i]) y[i] = x[i];
   });
 }
 
@@ -122,7 +140,9 @@ Var<T> log(const Var<T>& x) {
 
 template <typename T>
 Var<T> tanh(const Var<T>& x) {
-  return detail::unary("tanh", x, [](T v) { return std::tanh(v); }, [](T, T y) { return T(1) - y * y; });
+  auto dfdx = [](T, T y) { return T(1) - y * y; };
+  if constexpr (std::is_same_v<T, float>) return detail::unary_from("tanh", x, detail::tanh_float, dfdx);
+  else return detail::unary("tanh", x, [](T v) { return std::tanh(v); }, dfdx);
 }
 
 // Written so that exp never overflows: for v < 0 use e^v / (1 + e^v).

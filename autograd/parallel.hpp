@@ -3,6 +3,7 @@
 // static OpenMP partitions above it. Reductions sum fixed-size blocks and then the block sums in
 // order, so the result does not depend on the thread count.
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace mg::ag {
@@ -27,6 +28,24 @@ inline void for_each_index(int64_t n, F&& f) {
     auto body = f;
 #pragma omp for simd schedule(static)
     for (int64_t i = 0; i < n; ++i) body(i);
+  }
+}
+
+// f(begin, end) over consecutive blocks of `block` indices covering [0, n), split across threads
+// statically: a block's bounds depend only on n and block, never on the thread count.
+template <typename F>
+inline void for_each_block(int64_t n, int64_t block, F&& f) {
+  const int64_t blocks = (n + block - 1) / block;
+  auto range = [=](int64_t b) { return std::pair<int64_t, int64_t>(b * block, (b + 1) * block < n ? (b + 1) * block : n); };
+  if (n < kParallelMin) {
+    for (int64_t b = 0; b < blocks; ++b) f(range(b).first, range(b).second);
+    return;
+  }
+#pragma omp parallel
+  {
+    auto body = f;  // a private copy, as in for_each_index
+#pragma omp for schedule(static)
+    for (int64_t b = 0; b < blocks; ++b) body(range(b).first, range(b).second);
   }
 }
 

@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -276,4 +277,41 @@ TEST_CASE("engine: same seed gives bit-identical training, and reductions ignore
   omp_set_num_threads(saved);
   CHECK(std::memcmp(&s1, &s2, sizeof s1) == 0);
   CHECK(std::memcmp(&m1, &m2, sizeof m1) == 0);
+}
+
+TEST_CASE("engine: float tanh is within a few ulp of the double one, passes NaN, ignores threads") {
+  // float tanh is vectorised (Eigen's rational approximation), double stays std::tanh
+  const int64_t n = 100000;  // above the parallel threshold, not a multiple of a block
+  auto xs = Tensor<float>::uninit({n});
+  for (int64_t i = 0; i < n; ++i) xs[i] = -20.0f + 40.0f * float(i) / float(n);
+  const float special[] = {0.0f, -0.0f, 1e-30f, -1e-30f, 1e-6f, 3e-4f, 0.5f, -9.0f, 1e30f, INFINITY, -INFINITY, NAN};
+  for (int64_t i = 0; i < 12; ++i) xs[i * 997] = special[i];
+  auto x = parameter(xs);
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  Tensor<float> y1 = tanh(x).value().clone();
+  omp_set_num_threads(2);
+  auto y = tanh(x);
+  omp_set_num_threads(saved);
+  CHECK(std::memcmp(y1.data(), y.value().data(), sizeof(float) * size_t(n)) == 0);
+  double worst = 0;
+  int64_t above_one = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    const double ref = std::tanh(double(xs[i]));
+    const float v = y.value()[i];
+    if (std::isnan(xs[i])) {
+      CHECK(std::isnan(v));
+      continue;
+    }
+    worst = std::max(worst, std::abs(double(v) - ref) / std::max(std::abs(ref), 1e-30));
+    above_one += std::abs(v) > 1.0f;
+  }
+  CHECK(above_one == 0);
+  CHECK(worst < 6e-7);  // 5 ulp near 1; std::tanh in float is about 1.6e-7
+  CHECK(y.value()[9 * 997] == 1.0f);
+  CHECK(y.value()[10 * 997] == -1.0f);
+  CHECK(y.value()[2 * 997] == 1e-30f);  // tanh(x) = x below the approximation's cut-off
+  // the backward is 1 - y^2 from the stored float values
+  backward(sum(y));
+  for (int64_t i = 1; i < n; i += 4999) CHECK(x.grad()[i] == 1.0f - y.value()[i] * y.value()[i]);
 }
