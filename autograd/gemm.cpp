@@ -270,6 +270,59 @@ bool gemm_few_rows(const GemmOperand<T>& d, const GemmOperand<const T>& a, const
   return true;
 }
 
+// A small batch (at most 16 rows of A) through a large Dense layer, by our AVX-512 kernels: the
+// forward's B (the weights, row-major) is streamed in place by column slabs, one per thread
+// (gemm_kernels.hpp, stream_b_sgemm); the dx form, B the transposed weights, is computed as
+// C^T = W A^T, the weights' rows read in place against A^T packed once into a 16-column strip
+// (rows_by_strip_sgemm), each thread a slab of W's rows. OpenBLAS packs the weights first and
+// streamed them at about 20 GB/s (bench/README.md, "A small batch's Dense layers"). Each output
+// element is computed by one thread in an order that depends only on the shapes: the same bits
+// for every thread count. Batches of at most 4 rows keep gemm_few_rows for the dx form (as fast
+// there, with no strip to pack).
+bool gemm_small_batch(const GemmOperand<float>& d, const GemmOperand<const float>& a,
+                      const GemmOperand<const float>& b, bool accumulate, int threads) {
+  const int64_t m = d.rows, n = d.cols, k = a.cols;
+  if (gemm_choice() == GemmChoice::Blas || std::strcmp(detail::packed_sgemm_isa(), "avx512") != 0) return false;
+  if (!d.row_major || m < 1 || m > 16 || n < 48 || k < 32 || double(n) * double(k) < 65536.0) return false;
+  if (!b.row_major && m <= kRowsOfOne) return false;
+  const int64_t ars = a.row_major ? a.outer : 1, acs = a.row_major ? 1 : a.outer;
+  const int nt = double(n) * double(k) * double(m) < double(kGemmThreadedThinWork) ? 1 : threads;
+  if (b.row_major) {
+#pragma omp parallel num_threads(nt)
+    {
+      const int64_t T_ = omp_get_num_threads(), t = omp_get_thread_num();
+      const int64_t chunk = ((n + T_ - 1) / T_ + 15) / 16 * 16;
+      const int64_t j0 = std::min(n, t * chunk), j1 = std::min(n, j0 + chunk);
+      if (j1 > j0)
+        detail::stream_b_sgemm(m, j1 - j0, k, a.data, ars, acs, b.data + j0, b.outer, d.data + j0, d.outer, accumulate);
+    }
+    return true;
+  }
+  thread_local std::vector<float> strip, ct;  // A^T (k x 16) and C^T (n x 16), grown once
+  if (strip.size() < size_t(k * 16)) strip.resize(size_t(k * 16));
+  if (ct.size() < size_t(n * 16)) ct.resize(size_t(n * 16));
+  float* sp = strip.data();
+  float* cp = ct.data();
+#pragma omp parallel num_threads(nt)
+  {
+    const int64_t T_ = omp_get_num_threads(), t = omp_get_thread_num();
+    const int64_t pchunk = (k + T_ - 1) / T_;
+    for (int64_t p = std::min(k, t * pchunk); p < std::min(k, (t + 1) * pchunk); ++p)
+      for (int64_t r = 0; r < 16; ++r) sp[p * 16 + r] = r < m ? a.data[r * ars + p * acs] : 0.0f;
+#pragma omp barrier
+    const int64_t chunk = ((n + T_ - 1) / T_ + 11) / 12 * 12;
+    const int64_t j0 = std::min(n, t * chunk), j1 = std::min(n, j0 + chunk);
+    if (j1 > j0) {
+      detail::rows_by_strip_sgemm(j1 - j0, k, b.data + j0 * b.outer, b.outer, sp, int(m), cp + j0 * 16, 16, false);
+      for (int64_t r = 0; r < m; ++r) {
+        float* dr = d.data + r * d.outer;
+        for (int64_t j = j0; j < j1; ++j) dr[j] = accumulate ? dr[j] + cp[j * 16 + r] : cp[j * 16 + r];
+      }
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 // Small work runs on the calling thread; large work is split into one contiguous slab of the
@@ -284,6 +337,9 @@ void gemm_operands(const GemmOperand<T>& d, const GemmOperand<const T>& a, const
   const double work = double(R) * double(C) * double(a.cols);
   OpProfile::add_flops(2 * work);
   const int threads = omp_in_parallel() ? 1 : omp_get_max_threads();
+  if constexpr (std::is_same_v<T, float>) {
+    if (gemm_small_batch(d, a, b, accumulate, threads)) return;
+  }
   if (gemm_few_rows(d, a, b, accumulate, threads)) return;
   const bool thin = std::min({R, C, a.cols}) <= 16;
   if (threads <= 1 || work < (thin ? kGemmThreadedThinWork : kGemmThreadedWork) || std::max(R, C) < 32) {

@@ -32,6 +32,10 @@ struct Tile {
   int rows, cols;
   bool overwrite;
   int64_t c_row = 0;  // the tile's first row of C (the macro loop's bookkeeping)
+  int64_t bs = 0;     // from one inner index's NR values of B to the next: NR when packed
+  const float* bpf = nullptr;  // B read in place: the same rows further on, fetched meanwhile
+  int64_t pfs = 0;             // from one inner index's lines at bpf to the next
+  int64_t apf = 0;             // A's rows read in place: the offset of the rows fetched meanwhile
 };
 
 constexpr int kMrZmm = 12, kNrZmm = 32;
@@ -45,46 +49,57 @@ inline void prefetch_c(const Tile& t, int lanes_per_line, int nr) {
     for (int j = 0; j < nr; j += lanes_per_line) _mm_prefetch(reinterpret_cast<const char*>(t.c + i * t.ldc + j), _MM_HINT_T0);
 }
 
-template <ALayout L>
+// An MR x 16 NV tile in MR * NV zmm accumulators. PF: each inner index's NV lines of B at t.bpf are
+// fetched as the tile goes, for B read in place (stream_b_sgemm), which the prefetchers do not
+// follow across hundreds of rows.
+// PFA (rows apart): every 16th inner index, the lines of the rows t.apf floats further on (the
+// next tile's rows) are fetched, for rows_by_strip_sgemm, whose rows the prefetchers lose too.
+template <int MR, int NV, ALayout L, bool PF = false, bool PFA = false>
 __attribute__((target("avx512f"))) void tile_zmm(const Tile& t) {
-  prefetch_c(t, 16, kNrZmm);
-  __m512 c0[kMrZmm], c1[kMrZmm];
-  for (int i = 0; i < kMrZmm; ++i) c0[i] = c1[i] = _mm512_setzero_ps();
+  prefetch_c(t, 16, 16 * NV);
+  __m512 c[MR][NV];
+#pragma GCC unroll 16
+  for (int i = 0; i < MR; ++i)
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; ++v) c[i][v] = _mm512_setzero_ps();
   const float* bp = t.b;
-  if constexpr (L == ALayout::Columns) {
-    const float* ap = t.a;
-    for (int64_t p = 0; p < t.kc; ++p, ap += t.acs, bp += kNrZmm) {
-      const __m512 b0 = _mm512_loadu_ps(bp), b1 = _mm512_loadu_ps(bp + 16);
-#pragma GCC unroll 12
-      for (int i = 0; i < kMrZmm; ++i) {
-        const __m512 ai = _mm512_set1_ps(ap[i]);
-        c0[i] = _mm512_fmadd_ps(ai, b0, c0[i]);
-        c1[i] = _mm512_fmadd_ps(ai, b1, c1[i]);
-      }
+  const float* pf = t.bpf;
+  const float* ar[L == ALayout::Columns ? 1 : MR];
+  if constexpr (L == ALayout::RowsApart)
+    for (int i = 0; i < MR; ++i) ar[i] = t.a + i * t.ars;
+  const float* ap = t.a;
+  for (int64_t p = 0; p < t.kc; ++p, bp += t.bs) {
+    __m512 b[NV];
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; ++v) b[v] = _mm512_loadu_ps(bp + 16 * v);
+    if constexpr (PF) {
+#pragma GCC unroll 4
+      for (int v = 0; v < NV; ++v) _mm_prefetch(reinterpret_cast<const char*>(pf + 16 * v), _MM_HINT_T0);
+      pf += t.pfs;
     }
-  } else {
-    const float* ar[kMrZmm];
-    for (int i = 0; i < kMrZmm; ++i) ar[i] = t.a + i * t.ars;
-    for (int64_t p = 0; p < t.kc; ++p, bp += kNrZmm) {
-      const __m512 b0 = _mm512_loadu_ps(bp), b1 = _mm512_loadu_ps(bp + 16);
-#pragma GCC unroll 12
-      for (int i = 0; i < kMrZmm; ++i) {
-        const __m512 ai = _mm512_set1_ps(ar[i][p]);
-        c0[i] = _mm512_fmadd_ps(ai, b0, c0[i]);
-        c1[i] = _mm512_fmadd_ps(ai, b1, c1[i]);
-      }
+    if constexpr (PFA && L == ALayout::RowsApart) {
+      if ((p & 15) == 0)
+        for (int i = 0; i < MR; ++i) _mm_prefetch(reinterpret_cast<const char*>(ar[i] + p + t.apf), _MM_HINT_T0);
     }
+#pragma GCC unroll 16
+    for (int i = 0; i < MR; ++i) {
+      const __m512 ai = _mm512_set1_ps(L == ALayout::Columns ? ap[i] : ar[i][p]);
+#pragma GCC unroll 4
+      for (int v = 0; v < NV; ++v) c[i][v] = _mm512_fmadd_ps(ai, b[v], c[i][v]);
+    }
+    if constexpr (L == ALayout::Columns) ap += t.acs;
   }
-  const __mmask16 m0 = __mmask16(t.cols >= 16 ? 0xFFFFu : (1u << t.cols) - 1u);
-  const __mmask16 m1 = __mmask16(t.cols >= 32 ? 0xFFFFu : t.cols > 16 ? (1u << (t.cols - 16)) - 1u : 0u);
+  __mmask16 mask[NV];
+  for (int v = 0; v < NV; ++v) {
+    const int w = t.cols - 16 * v;
+    mask[v] = __mmask16(w >= 16 ? 0xFFFFu : w > 0 ? (1u << w) - 1u : 0u);
+  }
   for (int i = 0; i < t.rows; ++i) {
     float* ci = t.c + i * t.ldc;
-    if (t.overwrite) {
-      _mm512_mask_storeu_ps(ci, m0, c0[i]);
-      _mm512_mask_storeu_ps(ci + 16, m1, c1[i]);
-    } else {
-      _mm512_mask_storeu_ps(ci, m0, _mm512_add_ps(_mm512_maskz_loadu_ps(m0, ci), c0[i]));
-      _mm512_mask_storeu_ps(ci + 16, m1, _mm512_add_ps(_mm512_maskz_loadu_ps(m1, ci + 16), c1[i]));
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; ++v) {
+      if (t.overwrite) _mm512_mask_storeu_ps(ci + 16 * v, mask[v], c[i][v]);
+      else _mm512_mask_storeu_ps(ci + 16 * v, mask[v], _mm512_add_ps(_mm512_maskz_loadu_ps(mask[v], ci + 16 * v), c[i][v]));
     }
   }
 }
@@ -95,7 +110,7 @@ __attribute__((target("avx2,fma"))) void tile_ymm(const Tile& t) {
   __m256 c0[kMrYmm], c1[kMrYmm];
   for (int i = 0; i < kMrYmm; ++i) c0[i] = c1[i] = _mm256_setzero_ps();
   const float* bp = t.b;
-  for (int64_t p = 0; p < t.kc; ++p, bp += kNrYmm) {
+  for (int64_t p = 0; p < t.kc; ++p, bp += t.bs) {
     const __m256 b0 = _mm256_loadu_ps(bp), b1 = _mm256_loadu_ps(bp + 8);
 #pragma GCC unroll 6
     for (int i = 0; i < kMrYmm; ++i) {
@@ -130,7 +145,7 @@ Isa isa_named(const std::string& name) {
   const bool zmm = __builtin_cpu_supports("avx512f");
   const bool ymm = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   if ((name == "avx512" || name.empty()) && zmm)
-    return {kMrZmm, kNrZmm, tile_zmm<ALayout::RowsApart>, tile_zmm<ALayout::Columns>, "avx512"};
+    return {kMrZmm, kNrZmm, tile_zmm<kMrZmm, 2, ALayout::RowsApart>, tile_zmm<kMrZmm, 2, ALayout::Columns>, "avx512"};
   if ((name == "avx2" || name.empty()) && ymm)
     return {kMrYmm, kNrYmm, tile_ymm<ALayout::RowsApart>, tile_ymm<ALayout::Columns>, "avx2"};
   return {};
@@ -271,6 +286,7 @@ void blocked_sgemm(const Isa& s, int64_t m, int64_t n, int64_t k, const float* a
       };
       auto run = [&](Tile& t, int64_t jr) {
         t.b = bpack.data() + (jr / nr) * kc * nr;
+        t.bs = nr;
         t.c = c + t.c_row * ldc + jc + jr;
         t.cols = int(std::min<int64_t>(nr, nc - jr));
         (t.acs == 1 ? s.rows_apart : s.columns)(t);
@@ -294,6 +310,97 @@ void blocked_sgemm(const Isa& s, int64_t m, int64_t n, int64_t k, const float* a
     }
   }
 }
+
+// A few rows against a wide B read in place (stream_b_sgemm): MR rows (1, 2, 4 or 8; 16 rows are
+// two tiles) by 48 columns, the A rows of an inner block copied side by side. Each 48-column strip
+// of B is read from memory once, by the first tile, which fetches the strip two ahead of it; the
+// second tile finds it in cache. A strip narrower than 48 is copied zero-padded first, so that
+// no load runs past B's last row.
+template <int MR>
+void stream_b(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, int64_t acs, const float* b, int64_t brs,
+              float* c, int64_t ldc, bool accumulate) {
+  constexpr int NV = 3, NR = 16 * NV;
+  const int tiles = int((m + MR - 1) / MR);
+  const int64_t KC = k <= 1024 ? k : 512;
+  std::vector<float>& apack = scratch<Scratch::A>();
+  if (int64_t(apack.size()) < tiles * MR * KC) apack.resize(size_t(tiles * MR * KC));
+  std::vector<float>& edge = scratch<Scratch::B>();
+  if (int64_t(edge.size()) < KC * NR) edge.resize(size_t(KC * NR));
+  for (int64_t pc = 0; pc < k; pc += KC) {
+    const int64_t kc = std::min(KC, k - pc);
+    for (int q = 0; q < tiles; ++q)
+      for (int64_t p = 0; p < kc; ++p)
+        for (int i = 0; i < MR; ++i) {
+          const int64_t r = int64_t(q) * MR + i;
+          apack[size_t((q * kc + p) * MR + i)] = r < m ? a[r * ars + (pc + p) * acs] : 0.0f;
+        }
+    for (int64_t jr = 0; jr < n; jr += NR) {
+      const int cols = int(std::min<int64_t>(NR, n - jr));
+      const float* bj = b + pc * brs + jr;
+      int64_t bs = brs;
+      if (cols < NR) {
+        pack_b(bj, brs, 1, kc, cols, NR, edge.data());
+        bj = edge.data();
+        bs = NR;
+      }
+      for (int q = 0; q < tiles; ++q) {
+        Tile t{kc, apack.data() + q * kc * MR, 1, MR, bj, c + q * MR * ldc + jr, ldc,
+               int(std::min<int64_t>(MR, m - q * MR)), cols, !accumulate && pc == 0};
+        t.bs = bs;
+        // the strip two ahead, in the order the strips are visited (into the next inner block)
+        const int64_t ahead = jr / NR + 2, per_block = (n + NR - 1) / NR;
+        const int64_t pn = pc + (ahead / per_block) * KC, jn = (ahead % per_block) * NR;
+        if (q == 0 && pn < k) {
+          t.bpf = b + pn * brs + jn;
+          t.pfs = brs;
+          tile_zmm<MR, NV, ALayout::Columns, true>(t);
+        } else tile_zmm<MR, NV, ALayout::Columns>(t);
+      }
+    }
+  }
+}
+
+// Rows of A read in place against one packed 16-column strip (rows_by_strip_sgemm): 12 rows a tile,
+// the last rows 8, 4, 2 and 1 at a time, over inner blocks of 2048 whose strip (128 KB) stays in L2
+// while every tile passes it; each tile fetches the next tile's rows as it goes.
+template <int MR>
+void strip_tile(int64_t kc, const float* a, int64_t ars, const float* strip, float* c, int64_t ldc, int cols,
+                bool overwrite) {
+  Tile t{kc, a, ars, 1, strip, c, ldc, MR, cols, overwrite};
+  t.bs = 16;
+  t.apf = MR * ars;
+  tile_zmm<MR, 1, ALayout::RowsApart, false, true>(t);
+}
+
+bool has_zmm() { return isa().mr == kMrZmm; }
 }  // namespace
+
+bool stream_b_sgemm(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, int64_t acs, const float* b,
+                    int64_t brs, float* c, int64_t ldc, bool accumulate) {
+  if (!has_zmm() || m < 1 || m > 16 || n <= 0 || k <= 0) return false;
+  if (m == 1) stream_b<1>(m, n, k, a, ars, acs, b, brs, c, ldc, accumulate);
+  else if (m == 2) stream_b<2>(m, n, k, a, ars, acs, b, brs, c, ldc, accumulate);
+  else if (m <= 4) stream_b<4>(m, n, k, a, ars, acs, b, brs, c, ldc, accumulate);
+  else stream_b<8>(m, n, k, a, ars, acs, b, brs, c, ldc, accumulate);
+  return true;
+}
+
+bool rows_by_strip_sgemm(int64_t m, int64_t k, const float* a, int64_t ars, const float* strip, int cols, float* c,
+                         int64_t ldc, bool accumulate) {
+  if (!has_zmm() || cols < 1 || cols > 16 || k <= 0) return false;
+  constexpr int64_t KB = 2048;
+  for (int64_t pc = 0; pc < k; pc += KB) {
+    const int64_t kc = std::min(KB, k - pc);
+    const bool over = !accumulate && pc == 0;
+    const float *ab = a + pc, *sb = strip + pc * 16;
+    int64_t i = 0;
+    for (; i + 12 <= m; i += 12) strip_tile<12>(kc, ab + i * ars, ars, sb, c + i * ldc, ldc, cols, over);
+    for (; i + 8 <= m; i += 8) strip_tile<8>(kc, ab + i * ars, ars, sb, c + i * ldc, ldc, cols, over);
+    for (; i + 4 <= m; i += 4) strip_tile<4>(kc, ab + i * ars, ars, sb, c + i * ldc, ldc, cols, over);
+    for (; i + 2 <= m; i += 2) strip_tile<2>(kc, ab + i * ars, ars, sb, c + i * ldc, ldc, cols, over);
+    for (; i < m; ++i) strip_tile<1>(kc, ab + i * ars, ars, sb, c + i * ldc, ldc, cols, over);
+  }
+  return true;
+}
 
 }  // namespace mg::ag::detail

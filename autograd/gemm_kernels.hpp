@@ -28,4 +28,19 @@ bool use_packed_sgemm_isa(const char* name);
 bool packed_sgemm(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, int64_t acs, const float* b,
                   int64_t brs, int64_t bcs, float* c, int64_t ldc, bool accumulate);
 
+// C (m x n) (+)= A * B for 1 <= m <= 16 rows of A against a row-major B (row p at b + p * brs)
+// read where it lies, not packed: a Dense layer's forward on a small batch is a pass over its
+// weights, which packing would read twice and write once (docs/autograd.md, "Our GEMM"). Each
+// element of C is summed over p in order, in blocks of 512 for a deeper inner dimension. False
+// (nothing touched) without AVX-512.
+bool stream_b_sgemm(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, int64_t acs, const float* b,
+                    int64_t brs, float* c, int64_t ldc, bool accumulate);
+
+// C (m x cols) (+)= A * S for a row-major A (row i at a + i * ars) and S, k x 16 values packed
+// row by row (columns past cols zero), 1 <= cols <= 16: a Dense layer's dx on a small batch as its
+// transpose, the weights' rows against the batch's gradient rows. Each element of C is summed
+// over p in order, in blocks of 2048. False (nothing touched) without AVX-512.
+bool rows_by_strip_sgemm(int64_t m, int64_t k, const float* a, int64_t ars, const float* strip, int cols, float* c,
+                         int64_t ldc, bool accumulate);
+
 }  // namespace mg::ag::detail

@@ -4,9 +4,11 @@
 #include <omp.h>
 
 #include <cmath>
+#include <string>
 #include <tuple>
 
 #include "autograd/autograd.hpp"
+#include "autograd/gemm_kernels.hpp"
 
 using namespace mg::ag;
 
@@ -166,4 +168,51 @@ TEST_CASE("gemm: a product of at most four rows streams B once and gives the sam
       CHECK((y1.array() == y2.array()).all());
       CHECK((z1.array() == z2.array()).all());
     }
+}
+
+TEST_CASE("gemm: a batch of up to 16 rows through a Dense layer agrees with a plain product, bit-equal across threads") {
+  // The forward x W (B by rows, read in place) and dx = dy W^T (B by columns, computed as W dy^T),
+  // on each kernel this CPU has (the small-batch path is AVX-512's; AVX2 takes the general one):
+  // partial strips, inner dimensions past a block (512 forward, 2048 for dx), A stored both ways,
+  // accumulating onto a matrix and overwriting one full of NaN.
+  const int before = omp_get_max_threads();
+  for (const char* isa : {"avx512", "avx2"}) {
+    if (!detail::use_packed_sgemm_isa(isa)) continue;
+    for (int64_t m : {1, 2, 5, 8, 9, 16})
+      for (auto [k, n] : {std::pair<int64_t, int64_t>{300, 9000}, {4500, 70}, {64, 1100}, {1100, 300}}) {
+        CAPTURE(isa);
+        CAPTURE(m);
+        CAPTURE(k);
+        CAPTURE(n);
+        const Mat x = random_mat(m, k, 50 + uint64_t(m)), w = random_mat(k, n, 51), wt = random_mat(n, k, 52);
+        const Mat c0 = random_mat(m, n, 53);
+        const Mat xt = x.transpose();  // A column-major: x as a transposed view of its transpose
+        const Eigen::MatrixXd xd = x.cast<double>();
+        Mat y[2], z[2], u[2];
+        for (int threads : {1, 2}) {
+          omp_set_num_threads(threads);
+          Mat& yy = y[threads - 1];
+          Mat& zz = z[threads - 1];
+          Mat& uu = u[threads - 1];
+          yy = c0;
+          zz = Mat::Constant(m, n, NAN);
+          uu = c0;
+          gemm(yy, x, w, true);
+          gemm(zz, x, wt.transpose(), false);
+          gemm(uu, xt.transpose(), wt.transpose(), true);
+        }
+        omp_set_num_threads(before);
+        CHECK(rel_diff(y[0], c0.cast<double>() + xd * w.cast<double>()) < 1e-5);
+        CHECK(rel_diff(z[0], xd * wt.cast<double>().transpose()) < 1e-5);
+        CHECK(rel_diff(u[0], c0.cast<double>() + xd * wt.cast<double>().transpose()) < 1e-5);
+        // one thread per output element (AVX-512, or at most 4 rows); else a BLAS split by threads
+        if (std::string(isa) == "avx512" || m <= 4) {
+          CHECK((y[0].array() == y[1].array()).all());
+          CHECK((z[0].array() == z[1].array()).all());
+          CHECK((u[0].array() == u[1].array()).all());
+        }
+      }
+  }
+  detail::use_packed_sgemm_isa("");
+  omp_set_num_threads(before);
 }
