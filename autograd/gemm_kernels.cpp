@@ -81,6 +81,7 @@ __attribute__((target("avx512f"))) void tile_zmm(const Tile& t) {
       if ((p & 15) == 0)
         for (int i = 0; i < MR; ++i) _mm_prefetch(reinterpret_cast<const char*>(ar[i] + p + t.apf), _MM_HINT_T0);
     }
+    if constexpr (PFA && L == ALayout::Columns) _mm_prefetch(reinterpret_cast<const char*>(ap + t.apf), _MM_HINT_T0);
 #pragma GCC unroll 16
     for (int i = 0; i < MR; ++i) {
       const __m512 ai = _mm512_set1_ps(L == ALayout::Columns ? ap[i] : ar[i][p]);
@@ -137,6 +138,8 @@ struct Isa {
   int mr = 0, nr = 0;
   void (*rows_apart)(const Tile&) = nullptr;
   void (*columns)(const Tile&) = nullptr;
+  void (*rows_apart_fetching)(const Tile&) = nullptr;  // rows_apart, fetching the next panel's rows
+  void (*columns_fetching)(const Tile&) = nullptr;     // columns, fetching the next inner block
   const char* name = "";
 };
 
@@ -145,9 +148,11 @@ Isa isa_named(const std::string& name) {
   const bool zmm = __builtin_cpu_supports("avx512f");
   const bool ymm = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   if ((name == "avx512" || name.empty()) && zmm)
-    return {kMrZmm, kNrZmm, tile_zmm<kMrZmm, 2, ALayout::RowsApart>, tile_zmm<kMrZmm, 2, ALayout::Columns>, "avx512"};
+    return {kMrZmm, kNrZmm, tile_zmm<kMrZmm, 2, ALayout::RowsApart>, tile_zmm<kMrZmm, 2, ALayout::Columns>,
+            tile_zmm<kMrZmm, 2, ALayout::RowsApart, false, true>, tile_zmm<kMrZmm, 2, ALayout::Columns, false, true>,
+            "avx512"};
   if ((name == "avx2" || name.empty()) && ymm)
-    return {kMrYmm, kNrYmm, tile_ymm<ALayout::RowsApart>, tile_ymm<ALayout::Columns>, "avx2"};
+    return {kMrYmm, kNrYmm, tile_ymm<ALayout::RowsApart>, tile_ymm<ALayout::Columns>, nullptr, nullptr, "avx2"};
   return {};
 }
 
@@ -289,7 +294,9 @@ void blocked_sgemm(const Isa& s, int64_t m, int64_t n, int64_t k, const float* a
         t.bs = nr;
         t.c = c + t.c_row * ldc + jc + jr;
         t.cols = int(std::min<int64_t>(nr, nc - jr));
-        (t.acs == 1 ? s.rows_apart : s.columns)(t);
+        if (t.acs != 1) (jr == 0 && s.columns_fetching && t.apf ? s.columns_fetching : s.columns)(t);
+        else if (jr == 0 && s.rows_apart_fetching && t.apf) s.rows_apart_fetching(t);
+        else s.rows_apart(t);
       };
       if (few_rows) {
         std::vector<Tile>& tiles = tile_buffer();
@@ -304,6 +311,8 @@ void blocked_sgemm(const Isa& s, int64_t m, int64_t n, int64_t k, const float* a
         for (int64_t ic = 0; ic < m; ic += mr) {
           Tile t = panel(ic, 0);
           t.c_row = ic;
+          if (t.acs == 1 && ic + 2 * mr <= m) t.apf = mr * ars;  // the next panel's rows, in place
+          if (t.acs != 1 && t.a != apack.data() && pc + kc < k) t.apf = kc * acs;  // its next inner block
           for (int64_t jr = 0; jr < nc; jr += nr) run(t, jr);
         }
       }
