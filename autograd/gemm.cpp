@@ -208,6 +208,17 @@ void gemm_split_inner(const GemmOperand<T>& d, const GemmOperand<const T>& a, co
 // count. A's rows are first copied side by side.
 inline constexpr int64_t kRowsOfOne = 4;
 
+// B stored by columns, float, AVX-512, columns of at least 1024: the dot products by our kernel
+// (gemm_kernels.hpp, rows_dot_sgemm), four columns at a time; false: the portable loop below, which
+// is as fast on short columns (bench/README.md, "Rows of one").
+template <typename T>
+bool dot_rows_float(int64_t m, int64_t n, int64_t k, const T* a, const T* b, int64_t bld, T* c, int64_t ldc,
+                    bool accumulate) {
+  if constexpr (std::is_same_v<T, float>)
+    return gemm_choice() != GemmChoice::Blas && k >= 1024 && detail::rows_dot_sgemm(m, n, k, a, b, bld, c, ldc, accumulate);
+  else return false;
+}
+
 template <typename T>
 bool gemm_few_rows(const GemmOperand<T>& d, const GemmOperand<const T>& a, const GemmOperand<const T>& b,
                    bool accumulate, int threads) {
@@ -247,7 +258,8 @@ bool gemm_few_rows(const GemmOperand<T>& d, const GemmOperand<const T>& a, const
         }
         for (int64_t r = 0; r < m; ++r) std::copy(acc.data() + r * kBlock, acc.data() + r * kBlock + w, d.data + r * d.outer + c0);
       }
-    } else {
+    } else if (!dot_rows_float(m, j1 - j0, k, a_rows.data(), b.data + j0 * b.outer, b.outer, d.data + j0, d.outer,
+                               accumulate)) {
       constexpr int64_t L = 16;
       for (int64_t j = j0; j < j1; ++j) {
         const T* bj = b.data + j * b.outer;  // column j of B, contiguous over p

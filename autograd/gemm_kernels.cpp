@@ -381,8 +381,72 @@ void strip_tile(int64_t kc, const float* a, int64_t ars, const float* strip, flo
   tile_zmm<MR, 1, ALayout::RowsApart, false, true>(t);
 }
 
+// M (1-4) rows of A against J columns of B stored by columns (each contiguous over p): J * M dot
+// products in 16 lanes each, four columns at a time so that enough chains of fused multiply-adds
+// are in flight to keep up with memory (rows_dot_sgemm). The tail of p goes through masked loads.
+template <int M, int J>
+__attribute__((target("avx512f"))) void dot_tile(int64_t k, const float* a, const float* const* bj, float* c,
+                                                 int64_t ldc, bool accumulate) {
+  __m512 acc[J][M];
+  for (int q = 0; q < J; ++q)
+    for (int r = 0; r < M; ++r) acc[q][r] = _mm512_setzero_ps();
+  int64_t p = 0;
+  for (; p + 16 <= k; p += 16) {
+    __m512 av[M];
+#pragma GCC unroll 4
+    for (int r = 0; r < M; ++r) av[r] = _mm512_loadu_ps(a + r * k + p);
+#pragma GCC unroll 4
+    for (int q = 0; q < J; ++q) {
+      const __m512 w = _mm512_loadu_ps(bj[q] + p);
+#pragma GCC unroll 4
+      for (int r = 0; r < M; ++r) acc[q][r] = _mm512_fmadd_ps(av[r], w, acc[q][r]);
+    }
+  }
+  if (p < k) {
+    const __mmask16 mk = __mmask16((1u << (k - p)) - 1u);
+    __m512 av[M];
+    for (int r = 0; r < M; ++r) av[r] = _mm512_maskz_loadu_ps(mk, a + r * k + p);
+    for (int q = 0; q < J; ++q) {
+      const __m512 w = _mm512_maskz_loadu_ps(mk, bj[q] + p);
+      for (int r = 0; r < M; ++r) acc[q][r] = _mm512_fmadd_ps(av[r], w, acc[q][r]);
+    }
+  }
+  for (int q = 0; q < J; ++q)
+    for (int r = 0; r < M; ++r) {
+      alignas(64) float lane[16];
+      _mm512_store_ps(lane, acc[q][r]);
+      float sum = 0;
+      for (int i = 0; i < 16; ++i) sum += lane[i];
+      float& out = c[r * ldc + q];
+      out = accumulate ? out + sum : sum;
+    }
+}
+
+template <int M>
+void dot_rows(int64_t n, int64_t k, const float* a, const float* b, int64_t bld, float* c, int64_t ldc, bool accumulate) {
+  int64_t j = 0;
+  for (; j + 4 <= n; j += 4) {
+    const float* bj[4] = {b + j * bld, b + (j + 1) * bld, b + (j + 2) * bld, b + (j + 3) * bld};
+    dot_tile<M, 4>(k, a, bj, c + j, ldc, accumulate);
+  }
+  for (; j < n; ++j) {
+    const float* bj[1] = {b + j * bld};
+    dot_tile<M, 1>(k, a, bj, c + j, ldc, accumulate);
+  }
+}
+
 bool has_zmm() { return isa().mr == kMrZmm; }
 }  // namespace
+
+bool rows_dot_sgemm(int64_t m, int64_t n, int64_t k, const float* a, const float* b, int64_t bld, float* c,
+                    int64_t ldc, bool accumulate) {
+  if (!has_zmm() || m < 1 || m > 4 || n <= 0 || k <= 0) return false;
+  if (m == 1) dot_rows<1>(n, k, a, b, bld, c, ldc, accumulate);
+  else if (m == 2) dot_rows<2>(n, k, a, b, bld, c, ldc, accumulate);
+  else if (m == 3) dot_rows<3>(n, k, a, b, bld, c, ldc, accumulate);
+  else dot_rows<4>(n, k, a, b, bld, c, ldc, accumulate);
+  return true;
+}
 
 bool stream_b_sgemm(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, int64_t acs, const float* b,
                     int64_t brs, float* c, int64_t ldc, bool accumulate) {

@@ -43,4 +43,11 @@ bool stream_b_sgemm(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars
 bool rows_by_strip_sgemm(int64_t m, int64_t k, const float* a, int64_t ars, const float* strip, int cols, float* c,
                          int64_t ldc, bool accumulate);
 
+// C (m x n) (+)= A * B for 1 <= m <= 4 rows of A, stored contiguously (row r at a + r * k), and a B
+// stored by columns (column j at b + j * bld, contiguous over p): a batch of one's dx through a
+// Dense layer, each output a dot product in 16 lanes summed in a fixed order, four columns at a
+// time. False (nothing touched) without AVX-512.
+bool rows_dot_sgemm(int64_t m, int64_t n, int64_t k, const float* a, const float* b, int64_t bld, float* c,
+                    int64_t ldc, bool accumulate);
+
 }  // namespace mg::ag::detail
