@@ -215,7 +215,8 @@ template <typename T>
 bool dot_rows_float(int64_t m, int64_t n, int64_t k, const T* a, const T* b, int64_t bld, T* c, int64_t ldc,
                     bool accumulate) {
   if constexpr (std::is_same_v<T, float>)
-    return gemm_choice() != GemmChoice::Blas && k >= 1024 && detail::rows_dot_sgemm(m, n, k, a, b, bld, c, ldc, accumulate);
+    return gemm_choice() != GemmChoice::Blas && k >= 1024 &&
+           detail::rows_dot_sgemm(m, n, k, a, b, bld, c, ldc, accumulate);
   else return false;
 }
 
@@ -228,7 +229,8 @@ bool gemm_few_rows(const GemmOperand<T>& d, const GemmOperand<const T>& a, const
   thread_local std::vector<T> as;
   if (as.size() < size_t(m * k)) as.resize(size_t(m * k));
   for (int64_t r = 0; r < m; ++r)
-    for (int64_t p = 0; p < k; ++p) as[size_t(r * k + p)] = a.row_major ? a.data[r * a.outer + p] : a.data[r + p * a.outer];
+    for (int64_t p = 0; p < k; ++p)
+      as[size_t(r * k + p)] = a.row_major ? a.data[r * a.outer + p] : a.data[r + p * a.outer];
   const int nt = double(n) * double(k) * double(m) < double(kGemmThreadedThinWork) ? 1 : threads;
   const std::vector<T>& a_rows = as;
 #pragma omp parallel num_threads(nt)
@@ -256,7 +258,8 @@ bool gemm_few_rows(const GemmOperand<T>& d, const GemmOperand<const T>& a, const
             for (int64_t j = 0; j < w; ++j) ar[j] += ap * bp[j];
           }
         }
-        for (int64_t r = 0; r < m; ++r) std::copy(acc.data() + r * kBlock, acc.data() + r * kBlock + w, d.data + r * d.outer + c0);
+        for (int64_t r = 0; r < m; ++r)
+          std::copy(acc.data() + r * kBlock, acc.data() + r * kBlock + w, d.data + r * d.outer + c0);
       }
     } else if (!dot_rows_float(m, j1 - j0, k, a_rows.data(), b.data + j0 * b.outer, b.outer, d.data + j0, d.outer,
                                accumulate)) {
@@ -291,8 +294,8 @@ bool gemm_few_rows(const GemmOperand<T>& d, const GemmOperand<const T>& a, const
 // element is computed by one thread in an order that depends only on the shapes: the same bits
 // for every thread count. Batches of at most 4 rows keep gemm_few_rows for the dx form (as fast
 // there, with no strip to pack).
-bool gemm_small_batch(const GemmOperand<float>& d, const GemmOperand<const float>& a,
-                      const GemmOperand<const float>& b, bool accumulate, int threads) {
+bool gemm_small_batch(const GemmOperand<float>& d, const GemmOperand<const float>& a, const GemmOperand<const float>& b,
+                      bool accumulate, int threads) {
   const int64_t m = d.rows, n = d.cols, k = a.cols;
   if (gemm_choice() == GemmChoice::Blas || std::strcmp(detail::packed_sgemm_isa(), "avx512") != 0) return false;
   if (!d.row_major || m < 1 || m > 16 || n < 48 || k < 32 || double(n) * double(k) < 65536.0) return false;

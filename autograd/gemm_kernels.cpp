@@ -31,8 +31,8 @@ struct Tile {
   int64_t ldc;
   int rows, cols;
   bool overwrite;
-  int64_t c_row = 0;  // the tile's first row of C (the macro loop's bookkeeping)
-  int64_t bs = 0;     // from one inner index's NR values of B to the next: NR when packed
+  int64_t c_row = 0;           // the tile's first row of C (the macro loop's bookkeeping)
+  int64_t bs = 0;              // from one inner index's NR values of B to the next: NR when packed
   const float* bpf = nullptr;  // B read in place: the same rows further on, fetched meanwhile
   int64_t pfs = 0;             // from one inner index's lines at bpf to the next
   int64_t apf = 0;             // A's rows read in place: the offset of the rows fetched meanwhile
@@ -46,7 +46,8 @@ constexpr int kMrYmm = 6, kNrYmm = 16;
 // wait for it at its end (bench/README.md, "Our GEMM").
 inline void prefetch_c(const Tile& t, int lanes_per_line, int nr) {
   for (int i = 0; i < t.rows; ++i)
-    for (int j = 0; j < nr; j += lanes_per_line) _mm_prefetch(reinterpret_cast<const char*>(t.c + i * t.ldc + j), _MM_HINT_T0);
+    for (int j = 0; j < nr; j += lanes_per_line)
+      _mm_prefetch(reinterpret_cast<const char*>(t.c + i * t.ldc + j), _MM_HINT_T0);
 }
 
 // An MR x 16 NV tile in MR * NV zmm accumulators. PF: each inner index's NV lines of B at t.bpf are
@@ -100,7 +101,9 @@ __attribute__((target("avx512f"))) void tile_zmm(const Tile& t) {
 #pragma GCC unroll 4
     for (int v = 0; v < NV; ++v) {
       if (t.overwrite) _mm512_mask_storeu_ps(ci + 16 * v, mask[v], c[i][v]);
-      else _mm512_mask_storeu_ps(ci + 16 * v, mask[v], _mm512_add_ps(_mm512_maskz_loadu_ps(mask[v], ci + 16 * v), c[i][v]));
+      else
+        _mm512_mask_storeu_ps(ci + 16 * v, mask[v],
+                              _mm512_add_ps(_mm512_maskz_loadu_ps(mask[v], ci + 16 * v), c[i][v]));
     }
   }
 }
@@ -148,8 +151,12 @@ Isa isa_named(const std::string& name) {
   const bool zmm = __builtin_cpu_supports("avx512f");
   const bool ymm = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   if ((name == "avx512" || name.empty()) && zmm)
-    return {kMrZmm, kNrZmm, tile_zmm<kMrZmm, 2, ALayout::RowsApart>, tile_zmm<kMrZmm, 2, ALayout::Columns>,
-            tile_zmm<kMrZmm, 2, ALayout::RowsApart, false, true>, tile_zmm<kMrZmm, 2, ALayout::Columns, false, true>,
+    return {kMrZmm,
+            kNrZmm,
+            tile_zmm<kMrZmm, 2, ALayout::RowsApart>,
+            tile_zmm<kMrZmm, 2, ALayout::Columns>,
+            tile_zmm<kMrZmm, 2, ALayout::RowsApart, false, true>,
+            tile_zmm<kMrZmm, 2, ALayout::Columns, false, true>,
             "avx512"};
   if ((name == "avx2" || name.empty()) && ymm)
     return {kMrYmm, kNrYmm, tile_ymm<ALayout::RowsApart>, tile_ymm<ALayout::Columns>, nullptr, nullptr, "avx2"};
@@ -311,7 +318,7 @@ void blocked_sgemm(const Isa& s, int64_t m, int64_t n, int64_t k, const float* a
         for (int64_t ic = 0; ic < m; ic += mr) {
           Tile t = panel(ic, 0);
           t.c_row = ic;
-          if (t.acs == 1 && ic + 2 * mr <= m) t.apf = mr * ars;  // the next panel's rows, in place
+          if (t.acs == 1 && ic + 2 * mr <= m) t.apf = mr * ars;                    // the next panel's rows, in place
           if (t.acs != 1 && t.a != apack.data() && pc + kc < k) t.apf = kc * acs;  // its next inner block
           for (int64_t jr = 0; jr < nc; jr += nr) run(t, jr);
         }
@@ -353,8 +360,9 @@ void stream_b(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, int6
         bs = NR;
       }
       for (int q = 0; q < tiles; ++q) {
-        Tile t{kc, apack.data() + q * kc * MR, 1, MR, bj, c + q * MR * ldc + jr, ldc,
-               int(std::min<int64_t>(MR, m - q * MR)), cols, !accumulate && pc == 0};
+        Tile t{kc,   apack.data() + q * kc * MR, 1,   MR,
+               bj,   c + q * MR * ldc + jr,      ldc, int(std::min<int64_t>(MR, m - q * MR)),
+               cols, !accumulate && pc == 0};
         t.bs = bs;
         // the strip two ahead, in the order the strips are visited (into the next inner block)
         const int64_t ahead = jr / NR + 2, per_block = (n + NR - 1) / NR;
@@ -423,7 +431,8 @@ __attribute__((target("avx512f"))) void dot_tile(int64_t k, const float* a, cons
 }
 
 template <int M>
-void dot_rows(int64_t n, int64_t k, const float* a, const float* b, int64_t bld, float* c, int64_t ldc, bool accumulate) {
+void dot_rows(int64_t n, int64_t k, const float* a, const float* b, int64_t bld, float* c, int64_t ldc,
+              bool accumulate) {
   int64_t j = 0;
   for (; j + 4 <= n; j += 4) {
     const float* bj[4] = {b + j * bld, b + (j + 1) * bld, b + (j + 2) * bld, b + (j + 3) * bld};
@@ -438,8 +447,8 @@ void dot_rows(int64_t n, int64_t k, const float* a, const float* b, int64_t bld,
 bool has_zmm() { return isa().mr == kMrZmm; }
 }  // namespace
 
-bool rows_dot_sgemm(int64_t m, int64_t n, int64_t k, const float* a, const float* b, int64_t bld, float* c,
-                    int64_t ldc, bool accumulate) {
+bool rows_dot_sgemm(int64_t m, int64_t n, int64_t k, const float* a, const float* b, int64_t bld, float* c, int64_t ldc,
+                    bool accumulate) {
   if (!has_zmm() || m < 1 || m > 4 || n <= 0 || k <= 0) return false;
   if (m == 1) dot_rows<1>(n, k, a, b, bld, c, ldc, accumulate);
   else if (m == 2) dot_rows<2>(n, k, a, b, bld, c, ldc, accumulate);

@@ -47,7 +47,7 @@ bool rows_by_strip_sgemm(int64_t m, int64_t k, const float* a, int64_t ars, cons
 // stored by columns (column j at b + j * bld, contiguous over p): a batch of one's dx through a
 // Dense layer, each output a dot product in 16 lanes summed in a fixed order, four columns at a
 // time. False (nothing touched) without AVX-512.
-bool rows_dot_sgemm(int64_t m, int64_t n, int64_t k, const float* a, const float* b, int64_t bld, float* c,
-                    int64_t ldc, bool accumulate);
+bool rows_dot_sgemm(int64_t m, int64_t n, int64_t k, const float* a, const float* b, int64_t bld, float* c, int64_t ldc,
+                    bool accumulate);
 
 }  // namespace mg::ag::detail

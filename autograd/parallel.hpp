@@ -36,7 +36,9 @@ inline void for_each_index(int64_t n, F&& f) {
 template <typename F>
 inline void for_each_block(int64_t n, int64_t block, F&& f) {
   const int64_t blocks = (n + block - 1) / block;
-  auto range = [=](int64_t b) { return std::pair<int64_t, int64_t>(b * block, (b + 1) * block < n ? (b + 1) * block : n); };
+  auto range = [=](int64_t b) {
+    return std::pair<int64_t, int64_t>(b * block, (b + 1) * block < n ? (b + 1) * block : n);
+  };
   if (n < kParallelMin) {
     for (int64_t b = 0; b < blocks; ++b) f(range(b).first, range(b).second);
     return;

@@ -170,7 +170,8 @@ TEST_CASE("gemm: a product of at most four rows streams B once and gives the sam
     }
 }
 
-TEST_CASE("gemm: a batch of up to 16 rows through a Dense layer agrees with a plain product, bit-equal across threads") {
+TEST_CASE(
+    "gemm: a batch of up to 16 rows through a Dense layer agrees with a plain product, bit-equal across threads") {
   // The forward x W (B by rows, read in place) and dx = dy W^T (B by columns, computed as W dy^T),
   // on each kernel this CPU has (the small-batch path is AVX-512's; AVX2 takes the general one):
   // partial strips, inner dimensions past a block (512 forward, 2048 for dx), A stored both ways,
