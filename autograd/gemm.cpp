@@ -92,6 +92,33 @@ GemmChoice gemm_choice() {
   return c;
 }
 
+// C (m x n, n < 16) (+)= A B, the narrow layers' products (64 -> 3: U = x Theta with 9 columns, and
+// dTheta = x^T dU from every row of the batch), by our AVX-512 kernels: many rows of A read in place
+// against B packed into one 16-column strip (rows_by_strip_sgemm), or few rows from a deep inner
+// dimension as C^T = B^T A^T with A^T read in place (stream_b_sgemm). OpenBLAS packs the large
+// operand first and ran these at 16-25 GB/s of it (bench/README.md, "Thin outputs"). False: the
+// shape is neither, or the CPU has no AVX-512.
+bool thin_output(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, int64_t acs, const float* b, int64_t brs,
+                 int64_t bcs, float* c, int64_t ldc, bool accumulate) {
+  if (m >= 256 && k >= 16 && acs == 1) {
+    thread_local std::vector<float> strip;
+    if (strip.size() < size_t(k * 16)) strip.resize(size_t(k * 16));
+    for (int64_t p = 0; p < k; ++p)
+      for (int64_t j = 0; j < 16; ++j) strip[size_t(p * 16 + j)] = j < n ? b[p * brs + j * bcs] : 0.0f;
+    return detail::rows_by_strip_sgemm(m, k, a, ars, strip.data(), int(n), c, ldc, accumulate);
+  }
+  if (m >= 48 && m <= 256 && k >= 1024 && ars == 1) {
+    thread_local std::vector<float> ct;
+    if (ct.size() < size_t(n * m)) ct.resize(size_t(n * m));
+    if (!detail::stream_b_sgemm(n, m, k, b, bcs, brs, a, acs, ct.data(), m, false)) return false;
+    for (int64_t i = 0; i < m; ++i)
+      for (int64_t j = 0; j < n; ++j)
+        c[i * ldc + j] = accumulate ? c[i * ldc + j] + ct[size_t(j * m + i)] : ct[size_t(j * m + i)];
+    return true;
+  }
+  return false;
+}
+
 // dst (+)= a * b by our kernel, if it takes the shape: row-major dst of m x n with m >= 48, n >= 16
 // and an inner dimension of at least 32 (a column-major dst is its transpose, B^T A^T). Thinner
 // products are a pass over the weights, which packing B would only lengthen, or over C, which
@@ -112,6 +139,7 @@ bool ours_gemm(const GemmOperand<float>& d, const GemmOperand<const float>& a, c
     std::swap(ars, bcs);
     std::swap(acs, brs);
   }
+  if (n < 16 && thin_output(m, n, k, pa, ars, acs, pb, brs, bcs, d.data, d.outer, accumulate)) return true;
   if (gemm_choice() == GemmChoice::Auto) {
     if (m < 48 || n < 16 || k < 32) return false;
   }

@@ -217,3 +217,29 @@ TEST_CASE(
   detail::use_packed_sgemm_isa("");
   omp_set_num_threads(before);
 }
+
+TEST_CASE("gemm: products with fewer than 16 output columns agree with a plain product") {
+  // The narrow layers' U = x Theta (many rows, 3 or 9 columns) and dTheta = x^T dU (64 rows from a
+  // deep inner dimension, A a transposed view): our AVX-512 paths where the CPU has them.
+  const int before = omp_get_max_threads();
+  for (int64_t n : {1, 3, 9, 15}) {
+    CAPTURE(n);
+    const Mat x = random_mat(3001, 64, 60), th = random_mat(64, n, 61), c0 = random_mat(3001, n, 62);
+    Mat u[2];
+    for (int threads : {1, 2}) {
+      omp_set_num_threads(threads);
+      u[threads - 1] = c0;
+      gemm(u[threads - 1], x, th, true);
+    }
+    CHECK(rel_diff(u[0], c0.cast<double>() + x.cast<double>() * th.cast<double>()) < 1e-5);
+    CHECK((u[0].array() == u[1].array()).all());  // a row's sum does not depend on the split
+    const Mat xs = random_mat(5000, 64, 63), du = random_mat(5000, n, 64);
+    for (int threads : {1, 2}) {
+      omp_set_num_threads(threads);
+      Mat d = Mat::Constant(64, n, NAN);
+      gemm(d, xs.transpose(), du, false);
+      CHECK(rel_diff(d, xs.cast<double>().transpose() * du.cast<double>()) < 1e-5);
+    }
+  }
+  omp_set_num_threads(before);
+}
