@@ -208,6 +208,14 @@ ag::RowMatrix<T> theta_side_by_side(const M& th, int64_t K, int64_t Fin, int64_t
   return cat;
 }
 
+// theta's and the bias's grads are summed into: zeroed first should they be fresh (a computed
+// theta); only x's grad, written once per element, is stored into (record_writing).
+template <typename T>
+void zero_fresh_params(const std::vector<ag::Tensor<T>*>& gin, const std::vector<bool>& fresh) {
+  for (size_t i = 1; i < gin.size(); ++i)
+    if (gin[i] && fresh[i]) gin[i]->zero();
+}
+
 // The node's inputs: x, theta and, when there is one, the bias.
 template <typename T>
 std::vector<Var<T>> cheb_inputs(const Var<T>& x, const Var<T>& theta, const Var<T>& bias, BiasKind kind) {
@@ -235,8 +243,10 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
   const ag::Tensor<T> yv = cheb_kept_output(y, act);
 
   auto backward = [graph, tcat, theta, kind, act, yv, B, V, K, Fin, Fout](const ag::Tensor<T>& gy_out,
-                                                                          const std::vector<ag::Tensor<T>*>& gin) {
+                                                                          const std::vector<ag::Tensor<T>*>& gin,
+                                                                          const std::vector<bool>& fresh) {
     const int64_t KF = K * Fin;
+    zero_fresh_params(gin, fresh);
     const ag::Tensor<T> gy = cheb_output_grad(gy_out, yv, act, kind, gin.size() > 2 ? gin[2] : nullptr, B, V, Fout);
     auto G = gy.mat(B * V, Fout);
     if (ag::Tensor<T>* gth = gin[1]) {
@@ -254,10 +264,11 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
         ag::gemm(Gb, G.middleRows(b * V, V), th.transpose(), false);
       }
       cheb_backward(*graph, gt.data(), B, K, Fin);
-      cheb_unpack_add(gt.data(), gx->data(), B, V, K, Fin);
+      cheb_unpack_add(gt.data(), gx->data(), B, V, K, Fin, !fresh[0]);
     }
   };
-  return ag::record<T>(cheb_op_name(Fin, Fout, false), std::move(y), cheb_inputs(x, theta, bias, kind), backward);
+  return ag::record_writing<T>(cheb_op_name(Fin, Fout, false), std::move(y), cheb_inputs(x, theta, bias, kind),
+                               backward);
 }
 
 template <typename T>
@@ -288,8 +299,11 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
   const ag::Tensor<T> yv = cheb_kept_output(y, act);
 
   auto backward = [graph, x, theta, kind, act, yv, B, V, K, Fin, Fout, G](const ag::Tensor<T>& gy_out,
-                                                                          const std::vector<ag::Tensor<T>*>& gin) {
+                                                                          const std::vector<ag::Tensor<T>*>& gin,
+                                                                          const std::vector<bool>& fresh) {
     const int64_t R = B * V, KF = K * Fout;
+    zero_fresh_params(gin, fresh);
+    const bool add_dx = !fresh[0];  // every row of dx is written once below
     const ag::Tensor<T> gy = cheb_output_grad(gy_out, yv, act, kind, gin.size() > 2 ? gin[2] : nullptr, B, V, Fout);
     ag::Tensor<T>* gth = gin[1];
     ag::Tensor<T>* gx = gin[0];
@@ -315,12 +329,12 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
         T* dg = du.data() + (whole ? b0 * V * KF : 0);
         cheb_transposed_interleaved(*graph, gy.data() + b0 * V * Fout, dg, nb, K, Fout);
         const Eigen::Map<const ag::RowMatrix<T>> DU(dg, nb * V, KF);
-        if (gx) ag::gemm(gx->mat(R, Fin).middleRows(b0 * V, nb * V), DU, W, true);
+        if (gx) ag::gemm(gx->mat(R, Fin).middleRows(b0 * V, nb * V), DU, W, add_dx);
         if (gth && !whole) ag::gemm(d, X.middleRows(b0 * V, nb * V).transpose(), DU, b0 > 0);
       }
       if (whole) ag::gemm(d, X.transpose(), Eigen::Map<const ag::RowMatrix<T>>(du.data(), R, KF), false);
     } else {
-      if (gx) ag::gemm(gx->mat(R, Fin), gy.mat(R, Fout), W, true);
+      if (gx) ag::gemm(gx->mat(R, Fin), gy.mat(R, Fout), W, add_dx);
       if (gth) ag::gemm(d, X.transpose(), gy.mat(R, Fout), false);
     }
     if (gth) {
@@ -328,7 +342,8 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
       for (int64_t k = 0; k < K; ++k) gt.middleRows(k * Fin, Fin) += d.middleCols(k * Fout, Fout);
     }
   };
-  return ag::record<T>(cheb_op_name(Fin, Fout, true), std::move(y), cheb_inputs(x, theta, bias, kind), backward);
+  return ag::record_writing<T>(cheb_op_name(Fin, Fout, true), std::move(y), cheb_inputs(x, theta, bias, kind),
+                               backward);
 }
 
 }  // namespace detail

@@ -338,14 +338,17 @@ void cheb_pack(const T* x, T* tcat, int64_t B, int64_t V, int64_t K, int64_t F) 
 }
 
 template <typename T>
-void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int64_t F) {
-  ag::OpProfile::add_bytes(3.0 * double(B * V * F) * sizeof(T));  // slot 0 read, dx read and written
+void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int64_t F, bool add) {
+  // slot 0 read, dx read (when added to) and written
+  ag::OpProfile::add_bytes((add ? 3.0 : 2.0) * double(B * V * F) * sizeof(T));
 #pragma omp parallel for schedule(static) if (V * B * F >= kChebParallelMin)
   for (int64_t v = 0; v < V; ++v)
     for (int64_t b = 0; b < B; ++b) {
       const T* __restrict s = gtcat + (v * B + b) * K * F;
       T* __restrict d = dx + (b * V + v) * F;
-      for (int64_t f = 0; f < F; ++f) d[f] += s[f];
+      if (add)
+        for (int64_t f = 0; f < F; ++f) d[f] += s[f];
+      else std::copy(s, s + F, d);
     }
 }
 
@@ -361,7 +364,7 @@ void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int
   template void cheb_forward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                          \
   template void cheb_backward(const ChebGraph<T>&, T*, int64_t, int64_t, int64_t);                         \
   template void cheb_pack(const T*, T*, int64_t, int64_t, int64_t, int64_t);                               \
-  template void cheb_unpack_add(const T*, T*, int64_t, int64_t, int64_t, int64_t);
+  template void cheb_unpack_add(const T*, T*, int64_t, int64_t, int64_t, int64_t, bool);
 MG_CHEB_INSTANTIATE(float)
 MG_CHEB_INSTANTIATE(double)
 #undef MG_CHEB_INSTANTIATE

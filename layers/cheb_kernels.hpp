@@ -143,8 +143,8 @@ int64_t cheb_whole_du_bytes();
 template <typename T>
 void cheb_pack(const T* x, T* tcat, int64_t B, int64_t V, int64_t K, int64_t F);
 
-// dx [B][V][F] += slot 0 of gtcat [V][B][K][F].
+// dx [B][V][F] += slot 0 of gtcat [V][B][K][F]; with add false, dx = it (a fresh grad).
 template <typename T>
-void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int64_t F);
+void cheb_unpack_add(const T* gtcat, T* dx, int64_t B, int64_t V, int64_t K, int64_t F, bool add);
 
 }  // namespace mg::nn

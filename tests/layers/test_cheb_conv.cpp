@@ -53,6 +53,30 @@ TEST_CASE("cheb_conv: gradcheck in double, both evaluation orders, K = 1..4, bat
           }
 }
 
+TEST_CASE("cheb_conv: an input with several consumers gets the sum of their gradients, whichever runs first") {
+  // The first consumer's backward stores into x's fresh grad, the later ones add (record_writing):
+  // x feeds two layers of each evaluation order and a square, and theta is shared by two layers.
+  auto g = small_graph();
+  const int64_t V = g->vertices(), B = 2, Fin = 3, Fout = 2, K = 3;
+  ag::Rng rng(77);
+  std::vector<Tensor<double>> inputs{ag::randn<double>({B, V, Fin}, rng), ag::randn<double>({K * Fin, Fout}, rng),
+                                     ag::randn<double>({K * Fin, Fout}, rng)};
+  for (int first = 0; first < 2; ++first) {
+    CAPTURE(first);
+    auto r = ag::gradcheck(
+        [&](const std::vector<Var<double>>& in) {
+          auto a = nn::cheb_conv(g, in[0], in[1], Var<double>(), nn::BiasKind::None, nn::ChebOrder::ThetaFirst);
+          auto b = nn::cheb_conv(g, in[0], in[2], Var<double>(), nn::BiasKind::None, nn::ChebOrder::ExpandFirst);
+          auto c = nn::cheb_conv(g, in[0], in[1], Var<double>(), nn::BiasKind::None, nn::ChebOrder::ExpandFirst);
+          auto y = first ? ag::add(ag::add(a, b), c) : ag::add(c, ag::add(b, a));
+          return ag::add(test::weighted_sum(y, 5), ag::sum(ag::square(in[0])));
+        },
+        inputs);
+    INFO(r.str());
+    CHECK(r.max_rel_error <= 1e-6);
+  }
+}
+
 TEST_CASE("cheb_conv: float layer in either order matches the dense reference (both bias forms, batch 1 and 4)") {
   Csr<double> Ld = test::small_mesh_graph(40, 30, 2);
   Csr<float> L = Ld.cast<float>();

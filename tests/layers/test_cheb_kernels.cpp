@@ -38,8 +38,8 @@ KernelRun run_kernels(const nn::ChebGraph<float>& g, const std::vector<float>& x
   nn::cheb_forward(g, r.tcat.data(), B, K, F);
   std::vector<float> gt = grad;
   nn::cheb_backward(g, gt.data(), B, K, F);
-  r.dx.assign(size_t(B * V * F), 0.f);
-  nn::cheb_unpack_add(gt.data(), r.dx.data(), B, V, K, F);
+  r.dx.assign(size_t(B * V * F), NAN);  // stored, not added: what dx held is ignored
+  nn::cheb_unpack_add(gt.data(), r.dx.data(), B, V, K, F, false);
   omp_set_num_threads(saved);
   return r;
 }
@@ -139,7 +139,7 @@ TEST_CASE("cheb kernels: a non-symmetric operator uses its explicit transpose in
   auto gt = grad;
   nn::cheb_backward(g, gt.data(), B, K, F);
   std::vector<double> dx(size_t(B * V * F), 0.0);
-  nn::cheb_unpack_add(gt.data(), dx.data(), B, V, K, F);
+  nn::cheb_unpack_add(gt.data(), dx.data(), B, V, K, F, true);
   auto ref = nn::reference::backward(L, grad, B, K, F);
   double m = 0;
   for (size_t i = 0; i < dx.size(); ++i) m = std::max(m, std::abs(dx[i] - ref[i]));
