@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "autograd/gemm_kernels.hpp"
+#include "autograd/gemm_tile.hpp"
 #include "autograd/profile.hpp"
 
 #ifdef MESHGRAD_OPENBLAS
@@ -103,17 +104,14 @@ bool thin_output(int64_t m, int64_t n, int64_t k, const float* a, int64_t ars, i
   if (m >= 256 && k >= 16 && acs == 1) {
     thread_local std::vector<float> strip;
     if (strip.size() < size_t(k * 16)) strip.resize(size_t(k * 16));
-    for (int64_t p = 0; p < k; ++p)
-      for (int64_t j = 0; j < 16; ++j) strip[size_t(p * 16 + j)] = j < n ? b[p * brs + j * bcs] : 0.0f;
+    detail::gemm_tile::pack_b(b, brs, bcs, k, n, 16, strip.data());
     return detail::rows_by_strip_sgemm(m, k, a, ars, strip.data(), int(n), c, ldc, accumulate);
   }
   if (m >= 48 && m <= 256 && k >= 1024 && ars == 1) {
     thread_local std::vector<float> ct;
     if (ct.size() < size_t(n * m)) ct.resize(size_t(n * m));
     if (!detail::stream_b_sgemm(n, m, k, b, bcs, brs, a, acs, ct.data(), m, false)) return false;
-    for (int64_t i = 0; i < m; ++i)
-      for (int64_t j = 0; j < n; ++j)
-        c[i * ldc + j] = accumulate ? c[i * ldc + j] + ct[size_t(j * m + i)] : ct[size_t(j * m + i)];
+    detail::gemm_tile::add_transposed(ct.data(), m, m, n, c, ldc, accumulate);
     return true;
   }
   return false;
@@ -349,18 +347,14 @@ bool gemm_small_batch(const GemmOperand<float>& d, const GemmOperand<const float
 #pragma omp parallel num_threads(nt)
   {
     const int64_t T_ = omp_get_num_threads(), t = omp_get_thread_num();
-    const int64_t pchunk = (k + T_ - 1) / T_;
-    for (int64_t p = std::min(k, t * pchunk); p < std::min(k, (t + 1) * pchunk); ++p)
-      for (int64_t r = 0; r < 16; ++r) sp[p * 16 + r] = r < m ? a.data[r * ars + p * acs] : 0.0f;
+    const int64_t pchunk = (k + T_ - 1) / T_, p0 = std::min(k, t * pchunk), p1 = std::min(k, p0 + pchunk);
+    if (p1 > p0) detail::gemm_tile::pack_b(a.data + p0 * acs, acs, ars, p1 - p0, m, 16, sp + p0 * 16);  // A^T
 #pragma omp barrier
     const int64_t chunk = ((n + T_ - 1) / T_ + 11) / 12 * 12;
     const int64_t j0 = std::min(n, t * chunk), j1 = std::min(n, j0 + chunk);
     if (j1 > j0) {
       detail::rows_by_strip_sgemm(j1 - j0, k, b.data + j0 * b.outer, b.outer, sp, int(m), cp + j0 * 16, 16, false);
-      for (int64_t r = 0; r < m; ++r) {
-        float* dr = d.data + r * d.outer;
-        for (int64_t j = j0; j < j1; ++j) dr[j] = accumulate ? dr[j] + cp[j * 16 + r] : cp[j * 16 + r];
-      }
+      detail::gemm_tile::add_transposed(cp + j0 * 16, 16, m, j1 - j0, d.data + j0, d.outer, accumulate);
     }
   }
   return true;

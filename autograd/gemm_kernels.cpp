@@ -133,13 +133,7 @@ void blocked_sgemm(const Isa& s, int64_t m, int64_t n, int64_t k, const float* a
     std::vector<float>& ct = scratch<Scratch::Transposed>();
     if (int64_t(ct.size()) < n * m) ct.resize(size_t(n * m));
     blocked_sgemm(s, n, m, k, b, bcs, brs, a, acs, ars, ct.data(), m, false, true);
-    for (int64_t i = 0; i < m; ++i) {
-      float* ci = c + i * ldc;
-      if (accumulate)
-        for (int64_t j = 0; j < n; ++j) ci[j] += ct[size_t(j * m + i)];
-      else
-        for (int64_t j = 0; j < n; ++j) ci[j] = ct[size_t(j * m + i)];
-    }
+    add_transposed(ct.data(), m, m, n, c, ldc, accumulate);
     return;
   }
   const int mr = s.mr, nr = s.nr;

@@ -131,6 +131,19 @@ inline void pack_b(const float* b, int64_t brs, int64_t bcs, int64_t kc, int64_t
   }
 }
 
+// C (m x n) (+)= the transpose of ct (column i of C at ct + i, row j of ct at ct + j * ldct): the
+// products computed as their transpose, C^T = B^T A^T, land through here.
+inline void add_transposed(const float* ct, int64_t ldct, int64_t m, int64_t n, float* c, int64_t ldc,
+                           bool accumulate) {
+  for (int64_t i = 0; i < m; ++i) {
+    float* ci = c + i * ldc;
+    if (accumulate)
+      for (int64_t j = 0; j < n; ++j) ci[j] += ct[j * ldct + i];
+    else
+      for (int64_t j = 0; j < n; ++j) ci[j] = ct[j * ldct + i];
+  }
+}
+
 // Whether the AVX-512 tiles are the kernels in use (the CPU has them and no test chose AVX2).
 bool zmm_active();
 

@@ -205,26 +205,29 @@ Var<T> make_result(const char* op, Tensor<T> value, const std::vector<Var<T>>& i
 template <typename T>
 using BackwardFn = std::function<void(const Tensor<T>& grad_out, const std::vector<Tensor<T>*>& grad_in)>;
 
-// As record, for a backward that may store instead of add: fresh[i] is set when input i's grad did
-// not exist yet and was allocated uninitialised (not zeroed), and the backward must then write
-// every element of it. An activation's grad is usually first made by its one consumer: a layer that
-// stores its dx saves the zero pass and the read of the zeros (bench/README.md, "Fresh input grads").
+// As record, for a backward that may store into some inputs' grads instead of adding: for an input
+// i with stores[i], fresh[i] is set when its grad did not exist yet and was allocated uninitialised
+// (not zeroed), and the backward must then write every element of it; every other grad it adds
+// into starts at zero, as with record. An activation's grad is usually first made by its one
+// consumer: a layer that stores its dx saves the zero pass and the read of the zeros
+// (bench/README.md, "Fresh input grads").
 template <typename T>
 using WritingBackwardFn = std::function<void(const Tensor<T>& grad_out, const std::vector<Tensor<T>*>& grad_in,
                                              const std::vector<bool>& fresh)>;
 
 template <typename T>
-Var<T> record_writing(const char* op_name, Tensor<T> value, std::vector<Var<T>> inputs, WritingBackwardFn<T> backward) {
+Var<T> record_writing(const char* op_name, Tensor<T> value, std::vector<Var<T>> inputs, std::vector<bool> stores,
+                      WritingBackwardFn<T> backward) {
   for (size_t i = 0; i < inputs.size(); ++i)
     if (!inputs[i].defined()) throw Error(msg(op_name, ": input ", i, " is a null Var"));
   std::function<void(Node<T>&)> fn;
   if (backward)
-    fn = [bw = std::move(backward)](Node<T>& n) {
+    fn = [bw = std::move(backward), stores = std::move(stores)](Node<T>& n) {
       std::vector<Tensor<T>*> g(n.inputs.size());
       std::vector<bool> fresh(n.inputs.size(), false);
       for (size_t i = 0; i < g.size(); ++i) {
         bool f = false;
-        g[i] = n.grad_in_for_write(i, &f);
+        g[i] = i < stores.size() && stores[i] ? n.grad_in_for_write(i, &f) : n.grad_in(i);
         fresh[i] = f;
       }
       bw(n.grad, g, fresh);
@@ -234,15 +237,11 @@ Var<T> record_writing(const char* op_name, Tensor<T> value, std::vector<Var<T>> 
 
 template <typename T>
 Var<T> record(const char* op_name, Tensor<T> value, std::vector<Var<T>> inputs, BackwardFn<T> backward) {
-  WritingBackwardFn<T> adding;  // the grads it adds into start at zero
+  WritingBackwardFn<T> adding;  // stores into no input's grad
   if (backward)
     adding = [bw = std::move(backward)](const Tensor<T>& grad_out, const std::vector<Tensor<T>*>& grad_in,
-                                        const std::vector<bool>& fresh) {
-      for (size_t i = 0; i < grad_in.size(); ++i)
-        if (grad_in[i] && fresh[i]) grad_in[i]->zero();
-      bw(grad_out, grad_in);
-    };
-  return record_writing(op_name, std::move(value), std::move(inputs), std::move(adding));
+                                        const std::vector<bool>&) { bw(grad_out, grad_in); };
+  return record_writing(op_name, std::move(value), std::move(inputs), {}, std::move(adding));
 }
 
 // Seeds d loss / d loss = 1, walks the tape in reverse, then clears it. Each node leaves the tape

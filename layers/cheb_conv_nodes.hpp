@@ -208,14 +208,6 @@ ag::RowMatrix<T> theta_side_by_side(const M& th, int64_t K, int64_t Fin, int64_t
   return cat;
 }
 
-// theta's and the bias's grads are summed into: zeroed first should they be fresh (a computed
-// theta); only x's grad, written once per element, is stored into (record_writing).
-template <typename T>
-void zero_fresh_params(const std::vector<ag::Tensor<T>*>& gin, const std::vector<bool>& fresh) {
-  for (size_t i = 1; i < gin.size(); ++i)
-    if (gin[i] && fresh[i]) gin[i]->zero();
-}
-
 // The node's inputs: x, theta and, when there is one, the bias.
 template <typename T>
 std::vector<Var<T>> cheb_inputs(const Var<T>& x, const Var<T>& theta, const Var<T>& bias, BiasKind kind) {
@@ -246,7 +238,6 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
                                                                           const std::vector<ag::Tensor<T>*>& gin,
                                                                           const std::vector<bool>& fresh) {
     const int64_t KF = K * Fin;
-    zero_fresh_params(gin, fresh);
     const ag::Tensor<T> gy = cheb_output_grad(gy_out, yv, act, kind, gin.size() > 2 ? gin[2] : nullptr, B, V, Fout);
     auto G = gy.mat(B * V, Fout);
     if (ag::Tensor<T>* gth = gin[1]) {
@@ -267,8 +258,8 @@ Var<T> cheb_conv_expand_first(const std::shared_ptr<const ChebGraph<T>>& graph, 
       cheb_unpack_add(gt.data(), gx->data(), B, V, K, Fin, !fresh[0]);
     }
   };
-  return ag::record_writing<T>(cheb_op_name(Fin, Fout, false), std::move(y), cheb_inputs(x, theta, bias, kind),
-                               backward);
+  return ag::record_writing<T>(cheb_op_name(Fin, Fout, false), std::move(y), cheb_inputs(x, theta, bias, kind), {true},
+                               backward);  // x's grad is stored into when fresh
 }
 
 template <typename T>
@@ -302,7 +293,6 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
                                                                           const std::vector<ag::Tensor<T>*>& gin,
                                                                           const std::vector<bool>& fresh) {
     const int64_t R = B * V, KF = K * Fout;
-    zero_fresh_params(gin, fresh);
     const bool add_dx = !fresh[0];  // every row of dx is written once below
     const ag::Tensor<T> gy = cheb_output_grad(gy_out, yv, act, kind, gin.size() > 2 ? gin[2] : nullptr, B, V, Fout);
     ag::Tensor<T>* gth = gin[1];
@@ -342,8 +332,8 @@ Var<T> cheb_conv_theta_first(const std::shared_ptr<const ChebGraph<T>>& graph, c
       for (int64_t k = 0; k < K; ++k) gt.middleRows(k * Fin, Fin) += d.middleCols(k * Fout, Fout);
     }
   };
-  return ag::record_writing<T>(cheb_op_name(Fin, Fout, true), std::move(y), cheb_inputs(x, theta, bias, kind),
-                               backward);
+  return ag::record_writing<T>(cheb_op_name(Fin, Fout, true), std::move(y), cheb_inputs(x, theta, bias, kind), {true},
+                               backward);  // x's grad is stored into when fresh
 }
 
 }  // namespace detail
